@@ -1,6 +1,7 @@
 """Blind benchmark of the gap diagnosis: synthetic campaigns with random effects, diagnosed without the label.
 
     python benchmarks/bench_gap_blind.py --out results/bench_gap_blind [--model surrogate|fe] [--grid full]
+                                         [--shard K/N]   (N processes side by side, then once without)
 
 Each campaign gets one effect from the library (3 per effect), none (10 campaigns) or a slow
 drift of the displacement sensor (4 campaigns, an effect *outside* the library), with a
@@ -114,6 +115,9 @@ def main(argv=None) -> int:
     ap.add_argument("--n-none", type=int, default=N_NONE)
     ap.add_argument("--n-drift", type=int, default=N_DRIFT)
     ap.add_argument("--limit", type=int, default=None, help="only the first N campaigns of the plan")
+    ap.add_argument("--shard", default=None, metavar="K/N",
+                    help="only campaigns K, K+N, K+2N, ... (0-based), e.g. to run N processes side by side; "
+                         "a final run without --shard finds their results and writes the summary")
     ap.add_argument("--cache", default=None)
     args = ap.parse_args(argv)
 
@@ -131,6 +135,13 @@ def main(argv=None) -> int:
     rig = make_rig(spring, args.model, cache_dir=args.cache)
     surrogate, _ = fitted_surrogate(rig, campaign_grid(spring, args.grid))
     items = plan(args.stream, args.n_per_effect, args.n_none, args.n_drift)[: args.limit]
+    if args.shard:
+        try:
+            k, n = (int(v) for v in args.shard.split("/"))
+            assert 0 <= k < n
+        except (ValueError, AssertionError):
+            ap.error(f"--shard {args.shard!r}: expected K/N with 0 <= K < N, e.g. 0/2")
+        items = items[k::n]
     pr = Progress(len(items), f"bench {args.stream}")
     rows = []
     t_start = time.monotonic()
@@ -166,6 +177,9 @@ def main(argv=None) -> int:
         rows.append(row)
         pr.update(1, f"{it['id']} {label['effect']} -> {rep['verdict']}")
     pr.close()
+    if args.shard:
+        print(f"shard {args.shard}: {len(rows)} campaigns done; run again without --shard for the summary")
+        return 0
     summary = summarize(rows, LIBRARY)
     summary["elapsed_s"] = time.monotonic() - t_start
     summary["stream"], summary["model"], summary["grid"] = args.stream, rig.name, args.grid

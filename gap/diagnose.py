@@ -21,7 +21,8 @@ Method
    shrunk enough), otherwise ``unexplained`` with the residual localised. Nested candidates
    (Coulomb mu inside Stribeck; series spring inside the Kelvin bushing) that tie go to the
    simpler one; among other tied candidates the one with fewest parameters is the verdict and
-   the ties are reported with the test that would separate them.
+   the ties are reported with the test that would separate them. Only candidates that explain
+   the data tie with one that does.
 5. **Uncertainty.** Bootstrap over tests of the held-out gap and shrink.
 """
 from __future__ import annotations
@@ -168,27 +169,109 @@ class Problem:
             case.s0 = _feats(t.kind, surrogate.run(cond), cond)
             self.cases.append(case)
         self.base_feats = [self._base_pred(c) for c in self.cases]
-        # anchors: mu -> (model features per test, surrogate features per test)
-        self.anchors = {self.mu_nom: (self.base_feats, [c.s0 for c in self.cases])}
-        # friction-law anchors for Stribeck: list of (coords, model features, surrogate features)
-        self.law_anchors = [(_friction_coords({"mu": self.mu_nom}, self.mu_nom), self.base_feats,
-                             [c.s0 for c in self.cases])]
+        s0 = [c.s0 for c in self.cases]
+        # Anchors of each friction candidate: (coordinates, model features per test, surrogate features
+        # per test). The nominal model is the first anchor of both; with the FE as the model the
+        # campaign's tests are also run at MU_ANCHORS (both candidates) and STRIBECK_ANCHORS (Stribeck).
+        nominal = (_friction_coords({"mu": self.mu_nom}, self.mu_nom), self.base_feats, s0)
+        self.anchor_sets = {"friction_coefficient": [nominal], "stribeck_friction": [nominal]}
         if getattr(rig, "name", "") == "fe":
-            for f in MU_ANCHORS:
-                mu = self.mu_nom * f
-                sm = surrogate.with_friction(mu)
-                self.anchors[mu] = ([_feats(c.test.kind, rig.record(c.cond, friction={"mu": mu}), c.cond)
-                                     for c in self.cases],
-                                    [_feats(c.test.kind, sm.run(c.cond), c.cond) for c in self.cases])
-                self.law_anchors.append((_friction_coords({"mu": mu}, self.mu_nom),) + self.anchors[mu])
-            for fs, r, v in STRIBECK_ANCHORS:
-                law = {"mu_static": self.mu_nom * fs, "mu_kinetic": self.mu_nom * fs * r, "v_stribeck": v}
-                sm = surrogate_with(surrogate, "stribeck_friction", law)
-                self.law_anchors.append((_friction_coords(law, self.mu_nom),
-                                         [_feats(c.test.kind, rig.record(c.cond, friction=law), c.cond)
-                                          for c in self.cases],
-                                         [_feats(c.test.kind, sm.run(c.cond), c.cond) for c in self.cases]))
+            laws = [{"mu": self.mu_nom * f} for f in MU_ANCHORS]
+            laws += [{"mu_static": self.mu_nom * fs, "mu_kinetic": self.mu_nom * fs * r, "v_stribeck": v}
+                     for fs, r, v in STRIBECK_ANCHORS]
+            for law in laws:
+                eff = "friction_coefficient" if "mu" in law else "stribeck_friction"
+                sm = surrogate_with(surrogate, eff, law)
+                anchor = (_friction_coords(law, self.mu_nom),
+                          [_feats(c.test.kind, rig.record(c.cond, friction=law), c.cond) for c in self.cases],
+                          [_feats(c.test.kind, sm.run(c.cond), c.cond) for c in self.cases])
+                if eff == "friction_coefficient":
+                    self.anchor_sets[eff].append(anchor)
+                self.anchor_sets["stribeck_friction"].append(anchor)
+        self.bridge_error = {eff: self._bridge_errors(a) for eff, a in self.anchor_sets.items()}
         self._assign_folds(n_folds)
+
+    # ---- friction predictions bridged from anchors ------------------------------------------
+    @staticmethod
+    def _anchor_weights(coords, x, exclude=None) -> dict:
+        """Blending weights of the anchors at ``coords`` for a law at ``x``: the two nearest, with
+        Franke-Little weights ((R - d) / (R d))^2, R the distance to the third nearest. Continuous in
+        ``x`` (a fit sees no jump where the nearest anchor changes) and exact at an anchor."""
+        idx = [m for m in range(len(coords)) if m != exclude]
+        d = {m: float(np.sqrt(np.sum((coords[m] - x) ** 2))) for m in idx}
+        m0 = min(idx, key=d.get)
+        if d[m0] < 1e-12 or len(idx) == 1:
+            return {m0: 1.0}
+        ds = sorted(d.values())
+        R = ds[2] if len(ds) > 2 else 2.0 * ds[1]
+        w = {m: ((R - d[m]) / (R * d[m])) ** 2 for m in idx if d[m] < R}
+        tot = sum(w.values())
+        return {m: v / tot for m, v in w.items()}
+
+    @staticmethod
+    def _bridge(kind, base, s0, s1) -> dict:
+        """A prediction from an anchor: the anchor's model features ``base`` plus the surrogate's
+        increment from the anchor (``s0``) to the target (``s1``); ratios for the impact's frequency
+        and accelerance, differences otherwise."""
+        if kind == "impact":
+            return {"natural_frequency_Hz": base["natural_frequency_Hz"] * s1["natural_frequency_Hz"]
+                    / s0["natural_frequency_Hz"],
+                    "damping_ratio": base["damping_ratio"] + np.nan_to_num(s1["damping_ratio"] - s0["damping_ratio"]),
+                    "accelerance": base["accelerance"] * s1["accelerance"] / s0["accelerance"]}
+        return {k: base[k] + s1[k] - s0[k] for k in FEATURES[kind]}
+
+    def _bridged(self, anchors, i, weights, s1) -> dict:
+        kind = self.cases[i].test.kind
+        out = dict.fromkeys(FEATURES[kind], 0.0)
+        for m, w in weights.items():
+            p = self._bridge(kind, anchors[m][1][i], anchors[m][2][i], s1)
+            for k in out:
+                out[k] += w * p[k]
+        return out
+
+    def _bridge_errors(self, anchors) -> list:
+        """Erratic-part variance of the model at each anchor, per test and feature (leave one out).
+
+        Model: a feature = smooth(law) + eps(law), where eps is the part that depends on the friction
+        state erratically (the stick configuration a relaxation settles into, stick-slip spikes in a
+        pulse response): independent between distinct laws, variance s^2 varying slowly. Anchor j is
+        predicted from the others exactly as :meth:`predict` predicts a fitted law; its miss e_j has
+        E e_j^2 = s^2 (1 + sum w^2), so s_j^2 = e_j^2 / (1 + sum w^2). A smooth part that the bridge
+        misses counts as erratic here; that overestimates (the loo bridge spans a whole spacing, a
+        prediction at most half of it), on the safe side. With a single anchor (the surrogate as the
+        model) there is nothing to bridge: no entry.
+        """
+        if len(anchors) < 2:
+            return []
+        coords = [a[0] for a in anchors]
+        out = []
+        for j in range(len(anchors)):
+            w = self._anchor_weights(coords, coords[j], exclude=j)
+            f = 1.0 + sum(v * v for v in w.values())
+            per_test = []
+            for i, c in enumerate(self.cases):
+                pred = self._bridged(anchors, i, w, anchors[j][2][i])
+                fe = anchors[j][1][i]
+                per_test.append({k: float((fe[k] - pred[k]) ** 2 / f) if np.isfinite(fe.get(k, np.nan) - pred[k]) else 0.0
+                                 for k in FEATURES[c.test.kind]})
+            out.append(per_test)
+        return out
+
+    def _weights(self, effect, params) -> dict:
+        return self._anchor_weights([a[0] for a in self.anchor_sets[effect]], _friction_coords(params, self.mu_nom))
+
+    def _pred_sigma(self, i, effect, params) -> dict:
+        """Standard deviation of a friction candidate's own prediction of test i: the erratic part at
+        the law (the anchors' variance, blended) and at the anchors it is bridged from,
+        sqrt(sum w s_j^2 + sum w^2 s_j^2) (see :meth:`_bridge_errors`); zero at an anchor itself."""
+        var = self.bridge_error.get(effect)
+        if not var:
+            return {}
+        w = self._weights(effect, params)
+        if len(w) == 1:  # the law is an anchor: the prediction is the model itself
+            return {}
+        keys = FEATURES[self.cases[i].test.kind]
+        return {k: float(np.sqrt(sum((wj + wj * wj) * var[j][i][k] for j, wj in w.items()))) for k in keys}
 
     # ---- noise -------------------------------------------------------------------------
     def _mc_sigma(self, t, base, cond, sig, scale, clean):
@@ -243,42 +326,42 @@ class Problem:
         base, s0 = self.base_feats[i], c.s0
         if effect is None:
             return base
-        if effect == "friction_coefficient" and len(self.anchors) > 1:
-            mu_j = min(self.anchors, key=lambda m: abs(m - params["mu"]))
-            base, s0 = self.anchors[mu_j][0][i], self.anchors[mu_j][1][i]
-        elif effect == "stribeck_friction" and len(self.law_anchors) > 1:
-            x = _friction_coords(params, self.mu_nom)
-            j = min(range(len(self.law_anchors)), key=lambda k: float(np.sum((self.law_anchors[k][0] - x) ** 2)))
-            base, s0 = self.law_anchors[j][1][i], self.law_anchors[j][2][i]
         kind = c.test.kind
+        if effect in ("friction_coefficient", "stribeck_friction"):
+            if kind == "impact" and effect in IMPACT_NEUTRAL:
+                return base
+            s1 = _feats(kind, surrogate_with(self.surrogate, effect, params).run(c.cond), c.cond)
+            return self._bridged(self.anchor_sets[effect], i, self._weights(effect, params), s1)
         if kind == "impact":
             if effect in IMPACT_NEUTRAL:
                 return base
             f1 = _feats(kind, surrogate_with(self.surrogate, effect, params).run(c.cond), c.cond)
-            out = {"natural_frequency_Hz": base["natural_frequency_Hz"] * f1["natural_frequency_Hz"]
-                   / s0["natural_frequency_Hz"],
-                   "damping_ratio": base["damping_ratio"] + np.nan_to_num(f1["damping_ratio"] - s0["damping_ratio"]),
-                   "accelerance": base["accelerance"] * f1["accelerance"] / s0["accelerance"]}
+            out = self._bridge(kind, base, s0, f1)
             if effect == "added_mass":  # the blow accelerates the clamp's local mass: 1/a -> 1/a + m
                 out["accelerance"] = 1.0 / (1.0 / base["accelerance"] + params["mass"])
             return out
-        if effect in ("friction_coefficient", "stribeck_friction"):
-            f1 = _feats(kind, surrogate_with(self.surrogate, effect, params).run(c.cond), c.cond)
-            return {k: base[k] + f1[k] - s0[k] for k in FEATURES[kind]}
         if kind == "static" and effect in ("viscous_damping", "added_mass", "signal_delay"):
             return base  # quasi-static: rate effects vanish
         return _feats(kind, transform_record(c.base, effect, params), c.cond)
 
-    def z(self, i, pred) -> np.ndarray:
+    def z(self, i, pred, effect=None, params=None) -> np.ndarray:
+        """z-scores of test i's features against a prediction (of ``effect`` with ``params``, whose
+        own prediction uncertainty, if any, adds to the noise in quadrature)."""
         c = self.cases[i]
+        ps = self._pred_sigma(i, effect, params) if effect else {}
         out = []
         for k in FEATURES[c.test.kind]:
-            m, p, s = c.meas.get(k, np.nan), pred.get(k, np.nan) + c.bias.get(k, 0.0), c.sigma[k]
+            m, p = c.meas.get(k, np.nan), pred.get(k, np.nan) + c.bias.get(k, 0.0)
+            s = float(np.hypot(c.sigma[k], ps.get(k, 0.0)))
             out.append((m - p) / s if np.isfinite(m) and np.isfinite(p) and s > 0 else 0.0)
         return np.asarray(out)
 
+    def zc(self, i, effect, params) -> np.ndarray:
+        """z-scores of test i against a candidate's prediction."""
+        return self.z(i, self.predict(i, effect, params), effect, params)
+
     def residuals(self, idx, effect, params) -> np.ndarray:
-        return np.concatenate([self.z(i, self.predict(i, effect, params)) for i in idx])
+        return np.concatenate([self.zc(i, effect, params) for i in idx])
 
     # ---- fitting ---------------------------------------------------------------------------
     def fit(self, effect, idx, start=None):
@@ -391,7 +474,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             params, _ = pb.fit(eff, train, start=full_params)
             fold_params.append(params)
             for i in test:
-                z = pb.z(i, pb.predict(i, eff, params))
+                z = pb.zc(i, eff, params)
                 z_after[i] = z
                 heldout_ss[i] = float(z @ z)
         gap_after = _rms(heldout_ss.sum(), cnt.sum())
@@ -423,12 +506,15 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
         close = g1 <= max(g0 * (1 + opt["tie_rel"]), g0 + opt["tie_abs"])
         return close and paired_z(a, r) < opt["tie_z"]
 
-    # Occam: among the candidates tied with the best, the one with the fewest parameters
+    # Occam: among the candidates tied with the best, the one with the fewest parameters. A candidate
+    # that does not explain the data (e.g. its worst held-out feature stays off) ties with none that
+    # does: the pool is the tied candidates that explain it, if any.
     top = results[0]
     tied = [top] + [r for r in results[1:] if tie(top, r)]
-    best = min(tied, key=lambda r: (len(EFFECTS[r["effect"]].params), r["gap_after_heldout"]))
+    pool = [r for r in tied if _explains(r, gap_before, zmax_before, opt)] or tied
+    best = min(pool, key=lambda r: (len(EFFECTS[r["effect"]].params), r["gap_after_heldout"]))
     # nested pairs (mu in Stribeck, series spring in the Kelvin bushing) are one explanation, not a tie
-    ties = [r["effect"] for r in tied if r is not best and NESTED.get(best["effect"]) != r["effect"]
+    ties = [r["effect"] for r in pool if r is not best and NESTED.get(best["effect"]) != r["effect"]
             and NESTED.get(r["effect"]) != best["effect"]]
 
     if gap_before <= opt["none_rms"] and zmax_before <= opt["none_zmax"]:

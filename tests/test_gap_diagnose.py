@@ -1,5 +1,8 @@
 """Diagnosis on small surrogate campaigns: none, a library effect, a blind label, the CLI."""
 import json
+from dataclasses import replace
+
+import numpy as np
 
 import pytest
 
@@ -96,3 +99,54 @@ def test_effect_outside_the_library_is_unexplained(tmp_path, rig):
     rep = diagnose(read_campaign(out), rig, rig.surrogate, effects=EFFECTS)
     assert rep["verdict"] == "unexplained"
     assert rep["localization"]["summary"]["worst_test"]
+
+
+class _AnchoredRig(SurrogateRig):
+    """The surrogate posing as the FE (so the diagnosis runs its friction anchors), optionally with an
+    impact acceleration that jumps erratically with the friction law, as a stick-slip pulse response can."""
+
+    name = "fe"
+
+    def __init__(self, spring, erratic=0.0):
+        super().__init__(spring)
+        self.erratic = erratic
+
+    def record(self, cond, friction=None, fixture_mass=0.0):
+        r = super().record(cond, friction, fixture_mass)
+        if self.erratic and friction and cond["kind"] == "impact":
+            u = np.sin(1e4 * sum(friction.values()))  # deterministic, "random" per law, in [-1, 1]
+            r = replace(r, acceleration=r.acceleration * (1.0 + self.erratic * u))
+        return r
+
+
+def test_bridged_friction_prediction_uncertainty(tmp_path):
+    """Leave-one-anchor-out: a model that the surrogate bridges exactly gives no prediction
+    uncertainty; an accelerance that jumps with the friction law gives one of the jumps' size, on
+    that feature only, and only for the friction candidates."""
+    from leafspring.gap.diagnose import Problem
+
+    spring = load_spring()
+    smooth, erratic = _AnchoredRig(spring), _AnchoredRig(spring, erratic=0.4)
+    out, _ = _campaign(tmp_path, smooth, None, {}, seed=7)
+    camp = read_campaign(out)
+    law = {"mu_static": 0.31, "mu_kinetic": 0.26, "v_stribeck": 0.05}
+    pb = Problem(camp, smooth, smooth.surrogate)
+    for eff, params in (("friction_coefficient", {"mu": 0.28}), ("stribeck_friction", law)):
+        for i in range(len(pb.cases)):
+            assert max(pb._pred_sigma(i, eff, params).values()) < 1e-9 * max(pb.cases[i].scale.values())
+    pb = Problem(camp, erratic, erratic.surrogate)
+    imp = [i for i, c in enumerate(pb.cases) if c.test.kind == "impact"]
+    rest = [i for i, c in enumerate(pb.cases) if c.test.kind != "impact"]
+    assert imp and rest
+    rel = [pb._pred_sigma(i, "stribeck_friction", law)["accelerance"] / pb.base_feats[i]["accelerance"] for i in imp]
+    # the jumps have a standard deviation 0.4 / sqrt 2 = 0.28; a prediction misses the jump at the law and
+    # the blended jumps of the anchors: sqrt(1 + sum w^2) x 0.28 in [0.28, 0.40]; a 9-anchor estimate is rough
+    assert all(0.1 < r < 0.6 for r in rel), rel
+    for i in rest:
+        assert max(pb._pred_sigma(i, "stribeck_friction", law).values()) < 1e-9 * max(pb.cases[i].scale.values())
+    assert pb._pred_sigma(imp[0], "series_compliance", {"stiffness": 1e8}) == {}
+    # the candidate's z-scores carry it: the erratic feature's |z| can only shrink
+    for i in imp:
+        z_plain = pb.z(i, pb.predict(i, "stribeck_friction", law))
+        z_cand = pb.zc(i, "stribeck_friction", law)
+        assert np.all(np.abs(z_cand) <= np.abs(z_plain) + 1e-12)
