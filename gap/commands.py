@@ -37,6 +37,8 @@ def register(sub) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--folds", type=int, default=None, help="cross-validation folds over tests (default 4, 3 if <10 tests)")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local processes for the FE runs a first campaign of a spring needs (default: all cores)")
     _model_args(p)
     p.set_defaults(func=_diagnose)
 
@@ -146,15 +148,19 @@ def _diagnose(args) -> int:
     from .report import write_report
 
     camp = read_campaign(args.campaign)
+    if args.workers is not None and args.workers < 1:
+        raise _user_error(f"--workers {args.workers}: expected at least 1")
+    fe_pr = Progress(0, "FE runs (cached per spring)")
     pr = Progress(len(LIBRARY) + 1, "diagnose")
     try:
         rep = run_diagnosis(camp, model=args.model, element_size=args.element_size, cache_dir=args.cache,
-                            n_folds=args.folds, progress=pr)
+                            n_folds=args.folds, progress=pr, workers=args.workers, prefetch_progress=fe_pr)
     except ValueError as exc:
         if type(exc) is ValueError:
             raise _user_error(str(exc)) from None
         raise
     finally:
+        fe_pr.close()
         pr.close()
     write_report(rep, Path(args.out), figures=not args.no_plots)
     b = rep["ranking"][0]

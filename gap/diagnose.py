@@ -39,7 +39,7 @@ from .surrogate import Record
 
 log = logging.getLogger(__name__)
 
-__all__ = ["diagnose", "run_diagnosis", "Problem", "DEFAULTS"]
+__all__ = ["diagnose", "run_diagnosis", "Problem", "DEFAULTS", "anchor_laws"]
 
 N_MC = 20  # Monte-Carlo replicates for the feature noise: +-16 % on sigma, enough for z-scores
 FLOOR = 0.002  # modelling floor on each feature, x its scale: surrogate-delta and sampling effects
@@ -50,15 +50,21 @@ FLOOR = 0.002  # modelling floor on each feature, x its scale: surrogate-delta a
 FLOOR_ABS = {"damping_ratio": 0.002}
 FLOOR_REL = {"accelerance": 0.05}
 # Friction anchors: with the FE as the model, the campaign's tests are also run at these multiples of
-# the nominal mu (once per spring, cached); a friction prediction then adds the surrogate's increment
-# to the *nearest* anchor (Stribeck: nearest to (mu_s + mu_k)/2), so the surrogate only bridges
-# |d mu| <= 5 % of mu (and, for Stribeck, the velocity dependence).
+# the nominal mu (once per spring, cached); a friction prediction then blends the surrogate-bridged
+# predictions from the two nearest anchors (``Problem._anchor_weights``), so the surrogate only bridges
+# |d mu| <= 10 % of mu (and, for Stribeck, part of the velocity dependence).
 MU_ANCHORS = (0.8, 0.9, 1.1, 1.2)
 # Stribeck anchors (FE only, cached like the mu anchors): (mu_static / mu_nom, mu_kinetic / mu_static,
-# v_stribeck in m/s). A Stribeck prediction adds the surrogate's increment to the nearest anchor of all
-# (Coulomb ones included) in the coordinates of ``_friction_coords``, so the surrogate bridges a small
-# step in the drop and the velocity scale instead of the whole velocity dependence.
+# v_stribeck in m/s). A Stribeck prediction blends the two nearest anchors of all (Coulomb ones
+# included) in the coordinates of ``_friction_coords``, so the surrogate bridges a small step in the
+# drop and the velocity scale instead of the whole velocity dependence.
 STRIBECK_ANCHORS = tuple((1.0, r, v) for r in (0.9, 0.7) for v in (0.02, 0.1))
+
+
+def anchor_laws(mu_nom) -> list[dict]:
+    """The friction laws of the FE anchors (Coulomb, then Stribeck) of a spring with nominal mu."""
+    return ([{"mu": mu_nom * f} for f in MU_ANCHORS]
+            + [{"mu_static": mu_nom * fs, "mu_kinetic": mu_nom * fs * r, "v_stribeck": v} for fs, r, v in STRIBECK_ANCHORS])
 
 
 def _friction_coords(law, mu_nom):
@@ -176,10 +182,7 @@ class Problem:
         nominal = (_friction_coords({"mu": self.mu_nom}, self.mu_nom), self.base_feats, s0)
         self.anchor_sets = {"friction_coefficient": [nominal], "stribeck_friction": [nominal]}
         if getattr(rig, "name", "") == "fe":
-            laws = [{"mu": self.mu_nom * f} for f in MU_ANCHORS]
-            laws += [{"mu_static": self.mu_nom * fs, "mu_kinetic": self.mu_nom * fs * r, "v_stribeck": v}
-                     for fs, r, v in STRIBECK_ANCHORS]
-            for law in laws:
+            for law in anchor_laws(self.mu_nom):
                 eff = "friction_coefficient" if "mu" in law else "stribeck_friction"
                 sm = surrogate_with(surrogate, eff, law)
                 anchor = (_friction_coords(law, self.mu_nom),
@@ -713,8 +716,11 @@ def separating_test(pb: Problem, a: dict, b: dict) -> dict:
 
 
 def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=None, n_folds=None, progress=None,
-                  rig=None, options=None) -> dict:
-    """Build the rig (FE cached / surrogate), fit the surrogate to it, diagnose; the report dict."""
+                  rig=None, options=None, workers=None, prefetch_progress=None) -> dict:
+    """Build the rig (FE cached / surrogate), fit the surrogate to it, diagnose; the report dict.
+
+    With the FE, the records the diagnosis needs (every test at the nominal law and at the anchor
+    laws) are first computed on ``workers`` local processes (default: all cores) where not cached."""
     from .model import fitted_surrogate, make_rig
 
     if rig is None:
@@ -725,6 +731,9 @@ def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=No
         if t.kind == "static" and c.get("preload") is None:
             c["preload"] = campaign.spring.preload
         conds.append(c)
+    if hasattr(rig, "prefetch"):
+        laws = [None] + anchor_laws(campaign.spring.friction)
+        rig.prefetch([(c, law) for law in laws for c in conds], workers=workers, progress=prefetch_progress)
     surrogate, err = fitted_surrogate(rig, conds)
     if progress:
         progress.update(1, "model + surrogate")

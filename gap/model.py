@@ -102,14 +102,54 @@ class FERig:
             payload["fixture_mass"] = float(fixture_mass)
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
 
+    def _path(self, cond, friction, fixture_mass=0.0) -> Path:
+        return (self.cache_dir / self.spring.content_hash()
+                / f"{cond['kind']}-{self._key(cond, friction, fixture_mass)}.npz")
+
+    def prefetch(self, jobs, workers: int | None = None, progress=None) -> int:
+        """Compute the records of ``jobs`` (``(conditions, friction)`` pairs) that are not cached yet,
+        on ``workers`` local processes (default: all cores); returns how many were computed. Each
+        record is cached atomically as it finishes, so an interrupted prefetch loses none."""
+        todo, seen = [], set()
+        for cond, friction in jobs:
+            path = self._path(cond, friction)
+            if not path.exists() and path not in seen:
+                seen.add(path)
+                todo.append((cond, friction))
+        if progress:
+            progress.total = len(todo)
+        n = min(int(workers or os.cpu_count() or 1), len(todo))
+        if n <= 1:
+            for cond, friction in todo:
+                self.record(cond, friction)
+                if progress:
+                    progress.update(1, f"{cond['kind']} {cond.get('name', '')}")
+            return len(todo)
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        ex = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
+        try:
+            args = (self.spring, self.settings, str(self.cache_dir), self.max_cycles)
+            futures = {ex.submit(_prefetch_one, *args, cond, friction): cond for cond, friction in todo}
+            for fut in as_completed(futures):
+                fut.result()
+                self.misses += 1
+                if progress:
+                    progress.update(1, f"{futures[fut]['kind']} {futures[fut].get('name', '')}")
+        except BaseException:
+            ex.shutdown(wait=False, cancel_futures=True)
+            raise
+        ex.shutdown(wait=True)
+        return len(todo)
+
     def record(self, cond: dict, friction: dict | None = None, fixture_mass: float = 0.0) -> Record:
         """The FE record of a test (from the cache when there). ``fixture_mass`` [kg]: impact only,
         extra mass on the clamp (``fem.rig.impact_test(fixture_mass=...)``)."""
         from leafspring.io import atomic_write
 
         fixture_mass = fixture_mass if cond["kind"] == "impact" else 0.0
-        path = (self.cache_dir / self.spring.content_hash()
-                / f"{cond['kind']}-{self._key(cond, friction, fixture_mass)}.npz")
+        path = self._path(cond, friction, fixture_mass)
         if path.exists():
             try:
                 with np.load(path, allow_pickle=False) as z:
@@ -159,6 +199,11 @@ class FERig:
         return Record("impact", _strictly_increasing(np.asarray(r.time, float)),
                       acceleration=np.asarray(r.acceleration, float),
                       hammer_force=None if h is None else np.asarray(h, float))
+
+
+def _prefetch_one(spring, settings, cache_dir, max_cycles, cond, friction) -> None:
+    """One FE record into the cache (a worker process of :meth:`FERig.prefetch`)."""
+    FERig(spring, settings=settings, cache_dir=cache_dir, max_cycles=max_cycles).record(cond, friction)
 
 
 def _strictly_increasing(t):

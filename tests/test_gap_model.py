@@ -39,3 +39,24 @@ def test_fe_records_are_cached_and_keyed(tmp_path, monkeypatch):
     FERig(spring.with_friction(0.25), rig_mod.SolverSettings(element_size=0.02), cache_dir=tmp_path).record(cond)
     assert calls == [(0.3, 0.02), (0.3, 0.04), (0.2, 0.02), (0.25, 0.02)]
     assert not list(tmp_path.rglob("*.tmp"))  # written atomically
+
+
+def test_prefetch_runs_missing_records_on_processes(tmp_path):
+    """``FERig.prefetch`` computes each missing record once (duplicates dropped) on worker processes,
+    caches it, skips what is cached, and gives the same record as a run in this process."""
+    from leafspring.gap.model import FERig
+
+    spring = load_spring()
+    settings = rig_mod.SolverSettings(element_size=0.04)
+    cond = {"name": "static", "kind": "static", "preload": spring.preload}
+    jobs = [(cond, None), (cond, {"mu": 0.2}), (cond, None)]
+    a = FERig(spring, settings, cache_dir=tmp_path / "a")
+    assert a.prefetch(jobs, workers=2) == 2
+    assert a.prefetch(jobs, workers=2) == 0
+    r = a.record(cond, {"mu": 0.2})
+    assert a.hits == 1
+    b = FERig(spring, settings, cache_dir=tmp_path / "b")
+    ref = b.record(cond, {"mu": 0.2})
+    assert b.misses == 1
+    np.testing.assert_array_equal(r.force, ref.force)
+    assert not np.array_equal(r.force, a.record(cond).force)
