@@ -39,9 +39,11 @@ import numpy as np
 # its run. "blind3" is a fresh stream for re-scoring after a model change made in response to blind
 # results (FE friction anchors): "blind" keeps the honest before-figures, "blind3" the after-figures.
 # "blind4" is fresh again, for scoring the FE Stribeck anchors (made after blind3's friction misses;
-# checked on "tune" only).
+# checked on "tune" only). "blind5" is fresh for scoring the blended anchors with their bridging
+# uncertainty and the tie rule (made after looking at blind4's one visible miss and at the FE "tune"
+# stream); blind4 keeps the before-figures.
 STREAMS = {"blind": 0xB11D_0002_2026, "blind3": 0xB11D_0003_2026, "blind4": 0xB11D_0004_2026,
-           "tune": 0x7E57_0001}
+           "blind5": 0xB11D_0005_2026, "tune": 0x7E57_0001}
 N_NONE, N_DRIFT, N_PER_EFFECT = 10, 4, 3
 VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
 
@@ -118,6 +120,7 @@ def main(argv=None) -> int:
     ap.add_argument("--shard", default=None, metavar="K/N",
                     help="only campaigns K, K+N, K+2N, ... (0-based), e.g. to run N processes side by side; "
                          "a final run without --shard finds their results and writes the summary")
+    ap.add_argument("--table", default=None, help="also write the summary table here (e.g. benchmarks/results/...md)")
     ap.add_argument("--cache", default=None)
     args = ap.parse_args(argv)
 
@@ -183,9 +186,12 @@ def main(argv=None) -> int:
     summary = summarize(rows, LIBRARY)
     summary["elapsed_s"] = time.monotonic() - t_start
     summary["stream"], summary["model"], summary["grid"] = args.stream, rig.name, args.grid
+    summary["command"] = "python benchmarks/bench_gap_blind.py " + " ".join(
+        a for a in (sys.argv[1:] if argv is None else argv))
     write_json(out / "summary.json", summary)
-    with atomic_write(out / "summary.md") as fh:
-        fh.write(summary_md(summary))
+    for path in [out / "summary.md"] + ([Path(args.table)] if args.table else []):
+        with atomic_write(path) as fh:
+            fh.write(summary_md(summary))
     print(summary_md(summary))
     return 0
 
@@ -224,6 +230,7 @@ def summary_md(s):
     verdicts = list(next(iter(s["confusion"].values())))
     lines = [f"# Blind gap benchmark ({s['stream']} stream, {s['model']} model, {s['grid']} grid, "
              f"{s['n_campaigns']} campaigns)", "",
+             *([f"`{s['command']}`", ""] if s.get("command") else []),
              f"- top-1 accuracy, library effects above the noise floor: {s['top1_visible']:.1%} "
              f"({s['n_visible']} campaigns); all library effects: {s['top1_all']:.1%} ({s['n_library']})",
              f"- median held-out shrink when the verdict is right: "
