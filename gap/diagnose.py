@@ -22,7 +22,8 @@ Method
    (Coulomb mu inside Stribeck; series spring inside the Kelvin bushing) that tie go to the
    simpler one; among other tied candidates the one with fewest parameters is the verdict and
    the ties are reported with the test that would separate them. Only candidates that explain
-   the data tie with one that does.
+   the data tie with one that does; a pair is compared under one noise model (the larger of the
+   two candidates' own prediction uncertainties widens both).
 5. **Uncertainty.** Bootstrap over tests of the held-out gap and shrink.
 """
 from __future__ import annotations
@@ -47,8 +48,11 @@ FLOOR = 0.002  # modelling floor on each feature, x its scale: surrogate-delta a
 # (damping ratio of a friction-damped decay: amplitude-dependent, +-0.002 critical) or this
 # relative one (accelerance: the peak of a 1 ms pulse response depends on local contact detail the
 # 1-D surrogate does not model, +-5 %).
+# The static unload (stick) stiffness is a staircase in mu: it is set by which contact points stick at
+# the reversal (FE, reference spring: +0.7 % from mu = 0.300 to 0.305, +4.4 % from 0.310 to 0.317), so a
+# model at any other friction than the rig's predicts it no better than +-2 %.
 FLOOR_ABS = {"damping_ratio": 0.002}
-FLOOR_REL = {"accelerance": 0.05}
+FLOOR_REL = {"accelerance": 0.05, "k_unload": 0.02}
 # Friction anchors: with the FE as the model, the campaign's tests are also run at these multiples of
 # the nominal mu (once per spring, cached); a friction prediction then blends the surrogate-bridged
 # predictions from the two nearest anchors (``Problem._anchor_weights``), so the surrogate only bridges
@@ -114,7 +118,8 @@ def _feats(kind, rec, cond):
 def _scales(kind, f):
     if kind == "static":
         k = abs(f.get("k_secant", np.nan))
-        return {"k_secant": k, "k_tangent_load": k, "k_unload": k, "width_mid": abs(f.get("_P", np.nan)),
+        return {"k_secant": k, "k_tangent_load": k, "k_unload": abs(f.get("k_unload", np.nan)),
+                "width_mid": abs(f.get("_P", np.nan)),
                 "x_top": abs(f.get("x_top", np.nan))}
     if kind == "cyclic":
         F0 = abs(f.get("_F0", np.nan))
@@ -239,7 +244,9 @@ class Problem:
         state erratically (the stick configuration a relaxation settles into, stick-slip spikes in a
         pulse response): independent between distinct laws, variance s^2 varying slowly. Anchor j is
         predicted from the others exactly as :meth:`predict` predicts a fitted law; its miss e_j has
-        E e_j^2 = s^2 (1 + sum w^2), so s_j^2 = e_j^2 / (1 + sum w^2). A smooth part that the bridge
+        E e_j^2 = s^2 (1 + sum w^2), so e_j^2 / (1 + sum w^2) estimates s^2 at anchor j; the mean of
+        that over the anchors of j's family (Coulomb, or velocity-weakening: then at least the Coulomb
+        pool) is s_j^2. A smooth part that the bridge
         misses counts as erratic here; that overestimates (the loo bridge spans a whole spacing, a
         prediction at most half of it), on the safe side. With a single anchor (the surrogate as the
         model) there is nothing to bridge: no entry.
@@ -247,7 +254,7 @@ class Problem:
         if len(anchors) < 2:
             return []
         coords = [a[0] for a in anchors]
-        out = []
+        loo = []
         for j in range(len(anchors)):
             w = self._anchor_weights(coords, coords[j], exclude=j)
             f = 1.0 + sum(v * v for v in w.values())
@@ -257,7 +264,23 @@ class Problem:
                 fe = anchors[j][1][i]
                 per_test.append({k: float((fe[k] - pred[k]) ** 2 / f) if np.isfinite(fe.get(k, np.nan) - pred[k]) else 0.0
                                  for k in FEATURES[c.test.kind]})
-            out.append(per_test)
+            loo.append(per_test)
+        # One anchor's e_j^2 is a one-degree-of-freedom estimate (it can be near zero by chance): pool it
+        # over the anchors of the same family, Coulomb (no drop) or velocity-weakening. The Coulomb
+        # anchors measure the erratic dependence on mu itself, which every law shares (the static test,
+        # at rest, sees mu_static alone, and all velocity-weakening anchors share one mu_static): a
+        # velocity-weakening anchor gets the larger of its family's pool and the Coulomb one.
+        weak = [bool(x.size > 1 and abs(x[1]) > 1e-12) for x in coords]
+
+        def pool(members, i, k):
+            return float(np.mean([loo[m][i][k] for m in members])) if members else 0.0
+
+        coulomb = [m for m in range(len(anchors)) if not weak[m]]
+        vw = [m for m in range(len(anchors)) if weak[m]]
+        out = []
+        for j in range(len(anchors)):
+            out.append([{k: max(pool(coulomb, i, k), pool(vw, i, k)) if weak[j] else pool(coulomb, i, k)
+                         for k in FEATURES[c.test.kind]} for i, c in enumerate(self.cases)])
         return out
 
     def _weights(self, effect, params) -> dict:
@@ -347,11 +370,12 @@ class Problem:
             return base  # quasi-static: rate effects vanish
         return _feats(kind, transform_record(c.base, effect, params), c.cond)
 
-    def z(self, i, pred, effect=None, params=None) -> np.ndarray:
+    def z(self, i, pred, effect=None, params=None, ps=None) -> np.ndarray:
         """z-scores of test i's features against a prediction (of ``effect`` with ``params``, whose
-        own prediction uncertainty, if any, adds to the noise in quadrature)."""
+        own prediction uncertainty, if any, adds to the noise in quadrature; or ``ps`` given)."""
         c = self.cases[i]
-        ps = self._pred_sigma(i, effect, params) if effect else {}
+        if ps is None:
+            ps = self._pred_sigma(i, effect, params) if effect else {}
         out = []
         for k in FEATURES[c.test.kind]:
             m, p = c.meas.get(k, np.nan), pred.get(k, np.nan) + c.bias.get(k, 0.0)
@@ -466,7 +490,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     results = []
     for eff in effects:
         heldout_ss = np.zeros(n)
-        z_after = [None] * n
+        z_after, pred_after, ps_after = [None] * n, [None] * n, [{}] * n
         fold_params = []
         full_params, _ = pb.fit(eff, all_idx)
         for k in range(pb.n_folds):
@@ -477,7 +501,8 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             params, _ = pb.fit(eff, train, start=full_params)
             fold_params.append(params)
             for i in test:
-                z = pb.zc(i, eff, params)
+                pred_after[i], ps_after[i] = pb.predict(i, eff, params), pb._pred_sigma(i, eff, params)
+                z = pb.z(i, pred_after[i], ps=ps_after[i])
                 z_after[i] = z
                 heldout_ss[i] = float(z @ z)
         gap_after = _rms(heldout_ss.sum(), cnt.sum())
@@ -493,21 +518,37 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             "shrink_ci90": [float(np.nanpercentile(b_shrink, 5)), float(np.nanpercentile(b_shrink, 95))]
             if np.isfinite(b_shrink).any() else [float("nan")] * 2,
             "zmax_after": float(max(np.max(np.abs(z)) for z in z_after if z is not None)),
-            "_heldout_ss": heldout_ss, "_z_after": z_after,
+            "_heldout_ss": heldout_ss, "_z_after": z_after, "_pred": pred_after, "_ps": ps_after,
         })
         if progress:
             progress.update(1, eff)
     results.sort(key=lambda r: r["gap_after_heldout"])
 
-    def paired_z(a, b):
-        d = (b["_heldout_ss"][boots].sum(1) - a["_heldout_ss"][boots].sum(1))
-        sd = np.std(d)
-        return float(np.mean(d) / sd) if sd > 0 else (np.inf if np.mean(d) != 0 else 0.0)
+    def fair_ss(a, b):
+        """Held-out sums of z^2 per test of two candidates under one noise model: a candidate's own
+        prediction uncertainty (friction, bridged from anchors) widens both, so that claiming more
+        uncertainty cannot win a comparison by itself."""
+        out = []
+        for r in (a, b):
+            ss = np.zeros(n)
+            for i in range(n):
+                if r["_pred"][i] is None:
+                    continue
+                ps = {k: max(a["_ps"][i].get(k, 0.0), b["_ps"][i].get(k, 0.0))
+                      for k in set(a["_ps"][i]) | set(b["_ps"][i])}
+                z = pb.z(i, r["_pred"][i], ps=ps)
+                ss[i] = float(z @ z)
+            out.append(ss)
+        return out
 
     def tie(a, r):
-        g0, g1 = a["gap_after_heldout"], r["gap_after_heldout"]
+        sa, sr = fair_ss(a, r)
+        g0, g1 = _rms(sa.sum(), cnt.sum()), _rms(sr.sum(), cnt.sum())
         close = g1 <= max(g0 * (1 + opt["tie_rel"]), g0 + opt["tie_abs"])
-        return close and paired_z(a, r) < opt["tie_z"]
+        d = sr[boots].sum(1) - sa[boots].sum(1)  # paired bootstrap over tests
+        sd = np.std(d)
+        pz = float(np.mean(d) / sd) if sd > 0 else (np.inf if np.mean(d) != 0 else 0.0)
+        return close and pz < opt["tie_z"]
 
     # Occam: among the candidates tied with the best, the one with the fewest parameters. A candidate
     # that does not explain the data (e.g. its worst held-out feature stays off) ties with none that
