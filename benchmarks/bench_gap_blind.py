@@ -41,9 +41,12 @@ import numpy as np
 # "blind4" is fresh again, for scoring the FE Stribeck anchors (made after blind3's friction misses;
 # checked on "tune" only). "blind5" is fresh for scoring the blended anchors with their bridging
 # uncertainty and the tie rule (made after looking at blind4's one visible miss and at the FE "tune"
-# stream); blind4 keeps the before-figures.
+# stream); blind4 keeps the before-figures. blind5 scored that at 15/18 (three low-noise friction
+# campaigns "unexplained"); looking at them led to the per-family pooling of the bridging variance, the
+# floor on the static unload stiffness and the one-noise-model tie test, all then checked on "tune"
+# and scored on the fresh "blind6".
 STREAMS = {"blind": 0xB11D_0002_2026, "blind3": 0xB11D_0003_2026, "blind4": 0xB11D_0004_2026,
-           "blind5": 0xB11D_0005_2026, "tune": 0x7E57_0001}
+           "blind5": 0xB11D_0005_2026, "blind6": 0xB11D_0006_2026, "tune": 0x7E57_0001}
 N_NONE, N_DRIFT, N_PER_EFFECT = 10, 4, 3
 VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
 
