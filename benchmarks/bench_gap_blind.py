@@ -44,9 +44,13 @@ import numpy as np
 # stream); blind4 keeps the before-figures. blind5 scored that at 15/18 (three low-noise friction
 # campaigns "unexplained"); looking at them led to the per-family pooling of the bridging variance, the
 # floor on the static unload stiffness and the one-noise-model tie test, all then checked on "tune"
-# and scored on the fresh "blind6".
+# and scored on the fresh "blind6": 15/18 again, and a drift given a name (force_gain). Looking at
+# blind6's three misses led to the rule that of a nested pair the simpler wins when it leaves no excess
+# gap, to dropping the one-noise-model tie test again, and to requiring a candidate that explains a
+# noise-level gap to bring its worst feature down by a sigma; scored on the fresh "blind7".
 STREAMS = {"blind": 0xB11D_0002_2026, "blind3": 0xB11D_0003_2026, "blind4": 0xB11D_0004_2026,
-           "blind5": 0xB11D_0005_2026, "blind6": 0xB11D_0006_2026, "tune": 0x7E57_0001}
+           "blind5": 0xB11D_0005_2026, "blind6": 0xB11D_0006_2026, "blind7": 0xB11D_0007_2026,
+           "tune": 0x7E57_0001}
 N_NONE, N_DRIFT, N_PER_EFFECT = 10, 4, 3
 VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
 

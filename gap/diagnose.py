@@ -22,8 +22,8 @@ Method
    (Coulomb mu inside Stribeck; series spring inside the Kelvin bushing) that tie go to the
    simpler one; among other tied candidates the one with fewest parameters is the verdict and
    the ties are reported with the test that would separate them. Only candidates that explain
-   the data tie with one that does; a pair is compared under one noise model (the larger of the
-   two candidates' own prediction uncertainties widens both).
+   the data tie with one that does. Of a nested pair the simpler wins outright when it leaves
+   no held-out gap in excess of the noise.
 5. **Uncertainty.** Bootstrap over tests of the held-out gap and shrink.
 """
 from __future__ import annotations
@@ -451,11 +451,12 @@ def _explains(r, gap_before, zmax_before, opt) -> bool:
     """Does a candidate explain the held-out data (see DEFAULTS)?
 
     When the overall gap is within the noise and only single features are off, the candidate must
-    bring every held-out feature within ``none_zmax`` (the shrink of an RMS at noise level means
-    nothing). Otherwise it must remove most of the excess gap and not leave its worst feature off.
+    bring every held-out feature within ``none_zmax``, by at least one sigma off the worst one (the
+    shrink of an RMS at noise level means nothing, and neither does a worst feature moved by noise).
+    Otherwise it must remove most of the excess gap and not leave its worst feature off.
     """
-    if gap_before <= opt["none_rms"]:
-        return r["zmax_after"] <= opt["none_zmax"]
+    if gap_before <= opt["none_rms"]:  # and it must bring the worst feature down by more than noise
+        return r["zmax_after"] <= opt["none_zmax"] and zmax_before - r["zmax_after"] >= 1.0
     sh = r["shrink"] if np.isfinite(r["shrink"]) else 0.0
     worst_ok = r["zmax_after"] <= max(1.2 * opt["none_zmax"], opt["zmax_keep"] * zmax_before)
     return worst_ok and (sh >= opt["explained_shrink"] or (r["gap_after_heldout"] <= opt["explained_rms"]
@@ -524,31 +525,15 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             progress.update(1, eff)
     results.sort(key=lambda r: r["gap_after_heldout"])
 
-    def fair_ss(a, b):
-        """Held-out sums of z^2 per test of two candidates under one noise model: a candidate's own
-        prediction uncertainty (friction, bridged from anchors) widens both, so that claiming more
-        uncertainty cannot win a comparison by itself."""
-        out = []
-        for r in (a, b):
-            ss = np.zeros(n)
-            for i in range(n):
-                if r["_pred"][i] is None:
-                    continue
-                ps = {k: max(a["_ps"][i].get(k, 0.0), b["_ps"][i].get(k, 0.0))
-                      for k in set(a["_ps"][i]) | set(b["_ps"][i])}
-                z = pb.z(i, r["_pred"][i], ps=ps)
-                ss[i] = float(z @ z)
-            out.append(ss)
-        return out
+    def paired_z(a, b):
+        d = (b["_heldout_ss"][boots].sum(1) - a["_heldout_ss"][boots].sum(1))
+        sd = np.std(d)
+        return float(np.mean(d) / sd) if sd > 0 else (np.inf if np.mean(d) != 0 else 0.0)
 
     def tie(a, r):
-        sa, sr = fair_ss(a, r)
-        g0, g1 = _rms(sa.sum(), cnt.sum()), _rms(sr.sum(), cnt.sum())
+        g0, g1 = a["gap_after_heldout"], r["gap_after_heldout"]
         close = g1 <= max(g0 * (1 + opt["tie_rel"]), g0 + opt["tie_abs"])
-        d = sr[boots].sum(1) - sa[boots].sum(1)  # paired bootstrap over tests
-        sd = np.std(d)
-        pz = float(np.mean(d) / sd) if sd > 0 else (np.inf if np.mean(d) != 0 else 0.0)
-        return close and pz < opt["tie_z"]
+        return close and paired_z(a, r) < opt["tie_z"]
 
     # Occam: among the candidates tied with the best, the one with the fewest parameters. A candidate
     # that does not explain the data (e.g. its worst held-out feature stays off) ties with none that
@@ -557,6 +542,13 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     tied = [top] + [r for r in results[1:] if tie(top, r)]
     pool = [r for r in tied if _explains(r, gap_before, zmax_before, opt)] or tied
     best = min(pool, key=lambda r: (len(EFFECTS[r["effect"]].params), r["gap_after_heldout"]))
+    # Of a nested pair, the richer effect cannot explain more than the simpler one when the simpler
+    # already leaves no held-out gap in excess of the noise (RMS z <= 1, a noise-corrected shrink of 100 %).
+    simpler = next((r for r in results if r["effect"] == NESTED.get(best["effect"])), None)
+    if simpler is not None and simpler["gap_after_heldout"] <= 1.0 and _explains(simpler, gap_before, zmax_before, opt):
+        best = simpler
+        if best not in pool:
+            pool.append(best)
     # nested pairs (mu in Stribeck, series spring in the Kelvin bushing) are one explanation, not a tie
     ties = [r["effect"] for r in pool if r is not best and NESTED.get(best["effect"]) != r["effect"]
             and NESTED.get(r["effect"]) != best["effect"]]
