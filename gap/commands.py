@@ -143,24 +143,34 @@ def _diagnose(args) -> int:
     from leafspring.progress import Progress
 
     from .campaign import read_campaign
-    from .diagnose import run_diagnosis
+    from .diagnose import campaign_jobs, run_diagnosis
     from .effects import LIBRARY
+    from .model import make_rig
     from .report import write_report
 
     camp = read_campaign(args.campaign)
     if args.workers is not None and args.workers < 1:
         raise _user_error(f"--workers {args.workers}: expected at least 1")
-    fe_pr = Progress(0, "FE runs (cached per spring)")
+    try:
+        rig = make_rig(camp.spring, args.model, args.element_size, args.cache)
+    except ValueError as exc:
+        raise _user_error(str(exc)) from None
+    if hasattr(rig, "prefetch"):  # the FE runs a first campaign of a spring needs, with their own bar
+        jobs = campaign_jobs(camp)
+        if rig.missing(jobs):
+            fe_pr = Progress(len(rig.missing(jobs)), "FE runs (cached per spring)")
+            try:
+                rig.prefetch(jobs, workers=args.workers, progress=fe_pr)
+            finally:
+                fe_pr.close()
     pr = Progress(len(LIBRARY) + 1, "diagnose")
     try:
-        rep = run_diagnosis(camp, model=args.model, element_size=args.element_size, cache_dir=args.cache,
-                            n_folds=args.folds, progress=pr, workers=args.workers, prefetch_progress=fe_pr)
+        rep = run_diagnosis(camp, rig=rig, n_folds=args.folds, progress=pr, workers=args.workers)
     except ValueError as exc:
         if type(exc) is ValueError:
             raise _user_error(str(exc)) from None
         raise
     finally:
-        fe_pr.close()
         pr.close()
     write_report(rep, Path(args.out), figures=not args.no_plots)
     b = rep["ranking"][0]

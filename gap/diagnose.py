@@ -40,7 +40,7 @@ from .surrogate import Record
 
 log = logging.getLogger(__name__)
 
-__all__ = ["diagnose", "run_diagnosis", "Problem", "DEFAULTS", "anchor_laws"]
+__all__ = ["diagnose", "run_diagnosis", "Problem", "DEFAULTS", "anchor_laws", "campaign_jobs"]
 
 N_MC = 20  # Monte-Carlo replicates for the feature noise: +-16 % on sigma, enough for z-scores
 FLOOR = 0.002  # modelling floor on each feature, x its scale: surrogate-delta and sampling effects
@@ -748,6 +748,23 @@ def separating_test(pb: Problem, a: dict, b: dict) -> dict:
     return best
 
 
+def _conditions(campaign) -> list[dict]:
+    conds = []
+    for t in campaign.tests:
+        c = t.conditions()
+        if t.kind == "static" and c.get("preload") is None:
+            c["preload"] = campaign.spring.preload
+        conds.append(c)
+    return conds
+
+
+def campaign_jobs(campaign) -> list[tuple]:
+    """(conditions, friction law) of every FE record a diagnosis of ``campaign`` reads: each test at the
+    nominal law and at the anchor laws."""
+    conds = _conditions(campaign)
+    return [(c, law) for law in [None] + anchor_laws(campaign.spring.friction) for c in conds]
+
+
 def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=None, n_folds=None, progress=None,
                   rig=None, options=None, workers=None, prefetch_progress=None) -> dict:
     """Build the rig (FE cached / surrogate), fit the surrogate to it, diagnose; the report dict.
@@ -758,15 +775,9 @@ def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=No
 
     if rig is None:
         rig = make_rig(campaign.spring, model, element_size, cache_dir)
-    conds = []
-    for t in campaign.tests:
-        c = t.conditions()
-        if t.kind == "static" and c.get("preload") is None:
-            c["preload"] = campaign.spring.preload
-        conds.append(c)
+    conds = _conditions(campaign)
     if hasattr(rig, "prefetch"):
-        laws = [None] + anchor_laws(campaign.spring.friction)
-        rig.prefetch([(c, law) for law in laws for c in conds], workers=workers, progress=prefetch_progress)
+        rig.prefetch(campaign_jobs(campaign), workers=workers, progress=prefetch_progress)
     surrogate, err = fitted_surrogate(rig, conds)
     if progress:
         progress.update(1, "model + surrogate")

@@ -106,17 +106,22 @@ class FERig:
         return (self.cache_dir / self.spring.content_hash()
                 / f"{cond['kind']}-{self._key(cond, friction, fixture_mass)}.npz")
 
-    def prefetch(self, jobs, workers: int | None = None, progress=None) -> int:
-        """Compute the records of ``jobs`` (``(conditions, friction)`` pairs) that are not cached yet,
-        on ``workers`` local processes (default: all cores); returns how many were computed. Each
-        record is cached atomically as it finishes, so an interrupted prefetch loses none."""
+    def missing(self, jobs) -> list:
+        """The ``(conditions, friction)`` pairs of ``jobs`` not in the cache yet, without duplicates."""
         todo, seen = [], set()
         for cond, friction in jobs:
             path = self._path(cond, friction)
             if not path.exists() and path not in seen:
                 seen.add(path)
                 todo.append((cond, friction))
-        if progress:
+        return todo
+
+    def prefetch(self, jobs, workers: int | None = None, progress=None) -> int:
+        """Compute the records of ``jobs`` (``(conditions, friction)`` pairs) that are not cached yet,
+        on ``workers`` local processes (default: all cores); returns how many were computed. Each
+        record is cached atomically as it finishes, so an interrupted prefetch loses none."""
+        todo = self.missing(jobs)
+        if progress is not None and not progress.total:
             progress.total = len(todo)
         n = min(int(workers or os.cpu_count() or 1), len(todo))
         if n <= 1:
