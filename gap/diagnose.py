@@ -371,12 +371,11 @@ class Problem:
             return base  # quasi-static: rate effects vanish
         return _feats(kind, transform_record(c.base, effect, params), c.cond)
 
-    def z(self, i, pred, effect=None, params=None, ps=None) -> np.ndarray:
+    def z(self, i, pred, effect=None, params=None) -> np.ndarray:
         """z-scores of test i's features against a prediction (of ``effect`` with ``params``, whose
-        own prediction uncertainty, if any, adds to the noise in quadrature; or ``ps`` given)."""
+        own prediction uncertainty, if any, adds to the noise in quadrature)."""
         c = self.cases[i]
-        if ps is None:
-            ps = self._pred_sigma(i, effect, params) if effect else {}
+        ps = self._pred_sigma(i, effect, params) if effect else {}
         out = []
         for k in FEATURES[c.test.kind]:
             m, p = c.meas.get(k, np.nan), pred.get(k, np.nan) + c.bias.get(k, 0.0)
@@ -492,7 +491,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     results = []
     for eff in effects:
         heldout_ss = np.zeros(n)
-        z_after, pred_after, ps_after = [None] * n, [None] * n, [{}] * n
+        z_after = [None] * n
         fold_params = []
         full_params, _ = pb.fit(eff, all_idx)
         for k in range(pb.n_folds):
@@ -503,8 +502,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             params, _ = pb.fit(eff, train, start=full_params)
             fold_params.append(params)
             for i in test:
-                pred_after[i], ps_after[i] = pb.predict(i, eff, params), pb._pred_sigma(i, eff, params)
-                z = pb.z(i, pred_after[i], ps=ps_after[i])
+                z = pb.zc(i, eff, params)
                 z_after[i] = z
                 heldout_ss[i] = float(z @ z)
         gap_after = _rms(heldout_ss.sum(), cnt.sum())
@@ -520,7 +518,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             "shrink_ci90": [float(np.nanpercentile(b_shrink, 5)), float(np.nanpercentile(b_shrink, 95))]
             if np.isfinite(b_shrink).any() else [float("nan")] * 2,
             "zmax_after": float(max(np.max(np.abs(z)) for z in z_after if z is not None)),
-            "_heldout_ss": heldout_ss, "_z_after": z_after, "_pred": pred_after, "_ps": ps_after,
+            "_heldout_ss": heldout_ss, "_z_after": z_after,
         })
         if progress:
             progress.update(1, eff)
