@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from leafspring.io import atomic_write
+from _table import emit
 
 
 def _cli(args, cache):
@@ -85,10 +85,7 @@ def main(argv=None):
         "loading, fits of 8 candidates over 4 folds, report and plots included).",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    with atomic_write(Path(args.out)) as fh:
-        fh.write(text)
+    emit(lines, args.out)
 
 
 if __name__ == "__main__":

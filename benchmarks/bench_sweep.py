@@ -24,14 +24,13 @@ import platform
 import statistics
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 from leafspring.fem.rig import cyclic_test
 from leafspring.fem.spring import load_spring
 from leafspring.fem.surfaces import run_sweep
-from leafspring.io import atomic_write
+from _table import emit
 
 
 def time_point(spec, repeats):
@@ -93,10 +92,7 @@ def main():
         "records its wall time in surfaces.json.",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    with atomic_write(Path(args.out)) as fh:
-        fh.write(text)
+    emit(lines, args.out)
 
 
 if __name__ == "__main__":

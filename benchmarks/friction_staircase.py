@@ -10,14 +10,13 @@ secant stiffness and the loop width move smoothly. ``gap.diagnose.FLOOR_REL["k_u
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
 from leafspring.fem.rig import static_test
 from leafspring.fem.spring import load_spring
 from leafspring.gap.features import static_features
-from leafspring.io import atomic_write
+from _table import emit
 
 
 def _range(text):
@@ -48,10 +47,7 @@ def main(argv=None):
     steps = np.diff(np.log([r[2] for r in rows])) * 100
     lines += ["", f"k_unload steps: median {np.median(np.abs(steps)):.2f} %, largest {np.max(np.abs(steps)):.2f} %; "
               f"k_secant steps: largest {np.max(np.abs(np.diff(np.log([r[1] for r in rows])))) * 100:.2f} %.", ""]
-    text = "\n".join(lines)
-    print(text)
-    with atomic_write(Path(args.out)) as fh:
-        fh.write(text)
+    emit(lines, args.out)
 
 
 if __name__ == "__main__":
