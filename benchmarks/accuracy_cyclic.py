@@ -13,7 +13,7 @@ from pathlib import Path
 
 from leafspring.fem.rig import cyclic_test, quasi_static_loop
 from leafspring.fem.spring import load_spring
-from leafspring.io import atomic_write
+from _table import emit
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,10 +33,7 @@ def main():
         for f in (2.0, 8.0, 15.0):
             r = cyclic_test(spec.with_friction(mu), 0.010, f).summary
             lines.append(f"| D, mu = {mu}, {f:g} Hz (cycles {r['cycles']}, steady {r['steady']}) | {r['damping_D']:.4f} |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    with atomic_write(Path(a.out)) as fh:
-        fh.write(text)
+    emit(lines + [""], a.out)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import numpy as np
 from leafspring.fem.assemble import SolverSettings
 from leafspring.fem.rig import static_summary, static_test
 from leafspring.fem.spring import load_spring
-from leafspring.io import atomic_write
+from _table import emit
 
 ROOT = Path(__file__).resolve().parents[1]
 ANCHOR = {0.0: ROOT / "tests" / "data" / "calculix_reference_static_mu0.csv",
@@ -60,10 +60,7 @@ def main():
                          f"{s['tangent_stiffness_load_N_per_m']:.4g} / {s['tangent_stiffness_unload_N_per_m']:.4g} | "
                          f"{s['hysteresis_width_N']:.0f} | {dw} | {s['max_penetration_fraction']:.2%} | "
                          f"{s['energy_balance_error']:.1e} | {wall:.1f} |")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    with atomic_write(Path(a.out)) as fh:
-        fh.write(text)
+    emit(lines + [""], a.out)
 
 
 if __name__ == "__main__":

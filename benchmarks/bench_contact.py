@@ -41,7 +41,7 @@ from leafspring.fem.beam import internal_forces
 from leafspring.fem.explicit import ExplicitSolver, State
 from leafspring.fem.rig import QuasiStatic
 from leafspring.fem.spring import load_spring
-from leafspring.io import atomic_write
+from _table import emit
 
 ROOT = Path(__file__).resolve().parents[1]
 REPEATS = 7  # medians of this many repetitions (issue: at least 5)
@@ -191,7 +191,7 @@ def main(argv=None):
         lo, hi = spread[name]
         rows.append(f"| {name} | {cpu[name] * 1e6:.2f} | {cpu[name] / n_el * 1e9:.1f} | "
                     f"{lo / n_el * 1e9:.1f} .. {hi / n_el * 1e9:.1f} | {wall[name] / n_el * 1e9:.1f} | {ks[name]} |")
-    text = "\n".join([
+    emit([
         "# Contact benchmark: a whole explicit step with and without contact",
         "",
         f"`python benchmarks/bench_contact.py` on {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')}, "
@@ -210,10 +210,7 @@ def main(argv=None):
         f"With the clamp cycling ({CYCLE_AMPLITUDE * 1e3:.0f} mm at {CYCLE_FREQUENCY:g} Hz, from the same start): "
         f"{overhead_cyc:+.1%}.",
         "",
-    ])
-    print(text)
-    with atomic_write(a.out) as fh:
-        fh.write(text)
+    ], a.out)
     return 0
 
 

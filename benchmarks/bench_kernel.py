@@ -38,7 +38,7 @@ from naive_beam import naive_internal_forces, naive_internal_forces_loop  # noqa
 
 from leafspring.fem.beam import internal_forces  # noqa: E402
 from leafspring.fem.explicit import ExplicitSolver, Model, State, lumped_mass  # noqa: E402
-from leafspring.io import atomic_write  # noqa: E402
+from _table import emit  # noqa: E402
 
 SIZES = (100, 300, 1000, 3000, 10000)
 QUICK_SIZES = (100, 300, 1000)
@@ -184,7 +184,7 @@ def main(argv=None):
     at = [r[1] for r in rows if r[0] == GOAL_SPEEDUP_AT]
     speedup = at[0][0][0] / at[0][1][0] if at else float("nan")
     speedup_loop = at[0][0][0] / at[0][2][0] if at else float("nan")
-    text = "\n".join([
+    emit([
         "# Beam kernel benchmark",
         "",
         f"`python benchmarks/bench_kernel.py{' --quick' if a.quick else ''}` on "
@@ -203,10 +203,7 @@ def main(argv=None):
         f"({'met' if speedup >= GOAL_SPEEDUP else 'NOT met'}), {speedup_loop:.0f}x the element-loop twin "
         f"({'met' if speedup_loop >= GOAL_SPEEDUP else 'NOT met'}).",
         "",
-    ])
-    print(text)
-    with atomic_write(a.out) as fh:
-        fh.write(text)
+    ], a.out)
     return 0
 
 
