@@ -156,11 +156,11 @@ def _diagnose(args) -> int:
     except ValueError as exc:
         raise _user_error(str(exc)) from None
     if hasattr(rig, "prefetch"):  # the FE runs a first campaign of a spring needs, with their own bar
-        jobs = campaign_jobs(camp)
-        if rig.missing(jobs):
-            fe_pr = Progress(len(rig.missing(jobs)), "FE runs (cached per spring)")
+        todo = rig.missing(campaign_jobs(camp))
+        if todo:
+            fe_pr = Progress(len(todo), "FE runs (cached per spring)")
             try:
-                rig.prefetch(jobs, workers=args.workers, progress=fe_pr)
+                rig.prefetch(todo, workers=args.workers, progress=fe_pr)
             finally:
                 fe_pr.close()
     pr = Progress(len(LIBRARY) + 1, "diagnose")

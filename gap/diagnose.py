@@ -271,18 +271,15 @@ class Problem:
         # anchors measure the erratic dependence on mu itself, which every law shares (the static test,
         # at rest, sees mu_static alone, and all velocity-weakening anchors share one mu_static): a
         # velocity-weakening anchor gets the larger of its family's pool and the Coulomb one.
-        weak = [bool(x.size > 1 and abs(x[1]) > 1e-12) for x in coords]
+        weak = [bool(abs(x[1]) > 1e-12) for x in coords]
 
-        def pool(members, i, k):
-            return float(np.mean([loo[m][i][k] for m in members])) if members else 0.0
+        def pool(members):
+            return [{k: float(np.mean([loo[m][i][k] for m in members])) if members else 0.0
+                     for k in FEATURES[c.test.kind]} for i, c in enumerate(self.cases)]
 
-        coulomb = [m for m in range(len(anchors)) if not weak[m]]
-        vw = [m for m in range(len(anchors)) if weak[m]]
-        out = []
-        for j in range(len(anchors)):
-            out.append([{k: max(pool(coulomb, i, k), pool(vw, i, k)) if weak[j] else pool(coulomb, i, k)
-                         for k in FEATURES[c.test.kind]} for i, c in enumerate(self.cases)])
-        return out
+        coulomb = pool([m for m in range(len(anchors)) if not weak[m]])
+        vw = [{k: max(a[k], b[k]) for k in a} for a, b in zip(coulomb, pool([m for m in range(len(anchors)) if weak[m]]))]
+        return [vw if weak[j] else coulomb for j in range(len(anchors))]
 
     def _weights(self, effect, params) -> dict:
         return self._anchor_weights([a[0] for a in self.anchor_sets[effect]], _friction_coords(params, self.mu_nom))
@@ -765,7 +762,7 @@ def campaign_jobs(campaign) -> list[tuple]:
 
 
 def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=None, n_folds=None, progress=None,
-                  rig=None, options=None, workers=None, prefetch_progress=None) -> dict:
+                  rig=None, options=None, workers=None) -> dict:
     """Build the rig (FE cached / surrogate), fit the surrogate to it, diagnose; the report dict.
 
     With the FE, the records the diagnosis needs (every test at the nominal law and at the anchor
@@ -776,7 +773,7 @@ def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=No
         rig = make_rig(campaign.spring, model, element_size, cache_dir)
     conds = _conditions(campaign)
     if hasattr(rig, "prefetch"):
-        rig.prefetch(campaign_jobs(campaign), workers=workers, progress=prefetch_progress)
+        rig.prefetch(campaign_jobs(campaign), workers=workers)
     surrogate, err = fitted_surrogate(rig, conds)
     if progress:
         progress.update(1, "model + surrogate")
