@@ -30,7 +30,8 @@ class SolverSettings:
     of rotary inertia; stiffness_damping_ratio: Rayleigh beta as a damping ratio at ``damping_frequency``
     [Hz] (beta = 2 xi / omega); contact_damping_ratio of the contact springs; dr_tol: dynamic-relaxation
     residual as a fraction of the preload; mu_static/mu_kinetic/v_stribeck override the spring's
-    Coulomb friction with a Stribeck law (None = the spring's mu).
+    Coulomb friction with a Stribeck law (None = the spring's mu); bonded_liners: each steel liner pad is
+    part of the section of the leaf that carries it (``fem.mesh.build_mesh``).
     """
 
     element_size: float = 0.020  # [m] = fem.mesh.DEFAULT_ELEMENT_SIZE
@@ -44,6 +45,7 @@ class SolverSettings:
     mu_static: float | None = None
     mu_kinetic: float | None = None
     v_stribeck: float = 0.0
+    bonded_liners: bool = True  # liner pads stiffen the leaf tip that carries them (fem.mesh.build_mesh)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -112,7 +114,7 @@ def _slave_offsets(mesh: LeafMesh, spec: SpringSpec, k_upper: int, normals):
 def assemble(spec: SpringSpec, settings: SolverSettings | None = None, *, contact: bool = True) -> Assembly:
     """Mesh ``spec`` and build the rig model (clamp group, roller, contact between all adjacent leaves)."""
     settings = settings or SolverSettings()
-    mesh = build_mesh(spec, settings.element_size)
+    mesh = build_mesh(spec, settings.element_size, bonded_liners=settings.bonded_liners)
     mass = lumped_mass(mesh.X0, mesh.conn, mesh.rhoA, mesh.rhoI, settings.rotary_scaling)
     cl = mesh.clamp_nodes
     fixed = np.sort(np.concatenate([3 * cl, 3 * cl + 2, 3 * mesh.roller_nodes + 1])).astype(np.int64)

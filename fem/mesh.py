@@ -138,12 +138,40 @@ def _breakpoints(spec, k, h):
     return np.array(stations)
 
 
-def build_mesh(spec: SpringSpec, element_size: float | None = None) -> LeafMesh:
-    """Mesh the half spring with elements no longer than ``element_size`` [m] (default 10 mm).
+def liner_thickness(spec: SpringSpec, k: int, s_centre):
+    """Thickness [m] of leaf k's tip liner pad at arc station ``s_centre`` of leaf k (from the centre).
+
+    The pad fills, in the free state, the radial gap between leaf k's bottom surface and leaf k-1's top
+    surface (spring file: zero gap, zero pressure). The arcs are concentric with radii differing by
+    (h0_{k-1} + h0_k)/2, so along the radius through the station
+    ``t = (h0_{k-1} + h0_k)/2 - (h_k(s) + h_{k-1}(s'))/2`` with ``s' = s R_{k-1}/R_k`` the same angle on
+    leaf k-1 (``s' = s`` for a flat spring).
+    """
+    radii, _ = arc_geometry(spec)
+    s = np.asarray(s_centre, dtype=float)
+    s_low = s if radii is None else s * radii[k - 1] / radii[k]
+    up, lo = spec.leaves[k], spec.leaves[k - 1]
+    h_up = spec.thickness(k, 0.5 * up.length - s)
+    h_lo = spec.thickness(k - 1, 0.5 * lo.length - s_low)
+    return 0.5 * (up.center_thickness + lo.center_thickness) - 0.5 * (h_up + h_lo)
+
+
+def build_mesh(spec: SpringSpec, element_size: float | None = None, *, bonded_liners: bool = True) -> LeafMesh:
+    """Mesh the half spring with elements no longer than ``element_size`` [m] (default 20 mm).
 
     Section properties per element are Gauss averages over the element: the
     bending rigidity is the compliance average EI_e = 1 / mean(1/EI), the same for
     the shear rigidity; mass and rotary inertia are integrated exactly enough.
+
+    ``bonded_liners``: a steel liner pad is part of the leaf that carries it (spring file: the pad under
+    each tip of leaf k+1). Over the liner length the section is then the leaf and its pad as one steel
+    rectangle of thickness h + t (:func:`liner_thickness`): a 10 mm tip with a 17 mm pad is about 20 times
+    stiffer in bending than the bare tip. That tip zone carries the moment of the interleaf friction force
+    about the leaf, so it sets how much a stuck liner couples the leaves (the stuck stiffness after a
+    reversal and the micro-slip loop; issue 10). The composite's centroid lies t/2 below the leaf's
+    mid-line, where the nodes are; the axial-bending coupling of that offset is left out (the zone is
+    nearly rigid in bending, so it changes the stuck stiffness by well under 1 %). ``False``: the bare
+    leaf, the pad only a rigid offset of the contact points (the model before issue 10).
     """
     h = DEFAULT_ELEMENT_SIZE if element_size is None else float(element_size)
     if not (h > 0 and math.isfinite(h)):
@@ -174,6 +202,10 @@ def build_mesh(spec: SpringSpec, element_size: float | None = None) -> LeafMesh:
             s0, s1 = st[e], st[e + 1]
             sg = 0.5 * (s0 + s1) + 0.5 * (s1 - s0) * gx
             hg = spec.thickness(k, half_len - sg)
+            lf = spec.leaves[k]
+            if bonded_liners and k >= 1 and lf.liner_length > 0:
+                under_liner = half_len - sg <= lf.liner_length + 1e-12
+                hg = hg + np.where(under_liner, liner_thickness(spec, k, sg), 0.0)
             w = 0.5 * gw  # weights of the mean over the element
             inv_h3 = float(np.sum(w / hg**3))
             inv_h = float(np.sum(w / hg))
