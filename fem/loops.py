@@ -50,11 +50,12 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["LoopMetrics", "loop_metrics", "loop_energy", "split_cycles", "cycle_metrics", "is_steady",
-           "STEADY_TOL", "D_FLOOR"]
+           "stuck_stiffness", "STEADY_TOL", "D_FLOOR", "STUCK_WINDOW"]
 
 STEADY_TOL = 0.01  # cycle-to-cycle relative change of S and D below 1 % counts as steady (issue 4)
 D_FLOOR = 0.1  # D changes are judged relative to max(|D|, D_FLOOR): a near-lossless loop (D ~ 0) is not held
 #                unsteady by round-off-sized changes of a tiny D
+STUCK_WINDOW = 5e-4  # [m] stuck stiffness after the top reversal: secant over the first 0.5 mm (issue 10)
 _SPAN_TOL = 1e-9  # relative tolerance on the period when assigning boundary samples to cycles
 
 
@@ -257,3 +258,38 @@ def is_steady(metrics_list, tol=STEADY_TOL) -> bool:
     dS = abs(last.stiffness - prev.stiffness) / abs(last.stiffness)
     dD = abs(last.damping - prev.damping) / max(abs(last.damping), D_FLOOR)
     return bool(dS < tol and dD < tol)
+
+
+def stuck_stiffness(x, F, window=STUCK_WINDOW) -> float:
+    """Secant stiffness [N/m] of the unloading branch over its first ``window`` [m] after the top reversal.
+
+    Right after a reversal the friction force between the leaves reverses through stick and micro-slip
+    before the liners slide again, so this secant measures how stiffly the stuck leaves are coupled:
+    ``(F(x_top) - F(x_top - window)) / window``, F interpolated linearly on the samples that follow the
+    largest displacement while x keeps falling.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,), [m]
+        One period of displacement (any phase; the loop is taken as closed, so the branch may wrap).
+    F : array_like, shape (n,), [N]
+    window : float, [m]
+        Must be shorter than the unloading stroke.
+    """
+    x = _as_1d("x", x)
+    F = _as_1d("F", F)
+    if x.size != F.size or x.size < 3:
+        raise ValueError(f"x and F must have equal length >= 3, got {x.size} and {F.size}")
+    if not window > 0:
+        raise ValueError(f"window {window!r} m must be > 0")
+    i = int(np.argmax(x))
+    xs = np.roll(x, -i)
+    Fs = np.roll(F, -i)
+    j = 1
+    while j < xs.size and xs[j] <= xs[j - 1]:
+        j += 1
+    xb, Fb = xs[:j], Fs[:j]
+    if xb[0] - xb[-1] < window:
+        raise ValueError(f"the unloading stroke ({xb[0] - xb[-1]:.3g} m) is shorter than the window {window} m")
+    F_w = float(np.interp(xb[0] - window, xb[::-1], Fb[::-1]))
+    return (float(Fb[0]) - F_w) / window

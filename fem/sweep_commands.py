@@ -10,21 +10,41 @@ import argparse
 import math
 import sys
 
-# Default grid of issue 4 / the source paper: A = 2.5 .. 20 mm in 2.5 mm steps, f = 2 .. 15 Hz in 1 Hz steps.
-DEFAULT_AMPLITUDES = "0.0025:0.02:0.0025"  # [m]
-DEFAULT_FREQUENCIES = "2:15:1"  # [Hz]
+# Default grid (issue 10): what the ride tracks and the rig tests. A class-4 ride at 10-40 m/s drives the
+# springs at 0.09-1.6 mm (1st-95th percentile of the tracked amplitude) and 0.6-7.4 Hz, where the loop is stick
+# and micro-slip; the rig runs 5-15 mm at 2-15 Hz (the paper). So A = 0.05 .. 20 mm, 12 values log-spaced,
+# f = 0.5, 1, 1.5 Hz, then 2 .. 15 Hz in 1 Hz steps.
+DEFAULT_AMPLITUDES = ["log:0.00005:0.02:12"]  # [m]
+DEFAULT_FREQUENCIES = ["0.5:1.5:0.5", "2:15:1"]  # [Hz]
 _DIGITS = 12  # range values are rounded to 12 significant digits so 0.0025*3 prints as 0.0075
+_LOG_DIGITS = 3  # log-spaced values are rounded to 3 significant digits (0.000847, not 0.000846624...)
 
 
 def parse_grid(tokens, name: str, unit: str) -> list[float]:
-    """Grid values from CLI tokens: numbers, or inclusive ranges ``START:STOP:STEP``.
+    """Grid values from CLI tokens: numbers, inclusive ranges ``START:STOP:STEP``, or ``log:START:STOP:N``
+    (N values log-spaced from START to STOP, both included, inner ones rounded to 3 significant digits).
 
     >>> parse_grid(["0.005:0.015:0.005", "0.02"], "amplitudes", "m")
     [0.005, 0.01, 0.015, 0.02]
+    >>> parse_grid(["log:0.0005:0.02:8"], "amplitudes", "m")
+    [0.0005, 0.000847, 0.00143, 0.00243, 0.00412, 0.00697, 0.0118, 0.02]
     """
     values = []
     for tok in tokens:
-        if ":" in tok:
+        if tok.startswith("log:"):
+            parts = tok.split(":")[1:]
+            try:
+                if len(parts) != 3:
+                    raise ValueError
+                a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"--{name}: {tok!r} is not log:START:STOP:N "
+                                                 "(START, STOP numbers, N a whole number)") from None
+            if not (a > 0 and b > a and n >= 2 and math.isfinite(b)):
+                raise argparse.ArgumentTypeError(f"--{name}: {tok!r} needs 0 < START < STOP and N >= 2")
+            r = (b / a) ** (1.0 / (n - 1))
+            values += [a] + [float(f"{a * r ** i:.{_LOG_DIGITS}g}") for i in range(1, n - 1)] + [b]
+        elif ":" in tok:
             parts = tok.split(":")
             if len(parts) != 3:
                 raise argparse.ArgumentTypeError(f"--{name}: {tok!r} is not START:STOP:STEP")
@@ -61,10 +81,10 @@ def register(sub) -> None:
                     "OUT/points/*.json and plots like the paper's Figs 10-15.")
     p.add_argument("--spring", metavar="FILE", default=None,
                    help="spring file (TOML); default: the shipped reference spring")
-    p.add_argument("--amplitudes", nargs="+", metavar="A", default=[DEFAULT_AMPLITUDES],
-                   help=f"amplitudes [m], values or START:STOP:STEP (default {DEFAULT_AMPLITUDES})")
-    p.add_argument("--frequencies", nargs="+", metavar="F", default=[DEFAULT_FREQUENCIES],
-                   help=f"frequencies [Hz], values or START:STOP:STEP (default {DEFAULT_FREQUENCIES})")
+    p.add_argument("--amplitudes", nargs="+", metavar="A", default=DEFAULT_AMPLITUDES,
+                   help=f"amplitudes [m], values, START:STOP:STEP or log:START:STOP:N (default {' '.join(DEFAULT_AMPLITUDES)})")
+    p.add_argument("--frequencies", nargs="+", metavar="F", default=DEFAULT_FREQUENCIES,
+                   help=f"frequencies [Hz], values or START:STOP:STEP (default {' '.join(DEFAULT_FREQUENCIES)})")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", default=None,
                        help="local worker processes (default: all cores)")

@@ -503,3 +503,39 @@ def test_contact_time_step_estimate_is_conservative_at_the_preload():
     d = 1.0 / np.sqrt(asm.model.mass[idx])
     dt_true = 2.0 / math.sqrt(np.linalg.eigvalsh(K * d[:, None] * d[None, :])[-1])
     assert dt_true >= ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2).dt_crit
+
+
+def test_liner_pad_is_part_of_the_section_of_its_leaf():
+    """Reference spring: under leaf 2's tip liner leaf 1 is clipped at its 12 mm tip thickness and leaf 2 at
+    10 mm, so the pad fills 28 - (10 + 12)/2 = 17 mm all along, and the bonded section is 2.7^3 times stiffer
+    in bending. Under leaf 3's liner leaf 2 thickens from its 10 mm tip clip (62.5 mm from its tip) on, so the
+    pad is 18 mm at the tip and thinner inward. The contact point on the pad's bottom face at the tip (found
+    on the lower leaf's discretised surface) sits h/2 + t below the node."""
+    from leafspring.fem.mesh import build_mesh, liner_thickness
+
+    spec = load_spring()
+    bonded, bare = build_mesh(spec), build_mesh(spec, bonded_liners=False)
+    cs = assemble(spec).model.contact
+    for k, t_tip in ((1, 0.017), (2, 0.018)):
+        lf = spec.leaves[k]
+        half = 0.5 * lf.length
+        t = liner_thickness(spec, k, half - np.linspace(0.0, lf.liner_length, 9))
+        assert t[0] == pytest.approx(t_tip, abs=1e-12)
+        if k == 1:
+            assert np.allclose(t, t_tip, rtol=0, atol=1e-12)
+        else:
+            assert np.all(np.diff(t) <= 0) and t[-1] > 0.016
+        e_leaf = bonded.leaf_of_elem == k
+        under = e_leaf & (np.max(bonded.s_from_tip_node[bonded.conn], axis=1) <= lf.liner_length + 1e-9)
+        assert under.sum() == 2  # 20 mm elements over the 40 mm liner
+        ratio = bonded.EI[under] / bare.EI[under]
+        if k == 1:
+            assert np.allclose(ratio, ((lf.tip_thickness + t_tip) / lf.tip_thickness) ** 3, rtol=1e-12)
+        else:
+            assert np.all((ratio > 2.6**3) & (ratio < 2.8**3))
+        assert np.array_equal(bonded.EI[e_leaf & ~under], bare.EI[e_leaf & ~under])
+        (s,) = np.flatnonzero(cs.sp_node == bonded.leaf_nodes[k][-1])
+        # the discretised surface lies inside the arc by at most the chord sag l^2 / (8 R) = 8 um (20 mm chords,
+        # R ~ 6 m; 4 xi (1 - xi) of it at the chord coordinate xi)
+        sag = bonded.element_size**2 / (8 * bonded.radii[k - 1])
+        assert 0.5 * sag < np.hypot(*cs.sp_off[s]) - (0.5 * lf.tip_thickness + t_tip) <= 1.01 * sag

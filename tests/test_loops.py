@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from leafspring.fem.loops import (D_FLOOR, LoopMetrics, cycle_metrics, is_steady, loop_energy, loop_metrics,
-                                  split_cycles)
+                                  split_cycles, stuck_stiffness)
 
 SUMMARY_KEYS = ["amplitude_m", "force_amplitude_N", "loop_energy_J", "stiffness_N_per_m", "damping_D",
                 "loss_factor", "equivalent_viscous_N_s_per_m", "damping_ratio"]
@@ -214,3 +214,21 @@ def test_is_steady():
 def test_errors(x, F, f, mass, msg):
     with pytest.raises(ValueError, match=msg):
         loop_metrics(x, F, f, mass)
+
+
+@pytest.mark.parametrize("phase_shift", [0, 137, 5001])
+def test_stuck_stiffness_of_a_jenkins_loop(phase_shift):
+    """Spring k || elastic-plastic friction (k_f, F_f): after the top reversal the element sticks over a stroke
+    2 F_f / k_f, so the secant over a shorter window is k + k_f exactly; over a longer window w it is
+    k + 2 F_f / w (stick over 2 F_f/k_f, then slip). Whatever the loop's starting phase."""
+    k, k_f, F_f, x0, f = 2.5e6, 4.0e6, 4.0e3, 0.005, 2.0
+    n = 20000
+    t = np.arange(2 * n) / (n * f)
+    x = x0 * np.sin(2 * math.pi * f * t)
+    F = fun_coulomb(x, k, k_f, F_f)
+    xs, Fs = np.roll(x[n:], phase_shift), np.roll(F[n:], phase_shift)
+    assert 2 * F_f / k_f == pytest.approx(2e-3)
+    assert stuck_stiffness(xs, Fs, 5e-4) == pytest.approx(k + k_f, rel=1e-6)
+    assert stuck_stiffness(xs, Fs, 4e-3) == pytest.approx(k + 2 * F_f / 4e-3, rel=1e-4)
+    with pytest.raises(ValueError, match="shorter than the window"):
+        stuck_stiffness(xs, Fs, 0.011)

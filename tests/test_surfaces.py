@@ -256,7 +256,12 @@ def test_parse_grid():
                                                                    0.0175, 0.02]
     assert parse_grid(["2:15:1"], "frequencies", "Hz") == [float(f) for f in range(2, 16)]
     assert parse_grid(["0.005", "0.01:0.02:0.005"], "amplitudes", "m") == [0.005, 0.01, 0.015, 0.02]
-    for bad in (["0.005:0.012:0.005"], ["1:2"], ["x"], ["-0.01"], ["0.02:0.01:0.005"]):
+    log = parse_grid(["log:0.0005:0.02:8"], "amplitudes", "m")
+    assert log[0] == 0.0005 and log[-1] == 0.02 and len(log) == 8
+    exact = 0.0005 * 40.0 ** (np.arange(8) / 7)
+    assert np.allclose(log, exact, rtol=5e-3, atol=0)  # log-spaced up to rounding to 3 significant digits
+    for bad in (["0.005:0.012:0.005"], ["1:2"], ["x"], ["-0.01"], ["0.02:0.01:0.005"], ["log:0.02:0.01:5"],
+                ["log:0:0.01:5"], ["log:0.001:0.01:1"], ["log:0.001:0.01"], ["log:0.001:0.01:2.5"]):
         with pytest.raises(argparse.ArgumentTypeError, match="--amplitudes"):
             parse_grid(bad, "amplitudes", "m")
 

@@ -474,3 +474,27 @@ def test_cli_track_ride_study(tmp_path):
     rows = (tmp_path / "st" / "study.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 2 * 2
     assert (tmp_path / "st" / "study_rms.png").is_file()
+
+
+def test_grid_coverage_fraction_and_advice():
+    from leafspring.vehicle.tracker import grid_coverage
+
+    A = [5e-4, 1e-3, 2e-2]
+    f = [2.0, 15.0]
+    rng = np.random.default_rng(1)
+    amp = rng.uniform(1e-3, 1e-2, 1000)
+    freq = rng.uniform(3.0, 10.0, 1000)
+    inside = grid_coverage(A, f, amp, freq)
+    assert inside["outside_fraction"] == 0.0 and inside["advice"] is None
+    amp[:100] = 1e-4           # 10 % below the grid
+    freq[100:130] = 1.0        # 3 % below it in frequency
+    amp[500] = np.nan          # an update without an estimate does not count
+    cov = grid_coverage(A, f, amp, freq)
+    assert cov["outside_fraction"] == pytest.approx(130 / 999)
+    assert cov["amplitude_range_m"][0] == pytest.approx(1e-4)
+    assert "amplitudes down to 0.0001 m" in cov["advice"] and "frequencies down to 1 Hz" in cov["advice"]
+    assert "13 %" in cov["advice"]
+    freq[100:130] = 5.0
+    amp[:40] = 1e-4           # 4 %: below the warning threshold
+    amp[40:100] = 5e-3
+    assert grid_coverage(A, f, amp, freq)["advice"] is None

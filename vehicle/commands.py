@@ -6,6 +6,7 @@ are imported inside the handlers so ``leafspring --help`` stays fast.
 from __future__ import annotations
 
 import logging
+import sys
 
 log = logging.getLogger(__name__)
 
@@ -129,6 +130,8 @@ def _ride(args) -> int:
     except ValueError as exc:
         raise _user_error(str(exc)) from None
     s = res.summary
+    if s.get("tracker_grid_advice"):
+        print(f"warning: {s['tracker_grid_advice']}", file=sys.stderr)
     print(f"ride {mode} V={args.speed:g} m/s {'bump' if args.bump else f'class {args.track_class}'}: "
           f"body rms {s['body_accel_rms_m_per_s2']:.4f} max {s['body_accel_max_m_per_s2']:.4f} m/s^2, "
           f"Wz {s['sperling_wz']:.3f}, bogie max {max(s['bogie1_accel_max_m_per_s2'], s['bogie2_accel_max_m_per_s2']):.3f}"
@@ -166,5 +169,9 @@ def _study(args) -> int:
     write_study(rows, args.out, {"classes": args.classes, "speeds": speeds, "modes": modes,
                                  "length_m": args.length or 1000.0, "seed": args.seed, "surfaces": args.surfaces,
                                  "k1": args.k1, "c1": args.c1, "dt": args.dt})
+    from .study import coverage_advice
+
+    if args.surfaces and (advice := coverage_advice(rows, args.surfaces)):
+        print(f"warning: {advice}", file=sys.stderr)
     print(f"ride-study: {len(rows)} rides -> {args.out}/study.csv")
     return 0

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from .model import N_AXLES, WagonModel, WagonParams
-from .tracker import SurfaceTable, TrackerSettings, constant_table, stft_estimates
+from .tracker import SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
 
 log = logging.getLogger(__name__)
 
@@ -232,10 +232,10 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     for arr in (t, out_x, k_hist, c_hist, rail, out_dec, *outputs.values()):
         arr.setflags(write=False)
     acc = outputs["body_centre"]
-    outside = 0.0
+    coverage = {"outside_fraction": 0.0, "amplitude_range_m": [math.nan] * 2, "frequency_range_Hz": [math.nan] * 2,
+                "advice": None}
     if online:
-        good = np.isfinite(oa)
-        outside = float(np.mean(tab.outside(oa[good], of[good]))) if good.any() else 0.0
+        coverage = grid_coverage(tab.amplitudes, tab.frequencies, oa, of)
     spec = _spectrum(acc, dt)
     sim_wall, sim_cpu = time.perf_counter() - t_wall, time.thread_time() - t_cpu
     summary = {
@@ -259,7 +259,10 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         "c1_mean_N_s_per_m": float(np.mean(c_hist)),
         "k1_range_N_per_m": [float(k_hist.min()), float(k_hist.max())],
         "c1_range_N_s_per_m": [float(c_hist.min()), float(c_hist.max())],
-        "tracker_outside_grid_fraction": outside,
+        "tracker_outside_grid_fraction": coverage["outside_fraction"],
+        "tracker_amplitude_range_m": coverage["amplitude_range_m"],
+        "tracker_frequency_range_Hz": coverage["frequency_range_Hz"],
+        "tracker_grid_advice": coverage["advice"],
         "fixed_point_iterations": iterations,
         "fixed_point_rms_change": change,
         "wall_time_s": sim_wall,

@@ -22,8 +22,9 @@ DEFAULT_SPEEDS = tuple(float(v) for v in range(5, 41, 5))   # m/s
 STUDY_COLUMNS = ("track_class", "speed_m_per_s", "mode", "body_accel_rms_m_per_s2", "body_accel_max_m_per_s2",
                  "sperling_wz", "sperling_wz_rms_form", "body_pivot_accel_max_m_per_s2",
                  "bogie1_accel_max_m_per_s2", "bogie2_accel_max_m_per_s2", "deflection_max_m",
-                 "k1_mean_N_per_m", "c1_mean_N_s_per_m", "tracker_outside_grid_fraction", "duration_s",
-                 "wall_time_s", "real_time_factor")
+                 "k1_mean_N_per_m", "c1_mean_N_s_per_m", "tracker_outside_grid_fraction",
+                 "tracker_amplitude_p1_m", "tracker_amplitude_p99_m", "tracker_frequency_p1_Hz",
+                 "tracker_frequency_p99_Hz", "duration_s", "wall_time_s", "real_time_factor")
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,30 @@ def run_case(case: StudyCase) -> dict:
     res = simulate(_track(case.track_class, case.length, case.seed), cfg, surf)
     s = res.summary
     row = {"track_class": case.track_class, "speed_m_per_s": case.speed, "mode": case.mode}
+    (s["tracker_amplitude_p1_m"], s["tracker_amplitude_p99_m"]) = s["tracker_amplitude_range_m"]
+    (s["tracker_frequency_p1_Hz"], s["tracker_frequency_p99_Hz"]) = s["tracker_frequency_range_Hz"]
     row.update({k: s[k] for k in STUDY_COLUMNS[3:]})
     return row
+
+
+def coverage_advice(rows, surfaces) -> str | None:
+    """One warning for a study whose nonlinear rides spend more than 5 % of their time outside the grid:
+    which rides, and the amplitudes and frequencies to add (from the rows' tracked 1st-99th percentiles)."""
+    from .tracker import COVERAGE_WARN_FRACTION, grid_coverage
+
+    bad = [r for r in rows if r["mode"] == "nonlinear" and r["tracker_outside_grid_fraction"] > COVERAGE_WARN_FRACTION]
+    if not bad:
+        return None
+    tab = _surfaces(str(surfaces))
+    amp = [r[k] for r in bad for k in ("tracker_amplitude_p1_m", "tracker_amplitude_p99_m")]
+    freq = [r[k] for r in bad for k in ("tracker_frequency_p1_Hz", "tracker_frequency_p99_Hz")]
+    cov = grid_coverage(tab.amplitudes, tab.frequencies, amp, freq)
+    worst = max(bad, key=lambda r: r["tracker_outside_grid_fraction"])
+    head = (f"{len(bad)} of the nonlinear rides spend more than {100 * COVERAGE_WARN_FRACTION:.0f} % of their tracked "
+            f"time outside the surfaces' grid (worst: class {worst['track_class']} at {worst['speed_m_per_s']:g} m/s, "
+            f"{100 * worst['tracker_outside_grid_fraction']:.0f} %), held at its edge values")
+    tail = cov["advice"].split("; ", 1)[1] if cov["advice"] else ""
+    return head + ("; " + tail if tail else ".")
 
 
 def run_study(classes=(1, 2, 3, 4, 5, 6), speeds=DEFAULT_SPEEDS, modes=("linear", "nonlinear"), *,

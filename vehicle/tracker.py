@@ -29,7 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TrackerSettings", "SurfaceTable", "stft_estimates", "constant_table"]
+__all__ = ["TrackerSettings", "SurfaceTable", "stft_estimates", "constant_table", "grid_coverage",
+           "COVERAGE_WARN_FRACTION"]
+
+COVERAGE_WARN_FRACTION = 0.05  # more of the tracked time than this outside the grid: warn and advise (issue 10)
+COVERAGE_PERCENTILES = (1.0, 99.0)  # the tracked range a grid should span (a few outliers may be clamped)
 
 PEAK_BAND = 2  # bins each side of the peak summed for the amplitude: the periodic Hann main lobe is +-2 bins
 
@@ -166,3 +170,60 @@ def stft_estimates(y, settings: TrackerSettings, dt: float, alignment: str = "tr
             amp[m, a] = np.sqrt(4 * e / (nwin * w2))
             freq[m, a] = (np.arange(lo, hi + 1) @ band / e if e > 0 else kp) * df
     return amp, freq
+
+
+def _round_out(v, up):
+    """v rounded outward to 2 significant digits (down for a lower bound, up for an upper one)."""
+    import math
+
+    e = math.floor(math.log10(v)) - 1
+    q = v / 10.0**e
+    return float(f"{(math.ceil(q) if up else math.floor(q)) * 10.0**e:.3g}")
+
+
+def grid_coverage(amplitudes, frequencies, amp, freq) -> dict:
+    """How much of a ride's tracked (A, f) the surfaces' grid covers, and what to add when it does not.
+
+    Parameters
+    ----------
+    amplitudes, frequencies : array_like
+        The grid axes [m], [Hz] (ascending).
+    amp, freq : array_like
+        Tracked amplitude [m] and dominant frequency [Hz] per update (NaN where none yet).
+
+    Returns
+    -------
+    dict with ``outside_fraction`` (of the tracked updates, i.e. of the tracked time), the 1st-99th
+    percentile of the tracked amplitude and frequency (``amplitude_range_m``, ``frequency_range_Hz``;
+    NaN without updates) and ``advice``: None, or, when more than ``COVERAGE_WARN_FRACTION`` lies outside,
+    one sentence saying which amplitudes and frequencies to add to the sweep.
+    """
+    A = np.asarray(amplitudes, float)
+    f = np.asarray(frequencies, float)
+    a = np.asarray(amp, float).ravel()
+    w = np.asarray(freq, float).ravel()
+    good = np.isfinite(a) & np.isfinite(w)
+    a, w = a[good], w[good]
+    if a.size == 0:
+        return {"outside_fraction": 0.0, "amplitude_range_m": [float("nan")] * 2,
+                "frequency_range_Hz": [float("nan")] * 2, "advice": None}
+    out = (a < A[0]) | (a > A[-1]) | (w < f[0]) | (w > f[-1])
+    frac = float(np.mean(out))
+    ar = [float(v) for v in np.percentile(a, COVERAGE_PERCENTILES)]
+    fr = [float(v) for v in np.percentile(w, COVERAGE_PERCENTILES)]
+    advice = None
+    if frac > COVERAGE_WARN_FRACTION:
+        add = []
+        if ar[0] < A[0] and ar[0] > 0:
+            add.append(f"amplitudes down to {_round_out(ar[0], False):g} m")
+        if ar[1] > A[-1]:
+            add.append(f"amplitudes up to {_round_out(ar[1], True):g} m")
+        if fr[0] < f[0] and fr[0] > 0:
+            add.append(f"frequencies down to {_round_out(fr[0], False):g} Hz")
+        if fr[1] > f[-1]:
+            add.append(f"frequencies up to {_round_out(fr[1], True):g} Hz")
+        advice = (f"{100 * frac:.0f} % of the tracked time lies outside the surfaces' grid (A {A[0]:g}-{A[-1]:g} m, "
+                  f"f {f[0]:g}-{f[-1]:g} Hz) and is held at its edge values; the ride tracked A {ar[0]:.2g}-{ar[1]:.2g} m, "
+                  f"f {fr[0]:.2g}-{fr[1]:.2g} Hz (1st-99th percentile)"
+                  + (f": add {', '.join(add)} to the sweep" if add else "") + ".")
+    return {"outside_fraction": frac, "amplitude_range_m": ar, "frequency_range_Hz": fr, "advice": advice}
