@@ -9,9 +9,10 @@ Measured in one run, on this machine:
   the first, compiling call is not counted (numba's cache makes it a load on later runs);
 * a small sweep (``--grid-amplitudes`` x 4 frequencies, 5 Hz to 14 Hz) with ``workers=1`` and then
   ``workers=2``: the speed-up of 2 workers over 1 (each worker process loads the compiled kernels once);
-* an estimate of the default surface (8 x 14 points) on 2 cores from the per-point times of the small
-  sweep scaled by simulated time (a point costs about preload + cycles / f); the full surface itself is
-  ``leafspring sweep --out DIR`` and reports its wall time in ``surfaces.json`` (``run``).
+* an estimate of the default surface (``leafspring sweep``'s default grid) on 2 cores from the per-point times
+  of the small sweep scaled by simulated time (a point costs about preload + cycles / f);
+* with ``--full``: the default surface itself, ``run_sweep`` on the default grid with 2 workers (as
+  ``leafspring sweep --workers 2 --out DIR``), its wall time and how many points came out steady.
 
 Goals: one point < 5 s on one core; the default surface < 10 min on 2 cores.
 """
@@ -30,6 +31,7 @@ import numpy as np
 from leafspring.fem.rig import cyclic_test
 from leafspring.fem.spring import load_spring
 from leafspring.fem.surfaces import run_sweep
+from leafspring.fem.sweep_commands import DEFAULT_AMPLITUDES, DEFAULT_FREQUENCIES, parse_grid
 from _table import emit
 
 
@@ -43,10 +45,11 @@ def time_point(spec, repeats):
     return times
 
 
-def time_sweep(amps, freqs, workers):
+def time_sweep(amps, freqs, workers, point_kwargs=None):
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        s = run_sweep(None, amps, freqs, d, point_kwargs={"max_cycles": 3}, workers=workers)
+        s = run_sweep(None, amps, freqs, d, point_kwargs={"max_cycles": 3} if point_kwargs is None else point_kwargs,
+                      workers=workers)
         return time.perf_counter() - t0, s
 
 
@@ -54,6 +57,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--grid-amplitudes", type=int, default=2)
+    ap.add_argument("--full", action="store_true", help="also run the default surface on 2 workers")
     ap.add_argument("--out", default="benchmarks/results/sweep.md")
     args = ap.parse_args()
     spec = load_spring()
@@ -67,10 +71,12 @@ def main():
     # scaled to the default grid (8 amplitudes x f = 2..15 Hz), divided by the measured 2-worker speed-up
     sim_small = sum(3.0 / f for f in freqs) * len(amps)
     med = statistics.median(pt)
-    sim_default = 8 * sum(3.0 / f for f in range(2, 16))
+    d_amps = parse_grid(DEFAULT_AMPLITUDES, "amplitudes", "m")
+    d_freqs = parse_grid(DEFAULT_FREQUENCIES, "frequencies", "Hz")
+    sim_default = len(d_amps) * sum(3.0 / f for f in d_freqs)
     est_default_2 = sim_default * (t1 / sim_small) / (t1 / t2)
     lines = [
-        "# Cyclic points and sweeps (issue 4)",
+        "# Cyclic points and sweeps (issues 4, 10)",
         "",
         f"{datetime.date.today()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"load average {os.getloadavg()[0]:.1f} at the end",
@@ -83,13 +89,23 @@ def main():
         f"{t1:.1f} s |",
         f"| same sweep, 2 workers | {t2:.1f} s |",
         f"| speed-up of 2 workers over 1 | {t1 / t2:.2f}x |",
-        f"| default surface (8 x 14 points, up to 3 cycles each) on 2 cores, estimated from the above | "
-        f"{est_default_2 / 60:.1f} min |",
+        f"| default surface ({len(d_amps)} x {len(d_freqs)} points, 3 cycles each) on 2 cores, estimated from "
+        f"the above | {est_default_2 / 60:.1f} min |",
+    ]
+    if args.full:
+        t_full, surf = time_sweep(d_amps, d_freqs, 2, point_kwargs={})
+        steady = int(np.sum(surf.grids["steady"]))
+        lines.append(f"| default surface measured: `leafspring sweep --workers 2` grid ({len(d_amps)} x {len(d_freqs)} "
+                     f"points, until steady or the rig's cycle limit) | {t_full / 60:.1f} min, "
+                     f"{steady}/{surf.grids['steady'].size} points steady |")
+    lines += [
         "",
         "Goals: one point < 5 s on one core; default surface < 10 min on 2 cores. The estimate scales the "
         "1-worker sweep's cost per simulated second to the default grid's simulated time (3 cycles / f per "
         "point) and divides by the measured speed-up; `leafspring sweep --out DIR` runs the real thing and "
         "records its wall time in surfaces.json.",
+        "",
+        f"Command: `python {' '.join(__import__('sys').argv)}`",
         "",
     ]
     emit(lines, args.out)
