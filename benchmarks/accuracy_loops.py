@@ -1,0 +1,213 @@
+"""Cyclic loops about the preload against the independent CalculiX continuum (issue 10). Not a test; run::
+
+    python benchmarks/accuracy_loops.py [--workers 2] [--out benchmarks/results/accuracy_loops.md]
+    python benchmarks/accuracy_loops.py --causes [--out benchmarks/results/accuracy_loops_causes.md]
+
+For every (mu, A) that ``benchmarks/calculix/results/loops_summary.csv`` holds (mu 0.2, 0.3, 0.4; A 0.5, 1, 2.5,
+5, 10, 15 mm), leafspring's ``cyclic_test`` at 2 Hz (its inertia effect on S and E is below 0.1 % there:
+``benchmarks/results/accuracy_cyclic.md``) on two meshes (20 and 10 mm elements) beside CalculiX's quasi-static
+loop: dynamic stiffness S = F0/x0, loop energy E, D = E/(F0 x0) and the stuck stiffness after the top reversal
+(``fem.loops.stuck_stiffness``: secant over the first 0.5 mm of the unloading branch), all computed by the same
+functions from both codes' last cycle, and leafspring's energy-balance error. Also plots the loops
+(``accuracy_loops.png``).
+
+``--causes``: what each candidate cause of the stick / micro-slip gap contributes, at A = 1 and 2.5 mm,
+mu = 0.3: the liner pad as part of its leaf's section (``bonded_liners``), the contact penalty
+(``contact_dt_shrink``: the stable step shrinks to that fraction, the penalty grows accordingly) and the mesh.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _table import emit  # noqa: E402
+
+CCX = ROOT / "benchmarks" / "calculix" / "results"
+FREQUENCY = 2.0  # [Hz] the rig frequency of the comparison (issue 10)
+SIZES = (0.02, 0.01)  # [m] the default mesh and one twice as fine
+
+
+def ccx_loops():
+    """{(mu, A): dict(S, E, D, kst, x, F)} of the stored CalculiX loops (last cycle)."""
+    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+
+    out = {}
+    with open(CCX / "loops_summary.csv") as fh:
+        for r in csv.DictReader(fh):
+            mu, A = float(r["mu"]), float(r["amplitude_m"])
+            path = CCX / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv"
+            rows = list(csv.DictReader(open(path)))
+            last = max(int(row["cycle"]) for row in rows)
+            x = np.array([float(row["displacement_m"]) for row in rows if int(row["cycle"]) == last])
+            F = np.array([float(row["force_N"]) for row in rows if int(row["cycle"]) == last])
+            m = loop_metrics(x, F, 1.0)
+            out[(mu, A)] = dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), x=x, F=F)
+    return out
+
+
+def leafspring_loop(mu, A, settings_kw):
+    """leafspring's cyclic test at 2 Hz: metrics of the last cycle, energy error, wall time, the loop."""
+    from leafspring.fem.assemble import SolverSettings
+    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.fem.rig import cyclic_test
+    from leafspring.fem.spring import load_spring
+
+    t0 = time.perf_counter()
+    r = cyclic_test(load_spring().with_friction(mu), A, FREQUENCY, settings=SolverSettings(**settings_kw))
+    wall = time.perf_counter() - t0
+    last = r.time >= r.cycle_start[-1] - 1e-12
+    x, F = r.displacement[last], r.force[last]
+    m = loop_metrics(x, F, FREQUENCY)
+    return dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F),
+                energy_error=r.summary["energy_balance_error"], wall=wall, cycles=r.summary["cycles"],
+                x=x, F=F, dt=r.summary["time_step_s"])
+
+
+def _rel(a, b):
+    return f"{a / b - 1:+.1%}"
+
+
+def run_all(jobs, workers):
+    """Results of leafspring_loop for each (mu, A, settings_kw) job, on ``workers`` processes."""
+    if workers <= 1:
+        return [leafspring_loop(*j) for j in jobs]
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as ex:
+        futs = [ex.submit(leafspring_loop, *j) for j in jobs]
+        out = []
+        for i, f in enumerate(futs):
+            out.append(f.result())
+            print(f"  {i + 1}/{len(jobs)} done", file=sys.stderr, flush=True)
+        return out
+
+
+def accuracy(a):
+    ref = ccx_loops()
+    keys = sorted(ref)
+    jobs = [(mu, A, {"element_size": h}) for (mu, A) in keys for h in a.sizes]
+    res = dict(zip([(j[0], j[1], j[2]["element_size"]) for j in jobs], run_all(jobs, a.workers)))
+    lines = ["# Cyclic loops about the preload against CalculiX (reference spring)", "",
+             f"`{' '.join(['python', *sys.argv])}`", "",
+             f"leafspring: `cyclic_test` at {FREQUENCY:g} Hz, last cycle; CalculiX: quasi-static loop, last cycle "
+             "(`benchmarks/calculix/`). kst = stuck stiffness after the top reversal (secant over its first 0.5 mm).",
+             "", "| mu | A [mm] | code | S [kN/mm] | E [J] | D | kst [kN/mm] | energy error | wall [s] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    worst = {}
+    for (mu, A) in keys:
+        c = ref[(mu, A)]
+        lines.append(f"| {mu:g} | {A * 1e3:g} | CalculiX | {c['S'] / 1e6:.4f} | {c['E']:.3f} | {c['D']:.4f} | "
+                     f"{c['kst'] / 1e6:.3f} | | |")
+        for h in a.sizes:
+            r = res[(mu, A, h)]
+            lines.append(f"| | | leafspring {h * 1e3:g} mm | {r['S'] / 1e6:.4f} ({_rel(r['S'], c['S'])}) | "
+                         f"{r['E']:.3f} ({_rel(r['E'], c['E'])}) | {r['D']:.4f} | {r['kst'] / 1e6:.3f} "
+                         f"({_rel(r['kst'], c['kst'])}) | {r['energy_error']:.1e} | {r['wall']:.1f} |")
+            if A >= 1e-3 - 1e-12:
+                for name in ("S", "E", "kst"):
+                    w = worst.setdefault((h, name), [0.0, None])
+                    d = abs(r[name] / c[name] - 1)
+                    if d > w[0]:
+                        worst[(h, name)] = [d, (mu, A)]
+    lines += ["", "Largest deviation over A = 1-15 mm, all mu:", "", "| mesh | S | E | kst |", "|---|---|---|---|"]
+    for h in a.sizes:
+        cells = [f"{worst[(h, n)][0]:.1%} (mu {worst[(h, n)][1][0]:g}, {worst[(h, n)][1][1] * 1e3:g} mm)"
+                 for n in ("S", "E", "kst")]
+        lines.append(f"| {h * 1e3:g} mm | " + " | ".join(cells) + " |")
+    emit(lines + [""], a.out)
+    plot(ref, res, a.sizes, Path(a.out).with_suffix(".png"))
+
+
+def plot(ref, res, sizes, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    amps = sorted({A for (_, A) in ref})
+    mus = sorted({mu for (mu, _) in ref})
+    fig, axes = plt.subplots(len(mus), len(amps), figsize=(3.2 * len(amps), 2.9 * len(mus)), squeeze=False)
+    for i, mu in enumerate(mus):
+        for j, A in enumerate(amps):
+            ax = axes[i][j]
+            if (mu, A) not in ref:
+                ax.set_axis_off()
+                continue
+            c = ref[(mu, A)]
+            ax.plot(np.r_[c["x"], c["x"][:1]] * 1e3, np.r_[c["F"], c["F"][:1]] / 1e3, "k-", lw=2.2, label="CalculiX")
+            for h, st in zip(sizes, ("C1--", "C3:")):
+                r = res[(mu, A, h)]
+                ax.plot(np.r_[r["x"], r["x"][:1]] * 1e3, np.r_[r["F"], r["F"][:1]] / 1e3, st[:2], ls=st[2:], lw=1.3,
+                        label=f"leafspring {h * 1e3:g} mm")
+            ax.set_title(f"mu {mu:g}, A {A * 1e3:g} mm", fontsize=9)
+            ax.tick_params(labelsize=7)
+            if i == len(mus) - 1:
+                ax.set_xlabel("clamp displacement [mm]", fontsize=8)
+            if j == 0:
+                ax.set_ylabel("force [kN]", fontsize=8)
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"Loops about the preload: leafspring cyclic test at {FREQUENCY:g} Hz against the CalculiX continuum")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print(f"plot: {path}", file=sys.stderr)
+
+
+CAUSES = (  # (label, settings)
+    ("before issue 10: bare leaf tip under the pad", {"bonded_liners": False}),
+    ("  + penalty x ~9 (contact_dt_shrink 0.3)", {"bonded_liners": False, "contact_dt_shrink": 0.3}),
+    ("  + penalty x ~80 (contact_dt_shrink 0.1)", {"bonded_liners": False, "contact_dt_shrink": 0.1}),
+    ("  + 10 mm elements", {"bonded_liners": False, "element_size": 0.01}),
+    ("pad part of its leaf's section (default)", {}),
+    ("  + penalty x ~9 (contact_dt_shrink 0.3)", {"contact_dt_shrink": 0.3}),
+    ("  + penalty x ~80 (contact_dt_shrink 0.1)", {"contact_dt_shrink": 0.1}),
+    ("  + 10 mm elements", {"element_size": 0.01}),
+)
+
+
+def causes(a):
+    ref = ccx_loops()
+    amps = [A for A in (0.001, 0.0025) if (0.3, A) in ref]
+    jobs = [(0.3, A, kw) for A in amps for _, kw in CAUSES]
+    res = run_all(jobs, a.workers)
+    lines = ["# What each candidate cause contributes to the stick / micro-slip gap (mu = 0.3)", "",
+             f"`{' '.join(['python', *sys.argv])}`", "",
+             f"leafspring `cyclic_test` at {FREQUENCY:g} Hz against the CalculiX loop; kst = stuck stiffness after "
+             "the top reversal (secant over its first 0.5 mm).", "",
+             "| A [mm] | model | S | E | kst | time step [us] |", "|---|---|---|---|---|---|"]
+    k = 0
+    for A in amps:
+        c = ref[(0.3, A)]
+        lines.append(f"| {A * 1e3:g} | CalculiX | {c['S'] / 1e6:.4f} kN/mm | {c['E']:.3f} J | {c['kst'] / 1e6:.3f} kN/mm | |")
+        for label, _ in CAUSES:
+            r = res[k]
+            k += 1
+            lines.append(f"| | {label} | {_rel(r['S'], c['S'])} | {_rel(r['E'], c['E'])} | {_rel(r['kst'], c['kst'])} "
+                         f"| {r['dt'] * 1e6:.2f} |")
+    emit(lines + [""], a.out)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=float, nargs="+", default=list(SIZES), help="element sizes [m]")
+    ap.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
+    ap.add_argument("--causes", action="store_true", help="the candidate-cause table instead of the accuracy table")
+    ap.add_argument("--out", default=None, help="markdown table (default benchmarks/results/accuracy_loops[_causes].md)")
+    a = ap.parse_args()
+    if not (CCX / "loops_summary.csv").is_file():
+        sys.exit(f"accuracy_loops: {CCX / 'loops_summary.csv'} is missing; regenerate it with benchmarks/calculix/run.py")
+    if a.out is None:
+        a.out = str(ROOT / "benchmarks" / "results" / ("accuracy_loops_causes.md" if a.causes else "accuracy_loops.md"))
+    (causes if a.causes else accuracy)(a)
+
+
+if __name__ == "__main__":
+    main()
