@@ -442,7 +442,8 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
         ``max_cycles``); JSON-serialisable, part of the cache key.
     workers : int, optional
         Local worker processes (default: all cores available to this process); 1 runs the points
-        in this process. Local pools use the 'spawn' start method (numba and fork do not mix).
+        in this process. Local workers are fresh processes that die with this one
+        (:mod:`leafspring.parallel`; numba and fork do not mix).
     scheduler : str or distributed.Client, optional
         Address of a Dask distributed scheduler (or a connected Client) to run the points on
         instead; exclusive with ``workers``. The point files are written by this process, so the
@@ -585,20 +586,15 @@ def _run_local(todo, fn, text, kwargs, workers, finished) -> str:
         for gp in todo:
             finished(gp, lambda gp=gp: _call_point(fn, text, gp[0], gp[1], kwargs))
         return "in-process (1 worker)"
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from contextlib import closing
+
+    from leafspring.parallel import map_unordered
 
     n = min(int(workers), len(todo))
-    ex = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
-    try:
-        futures = {ex.submit(_call_point, fn, text, gp[0], gp[1], kwargs): gp for gp in todo}
-        for fut in as_completed(futures):
-            finished(futures[fut], fut.result)
-    except BaseException:
-        ex.shutdown(wait=False, cancel_futures=True)
-        raise
-    ex.shutdown(wait=True)
-    return f"local processes ({n} workers, spawn)"
+    with closing(map_unordered(_call_point, [(fn, text, gp[0], gp[1], kwargs) for gp in todo], n)) as outcomes:
+        for o in outcomes:
+            finished(todo[o.index], o.result)
+    return f"local processes ({n} workers)"
 
 
 def _run_dask(todo, fn, text, kwargs, scheduler, finished) -> str:

@@ -130,22 +130,19 @@ class FERig:
                 if progress:
                     progress.update(1, f"{cond['kind']} {cond.get('name', '')}")
             return len(todo)
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from contextlib import closing
 
-        ex = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
-        try:
-            args = (self.spring, self.settings, str(self.cache_dir), self.max_cycles)
-            futures = {ex.submit(_prefetch_one, *args, cond, friction): cond for cond, friction in todo}
-            for fut in as_completed(futures):
-                fut.result()
+        from leafspring.parallel import map_unordered
+
+        args = (self.spring, self.settings, str(self.cache_dir), self.max_cycles)
+        jobs = [(*args, cond, friction) for cond, friction in todo]
+        with closing(map_unordered(_prefetch_one, jobs, n)) as outcomes:
+            for o in outcomes:
+                o.result()
                 self.misses += 1
                 if progress:
-                    progress.update(1, f"{futures[fut]['kind']} {futures[fut].get('name', '')}")
-        except BaseException:
-            ex.shutdown(wait=False, cancel_futures=True)
-            raise
-        ex.shutdown(wait=True)
+                    cond = todo[o.index][0]
+                    progress.update(1, f"{cond['kind']} {cond.get('name', '')}")
         return len(todo)
 
     def record(self, cond: dict, friction: dict | None = None, fixture_mass: float = 0.0) -> Record:

@@ -2,14 +2,13 @@
 
 Every class uses one rail realisation (same seed and length) for all speeds and both modes,
 so the curves against speed differ only by speed and suspension model. Workers use the
-'spawn' start method (numba and fork do not mix), like the surfaces sweep.
+fresh processes of :mod:`leafspring.parallel` (numba and fork do not mix), like the surfaces sweep.
 """
 from __future__ import annotations
 
 import functools
 import logging
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,12 +99,13 @@ def run_study(classes=(1, 2, 3, 4, 5, 6), speeds=DEFAULT_SPEEDS, modes=("linear"
             if progress:
                 progress(i + 1, total)
     else:
-        import multiprocessing as mp
+        from contextlib import closing
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-            futs = [ex.submit(run_case, c) for c in cases]
-            for i, fut in enumerate(as_completed(futs)):
-                rows.append(fut.result())
+        from leafspring.parallel import map_unordered
+
+        with closing(map_unordered(run_case, [(c,) for c in cases], workers)) as outcomes:
+            for i, o in enumerate(outcomes):
+                rows.append(o.result())
                 if progress:
                     progress(i + 1, total)
     rows.sort(key=lambda r: (r["track_class"], r["mode"], r["speed_m_per_s"]))
