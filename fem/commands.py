@@ -5,21 +5,51 @@ from pathlib import Path
 
 
 def _spring_arg(p):
-    p.add_argument("--spring", default=None, help="spring file (TOML); default: the shipped reference spring")
-    p.add_argument("--element-size", type=float, default=None, help="beam element length [m] (default 0.02)")
-    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--spring", metavar="FILE", default=None,
+                   help="spring file (TOML); default: the shipped reference spring")
+    p.add_argument("--element-size", type=float, metavar="M", default=None,
+                   help="beam element length [m] (default 0.02)")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder (created if missing)")
+
+
+def _check_common(args):
+    """Input checks of every FE command: element size, spring file, output folder (no computation)."""
+    from leafspring.cli import check_number, check_out_dir
+
+    check_number("--element-size", args.element_size, unit="m", example=0.02)
+    args.spring_spec = _load(args)
+    check_out_dir(args.out)
+
+
+def _check_cyclic(args):
+    from leafspring.cli import check_number
+
+    check_number("--amplitude", args.amplitude, unit="m", example=0.01)
+    check_number("--frequency", args.frequency, unit="Hz", example=5)
+    check_number("--cycles", args.cycles, minimum=1, integer=True, example=6)
+    check_number("--preload", args.preload, unit="N", example=29420)
+    _check_common(args)
+
+
+def _check_impact(args):
+    from leafspring.cli import check_number
+
+    for P in args.preload or ():
+        check_number("--preload", P, unit="N", example=29420)
+    _check_common(args)
 
 
 def register(sub) -> None:
     """Add this module's subcommands to the ``leafspring`` parser."""
     p = sub.add_parser("mesh", help="write the spring's beam mesh (VTU or XDMF) for ParaView")
     _spring_arg(p)
-    p.add_argument("--format", choices=["vtu", "xdmf"], default="vtu")
-    p.set_defaults(func=_mesh)
+    p.add_argument("--format", choices=["vtu", "xdmf"], default="vtu",
+                   help="mesh file format: vtu (VTK unstructured grid) or xdmf; default vtu")
+    p.set_defaults(func=_mesh, check=_check_common)
 
     p = sub.add_parser("static", help="quasi-static load/unload/reload test (static.csv, summary.json, static.png)")
     _spring_arg(p)
-    p.set_defaults(func=_static)
+    p.set_defaults(func=_static, check=_check_common)
 
     p = sub.add_parser("cyclic", help="preloaded harmonic test until the loop is steady (cyclic.csv, loop.png)")
     _spring_arg(p)
@@ -28,17 +58,20 @@ def register(sub) -> None:
     p.add_argument("--preload", type=float, default=None, help="preload [N] (default: the spring file's)")
     p.add_argument("--cycles", type=int, default=6, help="most cycles to run (stops earlier once steady)")
     p.add_argument("--export-vtk", action="store_true", help="write the deformed mesh over time (XDMF)")
-    p.set_defaults(func=_cyclic)
+    p.set_defaults(func=_cyclic, check=_check_cyclic)
 
     p = sub.add_parser("impact", help="hammer blow on the preloaded clamp: acceleration decay, f_n and damping")
     _spring_arg(p)
     p.add_argument("--preload", type=float, nargs="+", default=None,
                    help="one or more preloads [N] (the paper: 2, 3, 4, 5 t = 19613 29420 39227 49033)")
     p.add_argument("--export-vtk", action="store_true", help="write the deformed mesh over time (XDMF)")
-    p.set_defaults(func=_impact)
+    p.set_defaults(func=_impact, check=_check_impact)
 
 
 def _load(args):
+    spec = getattr(args, "spring_spec", None)  # read once by the checks
+    if spec is not None:
+        return spec
     from .spring import load_spring
 
     return load_spring(args.spring)
@@ -63,16 +96,18 @@ def _mesh(args):
 
 def _static(args):
     from leafspring.io import write_csv, write_json
-    from leafspring.progress import Progress
+    from leafspring.progress import LazyProgress
 
     from .plots import plot_static
     from .rig import static_test
 
     spec = _load(args)
     out = Path(args.out)
-    bar = Progress(3, "static")
-    r = static_test(spec, _settings(args), progress=lambda d, n: bar.update(1))
-    bar.close()
+    bar = LazyProgress(3, "static")
+    try:
+        r = static_test(spec, _settings(args), progress=bar)
+    finally:
+        bar.close()
     write_csv(out / "static.csv", ["displacement_m", "force_N", "branch"], [r.displacement, r.force, r.branch])
     write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
                                       "settings": r.settings.as_dict(), **r.summary})
@@ -119,19 +154,25 @@ class _Frames:
 
 def _cyclic(args):
     from leafspring.io import write_csv, write_json
-    from leafspring.progress import Progress
+    from leafspring.progress import LazyProgress
 
     from .assemble import assemble
     from .plots import plot_loop
     from .rig import cyclic_test
 
+    from leafspring.cli import UserError
+
     spec = _load(args)
     out = Path(args.out)
-    bar = Progress(args.cycles, "cyclic (cycles)")
+    bar = LazyProgress(args.cycles, "cyclic (cycles)")
     frames = _Frames() if args.export_vtk else None
-    r = cyclic_test(spec, args.amplitude, args.frequency, preload=args.preload, max_cycles=args.cycles,
-                    settings=_settings(args), progress=lambda d, n: bar.update(1), frames=frames)
-    bar.close()
+    try:
+        r = cyclic_test(spec, args.amplitude, args.frequency, preload=args.preload, max_cycles=args.cycles,
+                        settings=_settings(args), progress=bar, frames=frames)
+    except ValueError as exc:  # found once the preload is known: an amplitude the clamp would lift off at
+        raise UserError(str(exc)) from None
+    finally:
+        bar.close()
     write_csv(out / "cyclic.csv", ["time_s", "displacement_m", "force_N"], [r.time, r.displacement, r.force])
     write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
                                       **r.summary, "per_cycle": r.cycles})
@@ -146,31 +187,48 @@ def _cyclic(args):
 
 def _impact(args):
     from leafspring.io import write_csv, write_json
-    from leafspring.progress import Progress
+    from leafspring.progress import LazyProgress
 
     from .assemble import assemble
     from .plots import plot_impact
     from .rig import impact_test
 
+    from leafspring.cli import RunError
+
+    from .explicit import SimulationError
+
     spec = _load(args)
     out = Path(args.out)
     preloads = args.preload or [spec.preload]
-    bar = Progress(len(preloads), "impact")
-    results = []
-    for P in preloads:
-        frames = _Frames() if args.export_vtk else None
-        r = impact_test(spec, P, settings=_settings(args), frames=frames)
-        tag = f"{P:.0f}N"
-        write_csv(out / f"impact_{tag}.csv", ["time_s", "acceleration_m_per_s2", "hammer_force_N"],
-                  [r.time, r.acceleration, r.hammer_force])
-        if frames is not None:
-            frames.write(assemble(spec, _settings(args)).mesh, out / f"impact_{tag}.xdmf")
-        results.append(r)
-        bar.update(1)
-    bar.close()
-    write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
-                                      "tests": [r.summary for r in results]})
-    plot_impact(results, out / "impact.png")
+    bar = LazyProgress(len(preloads), "impact")
+    results, failure = [], None
+    try:
+        for P in preloads:
+            frames = _Frames() if args.export_vtk else None
+            try:
+                r = impact_test(spec, P, settings=_settings(args), frames=frames)
+            except SimulationError as exc:  # keep the preloads that finished
+                failure = (P, exc)
+                break
+            tag = f"{P:.0f}N"
+            write_csv(out / f"impact_{tag}.csv", ["time_s", "acceleration_m_per_s2", "hammer_force_N"],
+                      [r.time, r.acceleration, r.hammer_force])
+            if frames is not None:
+                frames.write(assemble(spec, _settings(args)).mesh, out / f"impact_{tag}.xdmf")
+            results.append(r)
+            bar.update(1)
+    finally:
+        bar.close()
+    if results:
+        write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
+                                          "tests": [r.summary for r in results]})
+        plot_impact(results, out / "impact.png")
+    if failure is not None:
+        P, exc = failure
+        done = ", ".join(f"{r.summary['preload_N']:.0f}" for r in results)
+        kept = (f"the finished preload(s) {done} N are kept in {out} (impact_*.csv, summary.json, impact.png)"
+                if results else "nothing was written")
+        raise RunError(f"preload {P:g} N: {exc}; {kept}")
     for r in results:
         s = r.summary
         print(f"preload {s['preload_N']:.0f} N: f_n = {s['natural_frequency_Hz']:.1f} Hz, "

@@ -223,6 +223,11 @@ SAMPLES_PER_CYCLE = 400  # recorded samples per excitation period (each the mean
 PRELOAD_TOL = 0.002  # the held preload is reached within this fraction
 
 
+def _check_preload(P: float) -> None:
+    if not (math.isfinite(P) and P > 0):
+        raise ValueError(f"preload = {P!r} N must be a positive force (e.g. 29420)")
+
+
 def _preload(qs: QuasiStatic, P: float):
     """Load the clamp quasi-statically (monotonic, displacement control) until the force is P (within PRELOAD_TOL).
 
@@ -292,8 +297,11 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"amplitude = {amplitude!r} m must be a positive length (e.g. 0.010)")
     if not (frequency > 0 and math.isfinite(frequency)):
         raise ValueError(f"frequency = {frequency!r} Hz must be positive (e.g. 5.0)")
+    if int(max_cycles) < 1:
+        raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
     settings = settings or SolverSettings()
     P = spec.preload if preload is None else float(preload)
+    _check_preload(P)
     asm = assemble(spec, settings)
     qs = QuasiStatic(asm)
     d_pre, F_pre, W_pre = _preload(qs, P)
@@ -402,6 +410,7 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
 
     settings = settings or SolverSettings()
     P = spec.preload if preload is None else float(preload)
+    _check_preload(P)
     asm = assemble(spec, settings)
     qs = QuasiStatic(asm)
     d_pre, F_pre, W_pre = _preload(qs, P)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
+from pathlib import Path
 
 # Default grid of issue 4 / the source paper: A = 2.5 .. 20 mm in 2.5 mm steps, f = 2 .. 15 Hz in 1 Hz steps.
 DEFAULT_AMPLITUDES = "0.0025:0.02:0.0025"  # [m]
@@ -78,27 +78,47 @@ def register(sub) -> None:
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
                         "leafspring.fem.surfaces:synthetic_point is an analytic stand-in for dry runs)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; reused to resume)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, check=check)
+
+
+def check(args) -> None:
+    """Input checks (no computation, no output): grids, numbers, spring file, output folder."""
+    from leafspring.cli import UserError, check_number, check_out_dir
+    from leafspring.fem.spring import load_spring
+
+    try:
+        args.grid_amplitudes = parse_grid(args.amplitudes, "amplitudes", "m")
+        args.grid_frequencies = parse_grid(args.frequencies, "frequencies", "Hz")
+    except argparse.ArgumentTypeError as exc:
+        raise UserError(str(exc)) from None
+    check_number("--workers", args.workers, minimum=1, integer=True, example=2)
+    check_number("--element-size", args.element_size, unit="m", example=0.02)
+    check_number("--cycles", args.cycles, minimum=1, integer=True, example=6)
+    if args.point_function is not None:
+        from leafspring.fem import surfaces
+
+        if args.point_function.count(":") != 1 or not all(args.point_function.split(":")):
+            raise UserError(f"--point-function {args.point_function!r}: write MODULE:NAME, e.g. "
+                            f"leafspring.fem.surfaces:synthetic_point")
+        try:
+            surfaces._resolve_point_fn(args.point_function)
+        except (surfaces.SweepError, TypeError, ValueError) as exc:
+            raise UserError(f"--point-function: {exc}") from None
+    args.spring_spec = load_spring(args.spring)
+    check_out_dir(args.out)
+    if (Path(args.out) / "points").exists() and not (Path(args.out) / "points").is_dir():
+        raise UserError(f"--out {args.out}: {Path(args.out) / 'points'} is a file; the sweep keeps its points "
+                        f"in that folder; choose another --out")
 
 
 def run(args) -> int:
     from leafspring.cli import UserError
     from leafspring.fem import surfaces
-    from leafspring.fem.spring import load_spring
     from leafspring.progress import Progress
 
-    try:
-        amps = parse_grid(args.amplitudes, "amplitudes", "m")
-        freqs = parse_grid(args.frequencies, "frequencies", "Hz")
-    except argparse.ArgumentTypeError as exc:
-        raise UserError(str(exc)) from None
-    if args.workers is not None and args.workers < 1:
-        raise UserError(f"--workers {args.workers}: give at least 1")
-    if args.element_size is not None and not (args.element_size > 0):
-        raise UserError(f"--element-size {args.element_size!r} m must be > 0")
-    if args.cycles is not None and args.cycles < 1:
-        raise UserError(f"--cycles {args.cycles}: give at least 1")
-    spring = load_spring(args.spring)
+    if getattr(args, "spring_spec", None) is None:
+        check(args)
+    amps, freqs, spring = args.grid_amplitudes, args.grid_frequencies, args.spring_spec
     point_kwargs = {}
     if args.element_size is not None:
         point_kwargs["element_size"] = args.element_size
@@ -119,9 +139,6 @@ def run(args) -> int:
         surf = surfaces.run_sweep(spring, amps, freqs, args.out, point_fn=args.point_function,
                                   point_kwargs=point_kwargs, workers=args.workers, scheduler=args.scheduler,
                                   progress=progress)
-    except surfaces.SweepError as exc:  # failed points or no point function: not a usage error
-        print(f"leafspring sweep: error: {exc}", file=sys.stderr)
-        return 1
     except (ValueError, TypeError) as exc:
         raise UserError(str(exc)) from None
     finally:

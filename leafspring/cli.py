@@ -9,7 +9,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import math
 import sys
+import traceback
+import warnings
+from pathlib import Path
 
 # Modules that add subcommands (each has register(subparsers)).
 COMMAND_MODULES = (
@@ -21,7 +25,72 @@ COMMAND_MODULES = (
 
 
 class UserError(Exception):
-    """An error caused by the user's input; printed without a traceback."""
+    """An error caused by the user's input; printed without a traceback, exit code 2."""
+
+
+class RunError(Exception):
+    """A run failed part-way; the message says what failed and what was kept. Exit code 1."""
+
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+# ---------------------------------------------------------------------------------------------
+# argument checks shared by the command modules (cheap: no computation, no output)
+# ---------------------------------------------------------------------------------------------
+
+def check_number(option: str, value, *, unit: str = "", positive: bool = True, minimum=None,
+                 integer: bool = False, example=None):
+    """``value`` of ``option`` (None = not given, passes); raises :class:`UserError` unless it is a
+    finite number, > 0 when ``positive``, >= ``minimum`` when given."""
+    if value is None:
+        return None
+    u = f" {unit}" if unit else ""
+    eg = f" (e.g. {option} {example})" if example is not None else ""
+    if not math.isfinite(value):
+        raise UserError(f"{option} {value!r}{u}: give a finite number{eg}")
+    if minimum is not None and value < minimum:
+        raise UserError(f"{option} {value!r}{u}: give {'an integer' if integer else 'a number'} "
+                        f">= {minimum}{eg}")
+    if positive and minimum is None and not value > 0:
+        raise UserError(f"{option} {value!r}{u}: give a positive {'integer' if integer else 'number'}{eg}")
+    return value
+
+
+def check_out_dir(path, option: str = "--out") -> None:
+    """Refuse an output folder that cannot be created or written, before any computation: an
+    existing file of that name, a file on the way to it, a read-only or forbidden place. Writes
+    nothing (a probe file in the nearest existing folder is created and removed at once)."""
+    import tempfile
+
+    if path is None:
+        return
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UserError(f"{option} {path}: a file of that name exists; give a folder name (new or existing)")
+    q = p
+    while not q.exists():
+        if q.is_symlink():
+            raise UserError(f"{option} {path}: {q} is a dangling symbolic link; remove it or choose another folder")
+        q = q.parent
+    if not q.is_dir():
+        raise UserError(f"{option} {path}: {q} is a file, so the folder cannot be created; choose another folder")
+    try:
+        with tempfile.TemporaryFile(dir=q):
+            pass
+    except OSError as exc:
+        raise UserError(f"{option} {path}: cannot write in {q} ({exc.strerror or exc}); "
+                        f"choose a writable folder") from None
+
+
+def check_out_file(path, option: str) -> None:
+    """Like :func:`check_out_dir` for an output *file*: not a folder, its folder writable."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise UserError(f"{option} {path}: is a folder; give a file name")
+    check_out_dir(p.parent if str(p.parent) else ".", option=f"{option} {path}: its folder")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,9 +99,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="leafspring",
         description="Parabolic leaf springs: beam FE with frictional contact, rig tests, stiffness/damping "
-                    "surfaces, 6-DOF wagon ride, sim-to-real gap diagnosis.")
+                    "surfaces, 6-DOF wagon ride, sim-to-real gap diagnosis.",
+        epilog="Exit codes: 0 success, 1 a run failed (what finished is kept and named), 2 bad input "
+               "(options, spring file, campaign data), 130 interrupted.")
     parser.add_argument("--version", action="version", version=f"leafspring {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    parser.add_argument("--debug", action="store_true",
+                        help="on an error, also print the Python traceback (for bug reports)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -45,6 +118,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def parse_and_check(argv, parser=None) -> argparse.Namespace:
+    """Parse ``argv`` and run the command's input checks (no computation, no output).
+
+    Raises ``SystemExit(2)`` for what argparse rejects and :class:`UserError` (or a spring/campaign
+    reader error) for the rest.
+    """
+    parser = parser or build_parser()
+    args = parser.parse_args(argv)
+    check = getattr(args, "check", None)
+    if check is not None:
+        check(args)
+    return args
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"leafspring: warning: {message}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -53,27 +144,59 @@ def main(argv=None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 0
-    from leafspring.fem.spring import SpringFileError
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _run(args)
 
+
+def _run(args) -> int:
+    name = f"leafspring {args.command}"
+    bad_input, failed = _error_types()
     try:
+        check = getattr(args, "check", None)
+        if check is not None:
+            check(args)
         return int(args.func(args) or 0)
-    except (UserError, SpringFileError, FileNotFoundError) as exc:
-        print(f"leafspring {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except _known_errors() as exc:
-        print(f"leafspring {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+    except KeyboardInterrupt:
+        print(f"\n{name}: interrupted; finished results are kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except bad_input as exc:
+        _report(args, name, exc)
+        return EXIT_BAD_INPUT
+    except failed as exc:
+        _report(args, name, exc)
+        return EXIT_FAILED
+    except OSError as exc:  # e.g. the disk filled up while writing results
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        _report(args, name, f"{where}{exc.strerror or exc}; results written before this are kept", exc)
+        return EXIT_FAILED
+    except Exception as exc:  # noqa: BLE001 - never a bare traceback for a user
+        _report(args, name, f"internal error ({type(exc).__name__}: {exc}); please report it with the "
+                            f"output of 'leafspring --debug {args.command} ...'", exc)
+        return EXIT_FAILED
 
 
-def _known_errors():
-    """Library error types that carry a complete, user-facing message."""
-    errs = []
-    for mod, name in (("leafspring.fem.explicit", "SimulationError"), ("leafspring.gap.campaign", "CampaignError")):
+def _report(args, name, msg, exc=None):
+    exc = exc if exc is not None else msg
+    if getattr(args, "debug", False):
+        traceback.print_exception(exc, file=sys.stderr)
+    text = " ".join(str(msg).split("\n")) if not getattr(args, "debug", False) else str(msg)
+    print(f"{name}: error: {text}", file=sys.stderr)
+
+
+def _error_types():
+    """(bad input, failed run): library error types whose message is complete and user-facing."""
+    bad, failed = [UserError], [RunError]
+    for mod, cls, into in (("leafspring.fem.spring", "SpringFileError", bad),
+                           ("leafspring.gap.campaign", "CampaignError", bad),
+                           ("leafspring.fem.explicit", "SimulationError", failed),
+                           ("leafspring.fem.surfaces", "SweepError", failed),
+                           ("leafspring.parallel", "WorkerError", failed)):
         try:
-            errs.append(getattr(importlib.import_module(mod), name))
+            into.append(getattr(importlib.import_module(mod), cls))
         except (ImportError, AttributeError):
             pass
-    return tuple(errs) or (RuntimeError,)
+    return tuple(bad), tuple(failed)
 
 
 if __name__ == "__main__":

@@ -39,3 +39,28 @@ class Progress:
         self._draw(force=True)
         self.stream.write("\n")
         self.stream.flush()
+
+
+class LazyProgress:
+    """A :class:`Progress` drawn only once work is reported, so a run refused before its first
+    step prints no bar. Call it as ``progress(done, total)`` or use ``update(n)``; ``close()``."""
+
+    def __init__(self, total: int, label: str = "", stream=None):
+        self.total, self.label, self.stream = total, label, stream
+        self.bar = None
+
+    def _bar(self):
+        if self.bar is None:
+            self.bar = Progress(self.total, self.label, stream=self.stream)
+        return self.bar
+
+    def __call__(self, done, total=None):
+        bar = self._bar()
+        bar.update(done - bar.done)
+
+    def update(self, n: int = 1, note: str = "") -> None:
+        self._bar().update(n, note)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
