@@ -131,12 +131,17 @@ def load_spring(path: str | Path | None = None) -> SpringSpec:
     SpringFileError
         naming the file, key, offending value and the allowed range.
     """
-    p = default_spring_path() if path is None else Path(path)
     try:
-        text = p.read_text()
+        p = default_spring_path() if path is None else Path(path)
+        text = p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise SpringFileError(f"{p}: spring file not found (give an existing TOML file, e.g. "
                               f"{default_spring_path()})") from None
+    except UnicodeDecodeError:
+        raise SpringFileError(f"{p}: not a UTF-8 text file; a spring file is TOML text") from None
+    except (OSError, ValueError) as exc:  # a folder, no permission, a NUL in the name, ...
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise SpringFileError(f"{path}: cannot read the spring file ({reason}); give a readable TOML file") from None
     return loads_spring(text, source=str(p))
 
 
@@ -162,7 +167,10 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         v = table[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             fail(name, f"value {v!r} has type {type(v).__name__}; a number is required")
-        v = float(v)
+        try:
+            v = float(v)
+        except OverflowError:
+            fail(name, f"value {v!r} is too large")
         if not math.isfinite(v):
             fail(name, f"value {v!r} is not finite")
         if positive and not v > 0:
@@ -201,6 +209,8 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         fail("[[leaf]]", "no leaves; add at least one [[leaf]] table (leaf 1 = main leaf, lowest)")
     if not isinstance(raw_leaves, list) or not all(isinstance(t, dict) for t in raw_leaves):
         fail("[[leaf]]", "must be an array of tables ([[leaf]] ... [[leaf]])")
+    if not raw_leaves:
+        fail("[[leaf]]", "no leaves; add at least one [[leaf]] table (leaf 1 = main leaf, lowest)")
     leaves = []
     for i, t in enumerate(raw_leaves):
         sect = f"leaf[{i + 1}]"

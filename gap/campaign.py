@@ -1,4 +1,4 @@
-"""Rig campaigns on disk: reader and writer for the format of ``shared/campaign-format.md``.
+"""Rig campaigns on disk: reader and writer for the format of ``gap/campaign-format.md``.
 
 A campaign is one folder holding a manifest ``campaign.toml``, the nominal spring file it
 names and one CSV file per test. The reader opens **only** the files the manifest names
@@ -88,9 +88,13 @@ class Campaign:
 
 
 def _number(value, where, key, *, positive=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise CampaignError(f"{where}: key '{key}' = {value!r}: expected a finite number")
-    v = float(value)
+    try:
+        v = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+    except OverflowError:  # an integer beyond float range
+        v = math.inf
+    if not math.isfinite(v):
+        shown = repr(value) if len(repr(value)) < 40 else repr(value)[:37] + "..."
+        raise CampaignError(f"{where}: key '{key}' = {shown}: expected a finite number")
     if positive and v <= 0:
         raise CampaignError(f"{where}: key '{key}' = {v!r}: expected a number > 0")
     return v
@@ -108,6 +112,8 @@ def read_csv_columns(path: Path, required: tuple[str, ...], optional: tuple[str,
         raise CampaignError(f"{path}: test file not found (named by the manifest)") from None
     except UnicodeDecodeError:
         raise CampaignError(f"{path}: not a text CSV file") from None
+    except (OSError, ValueError) as exc:  # a folder, no permission, a NUL in the name, ...
+        raise CampaignError(f"{path}: cannot read the test file ({getattr(exc, 'strerror', None) or exc})") from None
     if not lines or not lines[0].strip():
         raise CampaignError(f"{path}: row 1: empty file; expected a header row {','.join(required)}")
     header = [h.strip() for h in lines[0].split(",")]
@@ -160,11 +166,16 @@ def read_campaign(path) -> Campaign:
     manifest = p if p.suffix == ".toml" else p / "campaign.toml"
     root = manifest.parent
     try:
-        meta = tomllib.loads(manifest.read_text())
+        meta = tomllib.loads(manifest.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise CampaignError(f"{manifest}: campaign manifest not found (a campaign folder holds campaign.toml)") from None
     except tomllib.TOMLDecodeError as exc:
         raise CampaignError(f"{manifest}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise CampaignError(f"{manifest}: not a UTF-8 text file; the manifest is TOML text") from None
+    except (OSError, ValueError) as exc:  # not a folder, no permission, ...
+        raise CampaignError(f"{p}: cannot read the campaign manifest ({getattr(exc, 'strerror', None) or exc}); "
+                            f"give a campaign folder holding campaign.toml") from None
     spring_file = meta.get("spring")
     if not isinstance(spring_file, str) or not spring_file:
         raise CampaignError(f"{manifest}: key 'spring' missing or not a string; expected the spring file "

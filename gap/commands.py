@@ -13,34 +13,103 @@ def register(sub) -> None:
                    help="effect parameter (repeat); a bare VALUE sets a one-parameter effect")
     p.add_argument("--noise", type=float, default=0.0,
                    help="sensor noise: std = NOISE x each channel's full scale (default 0)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True, help="campaign folder to write")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise, default 0")
+    p.add_argument("--out", required=True, help="campaign folder to write (created if missing)")
     p.add_argument("--label", help="label file (default <out>.label.json, outside the campaign folder)")
     p.add_argument("--spring", help="spring file (default: the shipped reference spring)")
     p.add_argument("--grid", choices=("full", "small"), default="full",
                    help="test programme: full = static + 12 cyclic + 4 impacts; small = static + 4 cyclic + 2 impacts")
     _model_args(p)
-    p.set_defaults(func=_make)
+    p.set_defaults(func=_make, check=_check_make)
 
-    p = sub.add_parser("simulate-campaign", help="repeat a campaign's tests on the virtual rig")
-    p.add_argument("campaign", metavar="CAMPAIGN_DIR")
-    p.add_argument("--out", required=True)
+    p = sub.add_parser("simulate-campaign", help="repeat a campaign's tests on the virtual rig",
+                       description="Write a campaign folder (same format and test names) holding what the "
+                                   "virtual rig predicts for each test of CAMPAIGN_DIR.")
+    p.add_argument("campaign", metavar="CAMPAIGN_DIR", help="campaign folder (campaign.toml + CSVs)")
+    p.add_argument("--out", required=True, help="folder for the simulated campaign (created if missing)")
     p.add_argument("--spring", help="spring file to simulate instead of the campaign's")
     _model_args(p)
-    p.set_defaults(func=_simulate)
+    p.set_defaults(func=_simulate, check=_check_simulate)
 
     from .effects import LIBRARY
 
+    import argparse
+
     p = sub.add_parser("diagnose", help="where the model misses the rig data, which effect explains it, how far",
-                       description="Candidate effects: " + ", ".join(LIBRARY))
-    p.add_argument("campaign", metavar="CAMPAIGN_DIR")
-    p.add_argument("--out", required=True)
+                       description="Compare a campaign with the virtual rig, fit each candidate effect on "
+                                   "training folds of the tests and rank them by the gap left on the held-out "
+                                   "tests. Candidate effects: " + ", ".join(LIBRARY) + ".",
+                       epilog=DIAGNOSE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("campaign", metavar="CAMPAIGN_DIR", help="campaign folder (campaign.toml + CSVs)")
+    p.add_argument("--out", required=True, help="report folder (created if missing)")
     p.add_argument("--folds", type=int, default=None, help="cross-validation folds over tests (default 4, 3 if <10 tests)")
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-plots", action="store_true", help="write report.md and report.json without the figures")
     p.add_argument("--workers", type=int, default=None,
                    help="local processes for the FE runs a first campaign of a spring needs (default: all cores)")
     _model_args(p)
-    p.set_defaults(func=_diagnose)
+    p.set_defaults(func=_diagnose, check=_check_diagnose)
+
+
+DIAGNOSE_EPILOG = """outputs in OUT:
+  report.md          for an engineer: verdict, ranking with held-out gaps and bootstrap intervals, noise
+                     estimate, surrogate error, where the residual lies, the figures
+  report.json        the same as data: verdict (an effect name, 'none' or 'unexplained'), ranking with
+                     fitted parameters, gap before / after (held out), per-test z-scores, localisation
+  heatmap.png        per-test, per-feature z-scores before and after the best candidate
+  loops.png          measured, model and best-candidate cyclic loops
+  static_impact.png  the static test and the impact decays, measured and predicted
+Verdict 'none': model and data agree within the noise estimated from the data (the 'after' panel of
+the heat map is then left empty). Exit code 2 for a malformed campaign, 1 if the diagnosis fails."""
+
+
+def _check_common(args, campaign: bool):
+    from leafspring.cli import check_number, check_out_dir
+
+    check_number("--element-size", args.element_size, unit="m", example=0.02)
+    check_out_dir(args.cache, option="--cache")
+    if campaign:
+        from .campaign import read_campaign
+
+        args.campaign_data = read_campaign(args.campaign)
+    check_out_dir(args.out)
+
+
+def _check_make(args):
+    from leafspring.cli import check_number, check_out_file
+    from leafspring.fem.spring import load_spring
+
+    from .effects import EFFECTS, OUTSIDE
+
+    if args.effect != "none" and args.effect not in EFFECTS and args.effect not in OUTSIDE:
+        raise _user_error(f"--effect {args.effect!r}: expected none, {', '.join(EFFECTS)} or displacement_drift")
+    check_number("--noise", args.noise, positive=False, minimum=0.0, example=0.002)
+    params = _parse_params(args.effect, args.param)
+    if args.effect != "none":
+        from .effects import validate_params
+
+        try:
+            params = validate_params(args.effect, params)
+        except ValueError as exc:
+            raise _user_error(str(exc)) from None
+    args.effect_params = params
+    args.spring_spec = load_spring(args.spring)
+    check_out_file(args.label, "--label")
+    _check_common(args, campaign=False)
+
+
+def _check_simulate(args):
+    from leafspring.fem.spring import load_spring
+
+    args.spring_spec = load_spring(args.spring) if args.spring else None
+    _check_common(args, campaign=True)
+
+
+def _check_diagnose(args):
+    from leafspring.cli import check_number
+
+    check_number("--folds", args.folds, minimum=2, integer=True, example=4)
+    check_number("--workers", args.workers, minimum=1, integer=True, example=2)
+    _check_common(args, campaign=True)
 
 
 def _model_args(p):
@@ -85,21 +154,13 @@ def _make(args) -> int:
     from .model import fitted_surrogate, make_rig
     from .synth import campaign_grid, make_campaign
 
-    if args.effect != "none" and args.effect not in EFFECTS and args.effect not in OUTSIDE:
-        raise _user_error(f"--effect {args.effect!r}: expected none, {', '.join(EFFECTS)} or displacement_drift")
-    spring = load_spring(args.spring)
+    if getattr(args, "spring_spec", None) is None:
+        _check_make(args)
+    spring, params = args.spring_spec, args.effect_params
     try:
         rig = make_rig(spring, args.model, args.element_size, args.cache)
     except ValueError as exc:
         raise _user_error(str(exc)) from None
-    params = _parse_params(args.effect, args.param)
-    if args.effect != "none":
-        from .effects import validate_params
-
-        try:
-            params = validate_params(args.effect, params)
-        except ValueError as exc:
-            raise _user_error(str(exc)) from None
     conds = campaign_grid(spring, args.grid)
     surrogate, _ = fitted_surrogate(rig, conds)
     pr = Progress(len(conds), "make-campaign")
@@ -122,8 +183,8 @@ def _simulate(args) -> int:
     from .model import make_rig
     from .synth import simulate_campaign
 
-    camp = read_campaign(args.campaign)
-    spring = load_spring(args.spring) if args.spring else camp.spring
+    camp = getattr(args, "campaign_data", None) or read_campaign(args.campaign)
+    spring = getattr(args, "spring_spec", None) or (load_spring(args.spring) if args.spring else camp.spring)
     try:
         rig = make_rig(spring, args.model, args.element_size, args.cache)
     except ValueError as exc:
@@ -148,9 +209,7 @@ def _diagnose(args) -> int:
     from .model import make_rig
     from .report import write_report
 
-    camp = read_campaign(args.campaign)
-    if args.workers is not None and args.workers < 1:
-        raise _user_error(f"--workers {args.workers}: expected at least 1")
+    camp = getattr(args, "campaign_data", None) or read_campaign(args.campaign)
     try:
         rig = make_rig(camp.spring, args.model, args.element_size, args.cache)
     except ValueError as exc:

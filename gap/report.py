@@ -50,6 +50,13 @@ def _plots(rep, out: Path, figures: bool):
         ax.set_xticks(range(len(cols)), [c.split(".", 1)[1] for c in cols], rotation=70, fontsize=7)
         ax.set_yticks(range(len(names)), names, fontsize=7)
         ax.set_title(f"gap (data - {title}) / sigma")
+        if key == "z_after" and not np.isfinite(M).any():
+            ax.set_title(f"after a candidate: not reported (verdict '{rep['verdict']}')")
+            ax.text(0.5, 0.5, f"verdict '{rep['verdict']}': the gap is within the noise,\nso no candidate's "
+                              f"held-out z-scores are reported",
+                    transform=ax.transAxes, ha="center", va="center", fontsize=10,
+                    bbox={"facecolor": "white", "edgecolor": "0.6"})
+    fig.suptitle(f"campaign z-scores per test and feature (verdict: {rep['verdict']})")
     fig.colorbar(im, ax=axes, shrink=0.8, label="z (clipped at +-10)")
     save_figure(fig, out / "heatmap.png")
     made.append("heatmap.png")
@@ -73,8 +80,11 @@ def _plots(rep, out: Path, figures: bool):
                         label=f"+ {best['effect']}")
             ax.set_title(c.test.name, fontsize=9)
             ax.set_xlabel("displacement [mm]")
-            ax.set_ylabel("force [kN]")
+            ax.tick_params(labelsize=7)
+        axes[0][0].set_ylabel("force [kN]")
         axes[0][0].legend(fontsize=7)
+        fig.suptitle("cyclic loops with the largest gaps: rig data, model, model + best candidate")
+        fig.tight_layout()
         save_figure(fig, out / "loops.png")
         made.append("loops.png")
     st = [c for c in pb.cases if c.test.kind == "static"]

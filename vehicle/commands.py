@@ -16,23 +16,67 @@ def _user_error(msg):
     return UserError(msg)
 
 
+TRACK_EPILOG = """outputs in OUT:
+  track.csv          x_m, irregularity_m of the chosen class (0.05 m grid)
+  track.json         class, A_v, length, seed, convention, number of lines, band, rms and its expected value
+  track.png          the irregularity of all six classes against x (the chosen class drawn in red)
+  track_classes.png  the line amplitudes a_k of every class against spatial frequency"""
+
+RIDE_EPILOG = """outputs in OUT:
+  ride.csv           t_s; body, body-pivot and bogie accelerations [m/s^2]; spring deflections [m]
+  k1c1.csv           t_s; k1 [N/m] and c1 [N s/m] of each axle's springs over time
+  track.csv          x_m, irregularity_m of the rail ridden
+  summary.json       body accel RMS / max, Sperling Wz, bogie maxima, deflection max, k1/c1 means,
+                     real-time factor, the configuration and the track (nonlinear: the linear
+                     companion's RMS, max and Wz on the same rail)
+  ride_body.png      body acceleration over time (nonlinear: with the linear companion)
+  ride_bogies.png    bogie accelerations over time
+  ride_input.png     the rail under each axle
+  ride_k1c1.png      k1(t), c1(t) of each axle
+A ride without --surfaces is linear (k1 = 2.3e6 N/m, c1 = 1.5e4 N s/m per spring unless --k1/--c1)."""
+
+STUDY_EPILOG = """outputs in OUT:
+  study.csv          one row per ride: track_class, speed_m_per_s, mode, body accel RMS / max,
+                     Sperling Wz (two forms), pivot and bogie maxima, deflection max, k1/c1 means,
+                     fraction of the ride outside the surfaces' grid, duration, wall time
+  study.json         the rows and the study's settings
+  study_rms.png, study_max.png, study_wz.png
+                     body accel RMS, max and Wz against speed, one curve per class and mode
+Without --surfaces only the linear mode is run."""
+
+
 def register(sub) -> None:
     """Add ``track``, ``ride`` and ``ride-study`` to the ``leafspring`` parser."""
+    import argparse
+
+    raw = argparse.RawDescriptionHelpFormatter
     p = sub.add_parser("track", help="realise a rail irregularity (PSD of paper eq. 4, classes of Table 1)",
-                       description="Write track.csv (x_m, irregularity_m) and plots like the paper's Figs. 16-17.")
+                       description="Realise a random rail irregularity of the classes of paper Table 1 "
+                                   "(the track does not depend on a spring, so there is no --spring).",
+                       epilog=TRACK_EPILOG, formatter_class=raw)
     p.add_argument("--track-class", type=int, default=4, choices=range(1, 7), metavar="C",
                    help="class 1..6 (paper Table 1; 1 roughest), default 4")
     p.add_argument("--length", type=float, default=1000.0, metavar="L", help="track length [m], default 1000")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="random-phase seed, default 0")
-    p.add_argument("--n-lines", type=int, default=None, help="cosine lines N of eq. 8 (default: see docs)")
+    p.add_argument("--n-lines", type=int, default=None, metavar="N",
+                   help="cosine lines N of eq. 8 (default: enough lines for the track length)")
     p.add_argument("--one-sided", action="store_true",
                    help="amplitudes a_k = sqrt(2 G dOmega) (G one-sided) instead of eq. 6's 2 sqrt(G dOmega)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.set_defaults(func=_track)
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    p.set_defaults(func=_track, check=_check_track)
 
     for name in ("ride", "ride-study"):
-        q = sub.add_parser(name, help=("simulate the 6-DOF wagon over a rail" if name == "ride" else
-                                       "speeds x classes x {linear, nonlinear} ride study"))
+        if name == "ride":
+            q = sub.add_parser(name, help="simulate the 6-DOF wagon over a rail",
+                               description="Simulate the 6-DOF wagon of paper Table 2 over a random rail or a "
+                                           "bump. The springs enter through --surfaces (a sweep folder) or "
+                                           "--k1/--c1, so there is no --spring.",
+                               epilog=RIDE_EPILOG, formatter_class=raw)
+        else:
+            q = sub.add_parser(name, help="speeds x classes x {linear, nonlinear} ride study",
+                               description="Ride the wagon at every speed over every track class, linear and "
+                                           "(with --surfaces) nonlinear, on local worker processes.",
+                               epilog=STUDY_EPILOG, formatter_class=raw)
         q.add_argument("--surfaces", metavar="DIR", default=None,
                        help="sweep folder (or its surfaces.csv) with k1, c1 over amplitude x frequency; "
                             "without it the ride is linear with the default (or --k1/--c1) values")
@@ -44,32 +88,87 @@ def register(sub) -> None:
                        help="per-spring damping for the linear mode (default: surfaces' mean, else 1.5e4)")
         q.add_argument("--length", type=float, default=None, metavar="L",
                        help="track length [m] (default 1000; 120 with --bump)")
-        q.add_argument("--seed", type=int, default=0, metavar="S")
-        q.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s], default 1e-3")
-        q.add_argument("--out", required=True, metavar="DIR")
+        q.add_argument("--seed", type=int, default=0, metavar="S", help="random-phase seed of the rail, default 0")
+        q.add_argument("--dt", type=float, default=1e-3, metavar="S", help="RK4 step [s], default 1e-3")
+        q.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
     ride, study = sub.choices["ride"], sub.choices["ride-study"]
     ride.add_argument("--speed", type=float, default=10.0, metavar="V", help="speed [m/s], default 10")
-    ride.add_argument("--track-class", type=int, default=4, choices=range(1, 7), metavar="C")
+    ride.add_argument("--track-class", type=int, default=4, choices=range(1, 7), metavar="C",
+                      help="track class 1..6 of the random rail (paper Table 1; 1 roughest), default 4")
     ride.add_argument("--bump", action="store_true", help="isolated 1-cos bump, H = 20 mm, L = 1 m (Fig. 20)")
     ride.add_argument("--fixed-point", action="store_true",
                       help="nonlinear: iterate offline (centred STFT windows) until k1(t), c1(t) settle")
-    ride.set_defaults(func=_ride)
+    ride.set_defaults(func=_ride, check=_check_ride)
     study.add_argument("--speeds", type=float, nargs="+", default=None, metavar="V",
                        help="speeds [m/s], default 5 10 ... 40")
-    study.add_argument("--classes", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6], metavar="C")
-    study.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    study.set_defaults(func=_study)
+    study.add_argument("--classes", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6], metavar="C",
+                       help="track classes 1..6 to ride (paper Table 1), default all six")
+    study.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="worker processes (default: all cores)")
+    study.set_defaults(func=_study, check=_check_study)
+
+
+def _check_track(args):
+    from leafspring.cli import check_number, check_out_dir
+
+    check_number("--length", args.length, unit="m", example=1000)
+    check_number("--n-lines", args.n_lines, minimum=1, integer=True, example=2000)
+    check_out_dir(args.out)
+
+
+def _check_ride_common(args):
+    from leafspring.cli import check_number, check_out_dir
+
+    check_number("--k1", args.k1, unit="N/m", example=2.3e6)
+    check_number("--c1", args.c1, unit="N s/m", example=1.5e4)
+    check_number("--length", args.length, unit="m", example=1000)
+    check_number("--dt", args.dt, unit="s", example=1e-3)
+    if args.dt > 0.05:
+        raise _user_error(f"--dt {args.dt!r} s: the RK4 step must resolve the wagon's modes; give at most 0.05 "
+                          f"(default 1e-3)")
+    if args.surfaces is not None:
+        from pathlib import Path
+
+        if not Path(args.surfaces).exists():
+            raise _user_error(f"--surfaces {args.surfaces}: not found; give a sweep folder (leafspring sweep "
+                              f"--out DIR) or its surfaces.csv")
+    args.surfaces_loaded = _load_surfaces(args)
+    check_out_dir(args.out)
+
+
+def _check_ride(args):
+    from leafspring.cli import check_number
+
+    check_number("--speed", args.speed, unit="m/s", example=10)
+    mode = "linear" if (args.linear or args.surfaces is None) else "nonlinear"
+    if mode == "nonlinear" and (args.k1 is not None or args.c1 is not None):
+        raise _user_error("--k1/--c1 set the linear mode's constants; add --linear (or drop --surfaces)")
+    _check_ride_common(args)
+
+
+def _check_study(args):
+    from leafspring.cli import check_number
+
+    for v in args.speeds or ():
+        check_number("--speeds", v, unit="m/s", example=10)
+    for c in args.classes:
+        if c not in range(1, 7):
+            raise _user_error(f"--classes {c}: track classes are 1..6 (paper Table 1)")
+    check_number("--workers", args.workers, minimum=1, integer=True, example=2)
+    _check_ride_common(args)
 
 
 def _load_surfaces(args):
+    if getattr(args, "surfaces_loaded", None) is not None:
+        return args.surfaces_loaded
     if not args.surfaces:
         return None
     from leafspring.fem.surfaces import load
 
     try:
         return load(args.surfaces)
-    except ValueError as exc:
-        raise _user_error(str(exc)) from None
+    except (ValueError, OSError) as exc:
+        raise _user_error(f"--surfaces {args.surfaces}: {exc}") from None
 
 
 def _track(args) -> int:
@@ -116,8 +215,6 @@ def _ride(args) -> int:
     mode = "linear" if (args.linear or surf is None) else "nonlinear"
     if surf is None and not args.linear:
         log.info("no --surfaces: linear ride with k1, c1 = %s, %s", args.k1, args.c1)
-    if mode == "nonlinear" and (args.k1 is not None or args.c1 is not None):
-        raise _user_error("--k1/--c1 set the linear mode's constants; add --linear (or drop --surfaces)")
     try:
         if args.bump:
             track = BumpTrack(length=args.length or 120.0)
@@ -142,8 +239,6 @@ def _study(args) -> int:
     from .study import DEFAULT_SPEEDS, run_study, write_study
 
     modes = ("linear",) if (args.linear or not args.surfaces) else ("linear", "nonlinear")
-    if args.surfaces:
-        _load_surfaces(args)          # fail early on a bad file
     speeds = tuple(args.speeds) if args.speeds else DEFAULT_SPEEDS
     bar = None
 
