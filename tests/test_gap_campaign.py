@@ -107,5 +107,5 @@ def test_cli_prints_campaign_error_without_traceback(tmp_path, capsys):
     (tmp_path / "cyc.csv").write_text("time_s,displacement_m,force_N\n0,0,0\n1,x,1\n")
     rc = main(["diagnose", str(tmp_path), "--out", str(tmp_path / "rep"), "--model", "surrogate"])
     err = capsys.readouterr().err
-    assert rc != 0 and "row 3, column 2" in err and "Traceback" not in err
+    assert rc == 2 and "row 3, column 2" in err and "Traceback" not in err  # bad input
     assert not (tmp_path / "rep" / "report.json").exists()

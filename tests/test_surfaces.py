@@ -284,5 +284,5 @@ def test_cli_sweep_errors(tmp_path, capsys):
     assert "whole number of STEPs" in capsys.readouterr().err
     assert main(["sweep", "--spring", str(tmp_path / "none.toml"), "--out", str(tmp_path)]) == 2
     assert "spring file not found" in capsys.readouterr().err
-    assert main(["sweep", "--point-function", "leafspring.fem.no_such:fn", "--out", str(tmp_path)]) == 1
+    assert main(["sweep", "--point-function", "leafspring.fem.no_such:fn", "--out", str(tmp_path)]) == 2
     assert "cannot be imported" in capsys.readouterr().err
