@@ -50,14 +50,31 @@ def test_two_hertz_is_quasi_static(cyclic_runs):
     assert s["loop_energy_J"] == pytest.approx(m.loop_energy, rel=0.03)
 
 
-def test_cyclic_reports_steady_and_cycles(cyclic_runs):
-    s = cyclic_runs[(0.3, 8.0)].summary
-    assert s["cycles"] <= 4 and isinstance(s["steady"], bool)
+def test_cyclic_summary_agrees_with_its_own_record(cyclic_runs):
+    # recompute the last loop's metrics from the raw record, independently of fem.loops
+    r = cyclic_runs[(0.3, 8.0)]
+    s = r.summary
+    last = r.time >= r.cycle_start[-1] - 1e-12
+    x, F = r.displacement[last], r.force[last]
+    x0 = 0.5 * (x.max() - x.min())
+    F0 = 0.5 * (F.max() - F.min())
+    xc, Fc = np.append(x, x[0]), np.append(F, F[0])  # closed from the last sample back to the first
+    E = abs(np.sum(0.5 * (Fc[1:] + Fc[:-1]) * np.diff(xc)))  # trapezoid around the last cycle
     assert s["amplitude_m"] == pytest.approx(0.010, rel=0.01)  # measured x0 follows the command
-    for key in ("amplitude_m", "force_amplitude_N", "loop_energy_J", "stiffness_N_per_m", "damping_D",
-                "loss_factor", "equivalent_viscous_N_s_per_m", "damping_ratio", "energy_balance_error"):
+    assert x0 == pytest.approx(s["amplitude_m"], rel=0.01)
+    assert F0 == pytest.approx(s["force_amplitude_N"], rel=0.01)
+    assert s["stiffness_N_per_m"] == pytest.approx(F0 / x0, rel=0.02)
+    assert s["loop_energy_J"] == pytest.approx(E, rel=0.03)
+    w = 2 * np.pi * 8.0
+    assert s["equivalent_viscous_N_s_per_m"] == pytest.approx(E / (np.pi * w * x0**2), rel=0.04)
+    # the steady flag is true to its definition: the last two cycles' S and D within 1 %
+    per = r.cycles
+    assert len(per) == s["cycles"] >= 3  # at least the minimum number of cycles is run
+    if s["steady"]:
+        assert abs(per[-1]["stiffness_N_per_m"] / per[-2]["stiffness_N_per_m"] - 1) < 0.01
+        assert abs(per[-1]["damping_D"] / per[-2]["damping_D"] - 1) < 0.01
+    for key in ("loss_factor", "equivalent_viscous_N_s_per_m", "damping_ratio", "energy_balance_error"):
         assert np.isfinite(s[key]), key
-    assert s["loss_factor"] == pytest.approx(s["damping_D"] / np.pi)
 
 
 def test_amplitude_beyond_preload_deflection_is_refused():
@@ -65,9 +82,35 @@ def test_amplitude_beyond_preload_deflection_is_refused():
         cyclic_test(SPEC, 0.05, 5.0, settings=COARSE)
 
 
-def test_impact_reports_a_frequency():
-    r = impact_test(SPEC, 29419.95, settings=COARSE, duration=0.05)
-    assert r.summary["natural_frequency_Hz"] > 10.0
+def _rayleigh_frequency(spec, P, settings, delta):
+    """Independent estimate of the clamp-on-spring frequency at preload P: Rayleigh's quotient
+    sqrt(k / m_eff) with k the quasi-static stiffness of a small step ``delta`` from the preload and
+    m_eff the model's masses weighted by that step's deflection shape (clamp mass included)."""
+    from leafspring.fem.assemble import assemble
+    from leafspring.fem.rig import QuasiStatic, _preload
+
+    asm = assemble(spec, settings)
+    qs = QuasiStatic(asm)
+    d, _, _ = _preload(qs, P)
+    q1, F1 = qs.state.q.copy(), qs.force()
+    F2 = qs.move_to(d + delta)
+    phi = (qs.state.q - q1) / delta
+    k = (F2 - F1) / delta  # full spring
+    m_half = float(np.sum(asm.model.mass * phi**2)) + asm.model.group_mass
+    return np.sqrt(k / (2.0 * m_half)) / (2.0 * np.pi)
+
+
+@pytest.mark.parametrize("P", [29419.95, 49033.0])
+def test_impact_frequency_matches_an_independent_rayleigh_estimate(P):
+    r = impact_test(SPEC, P, settings=COARSE)
+    fn = r.summary["natural_frequency_Hz"]
+    # a hammer blow is small: the leaves stick, so the stiffness is that of a small *unloading* step
+    f_stick = _rayleigh_frequency(SPEC, P, COARSE, -2e-4)
+    f_slide = _rayleigh_frequency(SPEC, P, COARSE, +2e-4)
+    # measured: fn is 0.9 % (29.4 kN) and 1.4 % (49 kN) below the Rayleigh estimate (an upper bound
+    # of the fundamental); tolerance about 3x that
+    assert f_stick * (1 - 0.04) < fn <= f_stick * 1.002, (fn, f_stick)
+    assert fn > 1.25 * f_slide, (fn, f_slide)  # far above the sliding spring: the leaves did stick
     assert r.summary["energy_balance_error"] < 0.01
     assert r.hammer_force.max() == pytest.approx(5000.0, rel=0.01)
 
