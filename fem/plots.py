@@ -35,7 +35,9 @@ def plot_loop(r, path):
     t0 = r.cycle_start[-1]
     last = r.time >= t0
     a1.plot(r.displacement[~last] * 1e3, r.force[~last] / 1e3, color="0.75", lw=0.6, label="earlier cycles")
-    a1.plot(r.displacement[last] * 1e3, r.force[last] / 1e3, color="C3", lw=1.2, label="last cycle")
+    # the last cycle closed from its last sample back to its first (as its loop energy is computed)
+    xl, Fl = r.displacement[last], r.force[last]
+    a1.plot(np.append(xl, xl[:1]) * 1e3, np.append(Fl, Fl[:1]) / 1e3, color="C3", lw=1.2, label="last cycle")
     s = r.summary
     a1.set_xlabel("displacement [mm]")
     a1.set_ylabel("force [kN]")
@@ -44,6 +46,7 @@ def plot_loop(r, path):
     a1.grid(alpha=0.3)
     a1.legend(fontsize=8)
     a2.plot(r.time, r.force / 1e3, lw=0.8)
+    a2.set_title("actuator force over the whole run (preload hold, run-in, cycles)", fontsize=9)
     a2.set_xlabel("time [s]")
     a2.set_ylabel("force [kN]")
     a2.grid(alpha=0.3)
@@ -52,27 +55,37 @@ def plot_loop(r, path):
 
 def plot_impact(results, path):
     """Clamp acceleration after the hammer blow, one curve per preload (like the paper's Fig. 7): as computed
-    (the leaves' bending modes dominate in acceleration) and low-passed at 2 f_n (the spring-on-clamp mode
-    the identification uses)."""
+    over the first milliseconds (the leaves' bending modes dominate in acceleration; over the whole record
+    they would draw a solid band) and low-passed at 2 f_n over the whole record (the spring-on-clamp mode
+    the identification uses), from two periods after the blow, once the filter has settled."""
     from scipy.signal import butter, sosfiltfilt
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    RAW_WINDOW = 0.03  # [s] of the as-computed record shown
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7))
     for r in results:
         s = r.summary
         label = (f"{s['preload_N'] / 9806.65:.1f} t: f_n {s['natural_frequency_Hz']:.1f} Hz, "
                  f"xi {s['damping_ratio']:.4f}")
-        a1.plot(r.time * 1e3, r.acceleration, lw=0.6, label=label)
+        early = r.time <= RAW_WINDOW
+        a1.plot(r.time[early] * 1e3, r.acceleration[early], lw=0.6, label=label)
         fn = s["natural_frequency_Hz"]
         dt = float(np.median(np.diff(r.time)))
         if np.isfinite(fn) and 0 < 2 * fn < 0.5 / dt:
-            a2.plot(r.time * 1e3, sosfiltfilt(butter(4, 2 * fn, fs=1 / dt, output="sos"), r.acceleration), lw=1.0,
-                    label=label)
+            low = sosfiltfilt(butter(4, 2 * fn, fs=1 / dt, output="sos"), r.acceleration, padtype="even")
+            settled = ((r.time >= s.get("hammer_duration_s", 0.0) + 2.0 / fn)
+                       & (r.time <= r.time[-1] - 1.0 / fn))  # and before the record's end effect
+            a2.plot(r.time[settled] * 1e3, low[settled], lw=1.0, label=label)
     a1.set_ylabel("clamp acceleration [m/s²] (down +)")
-    a1.set_title("as computed", fontsize=9)
-    a2.set_title("low-passed at 2 f_n (4th-order Butterworth, zero phase)", fontsize=9)
+    a1.set_title(f"as computed, first {RAW_WINDOW * 1e3:.0f} ms after the blow", fontsize=9)
+    a1.set_xlabel("time [ms]")
+    a2.set_title("low-passed at 2 f_n (4th-order Butterworth, zero phase), from 2 periods after the blow "
+                 "to 1 before the record's end",
+                 fontsize=9)
     a2.set_xlabel("time [ms]")
     a2.set_ylabel("clamp acceleration [m/s²]")
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
+    fig.suptitle("impact test: hammer blow on the preloaded clamp")
+    fig.tight_layout()
     save_figure(fig, path)

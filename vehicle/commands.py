@@ -20,7 +20,7 @@ TRACK_EPILOG = """outputs in OUT:
   track.csv          x_m, irregularity_m of the chosen class (0.05 m grid)
   track.json         class, A_v, length, seed, convention, number of lines, band, rms and its expected value
   track.png          the irregularity of all six classes against x (the chosen class drawn in red)
-  track_classes.png  the line amplitudes a_k of every class against spatial frequency"""
+  track_classes.png  the PSD of every class (eq. 4) and its line amplitudes a_k against wavelength"""
 
 RIDE_EPILOG = """outputs in OUT:
   ride.csv           t_s; body, body-pivot and bogie accelerations [m/s^2]; spring deflections [m]
@@ -30,8 +30,8 @@ RIDE_EPILOG = """outputs in OUT:
                      real-time factor, the configuration and the track (nonlinear: the linear
                      companion's RMS, max and Wz on the same rail)
   ride_body.png      body acceleration over time (nonlinear: with the linear companion)
-  ride_bogies.png    bogie accelerations over time
-  ride_input.png     the rail under each axle
+  ride_bogies.png    accelerations above the pivots and of the bogies, spring extensions, over time
+  ride_input.png     the input: rail acceleration under the leading axle
   ride_k1c1.png      k1(t), c1(t) of each axle
 A ride without --surfaces is linear (k1 = 2.3e6 N/m, c1 = 1.5e4 N s/m per spring unless --k1/--c1)."""
 

@@ -29,11 +29,16 @@ def track_figures(tracks: dict, out_dir, highlight=None) -> None:
     fig, axes = plt.subplots(len(tracks), 1, figsize=(9, 1.6 * len(tracks) + 1), sharex=True, squeeze=False)
     for ax, (c, tr) in zip(axes[:, 0], tracks.items()):
         x = np.arange(0.0, tr.length, 0.05)
-        ax.plot(x, 1e3 * tr.profile(x), lw=0.7, color="C3" if c == highlight else "C0")
+        chosen = c == highlight
+        ax.plot(x, 1e3 * tr.profile(x), lw=0.7, color="C3" if chosen else "C0",
+                label=f"class {c}: the one written to track.csv" if chosen else None)
         ax.set_ylabel(f"class {c}\n[mm]")
         ax.grid(alpha=0.3)
+        if chosen:
+            ax.legend(fontsize=8, loc="upper right")
     axes[-1, 0].set_xlabel("x [m]")
-    fig.suptitle("Generated rail irregularities (cf. paper Fig. 16)")
+    note = f"; red: class {highlight}, written to track.csv" if highlight in tracks else ""
+    fig.suptitle(f"Generated rail irregularities (cf. paper Fig. 16){note}")
     save_figure(fig, out / "track.png")
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
@@ -85,6 +90,7 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
         axes[2].plot(t, 1e3 * r.outputs[f"deflection_axle{a + 1}"], lw=0.7, label=f"axle {a + 1}")
     axes[2].set_ylabel("spring extension [mm]")
     axes[2].set_xlabel("t [s]")
+    axes[0].set_title(f"Body above the pivots, bogies and springs, V = {r.config.speed:g} m/s ({r.config.mode})")
     for ax in axes:
         ax.legend(fontsize=7, loc="upper right")
         ax.grid(alpha=0.3)
@@ -109,6 +115,8 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
         a2.plot(t, r.c1[:, a] / 1e3, lw=0.8)
     a1.set_ylabel("k1 [MN/m]")
     a2.set_ylabel("c1 [kN s/m]")
+    a1.set_title(f"Per-spring stiffness k1 and damping c1 of each axle, V = {r.config.speed:g} m/s "
+                 f"({r.config.mode}{'' if r.config.mode == 'nonlinear' else ': constant'})")
     a2.set_xlabel("t [s]")
     a1.legend(fontsize=7)
     for ax in (a1, a2):
@@ -137,6 +145,7 @@ def study_figures(rows, out_dir) -> None:
                         label=f"class {c} {mode}")
         ax.set_xlabel("speed [m/s]")
         ax.set_ylabel(label)
+        ax.set_title(f"Ride study: {label.split(' [')[0]} against speed (solid: linear, dashed: nonlinear)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
         save_figure(fig, out / fname)
