@@ -330,10 +330,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     steady = False
     for c in range(max_cycles):
         starts.append(st.t)
-        if frames is None:
-            rec, _ = solver.run(st, n_cycle, mode=0, drive=drive, sample_every=sample_every, dt=dt)
-        else:
-            rec = _run_with_frames(solver, st, n_cycle, drive, sample_every, dt, frames)
+        # always in the same pieces, with or without frames: identical arithmetic, identical results
+        rec = _run_with_frames(solver, st, n_cycle, drive, sample_every, dt, frames)
         x = -rec.group_u
         F = -2.0 * rec.group_force
         ts.append(rec.time), xs.append(x), Fs.append(F)
@@ -355,7 +353,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
 
 
 def _run_with_frames(solver, st, n_steps, drive, sample_every, dt, frames, per_cycle=50):
-    """Run in pieces, handing the state to ``frames`` between them; returns one merged Record."""
+    """Run in pieces, handing the state to ``frames`` (if given) between them; returns one merged Record.
+
+    The pieces do not depend on ``frames``, so a run with a VTK export is bit for bit the run without."""
     from .explicit import Record
 
     piece = max(sample_every, (n_steps // per_cycle) // sample_every * sample_every)
@@ -366,7 +366,8 @@ def _run_with_frames(solver, st, n_steps, drive, sample_every, dt, frames, per_c
         rec, _ = solver.run(st, k, mode=0, drive=drive, sample_every=sample_every, dt=dt)
         recs.append(rec)
         done += k
-        frames(st.t, st.q)
+        if frames is not None:
+            frames(st.t, st.q)
     return Record(*(np.concatenate([getattr(r, f) for r in recs]) for f in ("time", "group_u", "group_force", "group_acc")),
                   dt=dt, n_steps=done, energy_balance_error=recs[-1].energy_balance_error)
 
@@ -427,20 +428,19 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
 
     # applied group force (half model, y): the held force F_pre (exactly the relaxed state's) plus the blow
     drive = lambda t: -0.5 * (F_pre + hammer(t))
-    if frames is None:
-        rec, _ = solver.run(st, n, mode=1, drive=drive, sample_every=sample_every)
-    else:
-        recs = []
-        done, piece = 0, max(sample_every, n // 200 // sample_every * sample_every)
-        while done < n:
-            k = min(piece, n - done)
-            r, _ = solver.run(st, k, mode=1, drive=drive, sample_every=sample_every)
-            recs.append(r)
-            done += k
+    # always in the same pieces, with or without frames: identical arithmetic, identical results
+    recs = []
+    done, piece = 0, max(sample_every, n // 200 // sample_every * sample_every)
+    while done < n:
+        k = min(piece, n - done)
+        r, _ = solver.run(st, k, mode=1, drive=drive, sample_every=sample_every)
+        recs.append(r)
+        done += k
+        if frames is not None:
             frames(st.t, st.q)
-        rec = type(recs[0])(*(np.concatenate([getattr(r, f) for r in recs]) for f in
-                              ("time", "group_u", "group_force", "group_acc")), dt=dt, n_steps=done,
-                            energy_balance_error=recs[-1].energy_balance_error)
+    rec = type(recs[0])(*(np.concatenate([getattr(r, f) for r in recs]) for f in
+                          ("time", "group_u", "group_force", "group_acc")), dt=dt, n_steps=done,
+                        energy_balance_error=recs[-1].energy_balance_error)
     acc = -rec.group_acc
     t = rec.time
     fn, xi = identify_decay(t, acc, t_start=hammer_duration * 2)

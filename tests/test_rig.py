@@ -184,3 +184,16 @@ def test_identify_decay_on_a_known_decay():
     f_id, xi_id = identify_decay(t, a)
     assert f_id == pytest.approx(fn, rel=0.01)
     assert xi_id == pytest.approx(xi, rel=0.05)
+
+
+def test_vtk_export_does_not_change_the_results(tmp_path):
+    # the run with frames (cyclic --export-vtk) is bit for bit the run without
+    frames = []
+    a = cyclic_test(SPEC, 0.005, 15.0, max_cycles=3, settings=COARSE)
+    b = cyclic_test(SPEC, 0.005, 15.0, max_cycles=3, settings=COARSE, frames=lambda t, q: frames.append(t))
+    assert frames and a.summary == b.summary and np.array_equal(a.force, b.force)
+    for d, extra in (("plain", []), ("vtk", ["--export-vtk"])):
+        assert main(["cyclic", "--element-size", "0.04", "--amplitude", "0.005", "--frequency", "15", "--cycles",
+                     "3", "--out", str(tmp_path / d)] + extra) == 0
+    assert (tmp_path / "plain" / "summary.json").read_text() == (tmp_path / "vtk" / "summary.json").read_text()
+    assert (tmp_path / "plain" / "cyclic.csv").read_bytes() == (tmp_path / "vtk" / "cyclic.csv").read_bytes()
