@@ -95,7 +95,10 @@ def _mesh(args):
 
 
 def _static(args):
+    from leafspring.cli import RunError
     from leafspring.io import write_csv, write_json
+
+    from .explicit import SimulationError
     from leafspring.progress import LazyProgress
 
     from .plots import plot_static
@@ -106,6 +109,8 @@ def _static(args):
     bar = LazyProgress(3, "static")
     try:
         r = static_test(spec, _settings(args), progress=bar)
+    except SimulationError as exc:
+        raise RunError(f"{exc}; nothing was written") from None
     finally:
         bar.close()
     write_csv(out / "static.csv", ["displacement_m", "force_N", "branch"], [r.displacement, r.force, r.branch])
@@ -160,7 +165,9 @@ def _cyclic(args):
     from .plots import plot_loop
     from .rig import cyclic_test
 
-    from leafspring.cli import UserError
+    from leafspring.cli import RunError, UserError
+
+    from .explicit import SimulationError
 
     spec = _load(args)
     out = Path(args.out)
@@ -171,6 +178,8 @@ def _cyclic(args):
                         settings=_settings(args), progress=bar, frames=frames)
     except ValueError as exc:  # found once the preload is known: an amplitude the clamp would lift off at
         raise UserError(str(exc)) from None
+    except SimulationError as exc:
+        raise RunError(f"{exc}; nothing was written") from None
     finally:
         bar.close()
     write_csv(out / "cyclic.csv", ["time_s", "displacement_m", "force_N"], [r.time, r.displacement, r.force])

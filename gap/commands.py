@@ -51,10 +51,10 @@ def register(sub) -> None:
 
 
 DIAGNOSE_EPILOG = """outputs in OUT:
-  report.md          for an engineer: verdict, ranking with held-out gaps and bootstrap intervals, noise
-                     estimate, surrogate error, where the residual lies, the figures
+  report.md          for an engineer: verdict, ranking by held-out gap, gap per test (where), the
+                     surrogate and its error, the noise estimated from the data, the figures
   report.json        the same as data: verdict (an effect name, 'none' or 'unexplained'), ranking with
-                     fitted parameters, gap before / after (held out), per-test z-scores, localisation
+                     fitted parameters, gap before, ties, localisation per test, noise, folds, thresholds
   heatmap.png        per-test, per-feature z-scores before and after the best candidate
   loops.png          measured, model and best-candidate cyclic loops
   static_impact.png  the static test and the impact decays, measured and predicted
