@@ -163,7 +163,7 @@ def _cyclic(args):
 
     from .assemble import assemble
     from .plots import plot_loop
-    from .rig import cyclic_test
+    from .rig import CyclicRunError, cyclic_test
 
     from leafspring.cli import RunError, UserError
 
@@ -178,8 +178,15 @@ def _cyclic(args):
                         settings=_settings(args), progress=bar, frames=frames)
     except ValueError as exc:  # found once the preload is known: an amplitude the clamp would lift off at
         raise UserError(str(exc)) from None
+    except CyclicRunError as exc:  # keep the cycles that finished
+        r, failure = exc.partial, exc
+        if frames is not None:  # and only their frames
+            keep = [i for i, t in enumerate(frames.times) if t <= r.time[-1] + 1e-12]
+            frames.times, frames.qs = [frames.times[i] for i in keep], [frames.qs[i] for i in keep]
     except SimulationError as exc:
         raise RunError(f"{exc}; nothing was written") from None
+    else:
+        failure = None
     finally:
         bar.close()
     write_csv(out / "cyclic.csv", ["time_s", "displacement_m", "force_N"], [r.time, r.displacement, r.force])
@@ -188,6 +195,9 @@ def _cyclic(args):
     plot_loop(r, out / "loop.png")
     if frames is not None:
         frames.write(assemble(spec, _settings(args)).mesh, out / "cyclic.xdmf")
+    if failure is not None:
+        raise RunError(f"{failure}; the {r.summary['cycles']} finished cycle(s) are kept in {out} (cyclic.csv, "
+                       f"summary.json, loop.png; not steady)")
     s = r.summary
     print(f"S = {s['stiffness_N_per_m'] / 1e6:.4f} kN/mm, D = {s['damping_D']:.4f}, E = {s['loop_energy_J']:.2f} J, "
           f"cycles {s['cycles']} (steady: {s['steady']}), energy balance error {s['energy_balance_error']:.2e} -> {out}")

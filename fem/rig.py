@@ -328,28 +328,49 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     m_ref = P / G_STANDARD
     ts, xs, Fs, starts, metrics = [], [], [], [], []
     steady = False
+    balance = friction = math.nan
+
+    def result():
+        summary = metrics[-1].as_dict()
+        summary.update({
+            "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
+            "preload_displacement_m": float(d_pre), "energy_balance_error": balance,
+            "cycles": len(metrics), "steady": bool(steady), "time_step_s": float(dt),
+            "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": friction,
+        })
+        return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
+                            [m.as_dict() for m in metrics])
+
     for c in range(max_cycles):
-        starts.append(st.t)
-        # always in the same pieces, with or without frames: identical arithmetic, identical results
-        rec = _run_with_frames(solver, st, n_cycle, drive, sample_every, dt, frames)
+        try:
+            # always in the same pieces, with or without frames: identical arithmetic, identical results
+            t_start = st.t
+            rec = _run_with_frames(solver, st, n_cycle, drive, sample_every, dt, frames)
+        except SimulationError as exc:
+            if not metrics:
+                raise
+            raise CyclicRunError(f"cycle {c + 1}: {exc}", result()) from exc
+        starts.append(t_start)
         x = -rec.group_u
         F = -2.0 * rec.group_force
         ts.append(rec.time), xs.append(x), Fs.append(F)
         metrics.append(loops.loop_metrics(x, F, frequency, mass=m_ref))
+        balance, friction = float(st.energy_balance_error()), 2.0 * float(st.energy[E_FRICTION])
         if progress:
             progress(c + 1, max_cycles)
         if c + 1 >= min_cycles and loops.is_steady(metrics):
             steady = True
             break
-    summary = metrics[-1].as_dict()
-    summary.update({
-        "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
-        "preload_displacement_m": float(d_pre), "energy_balance_error": float(st.energy_balance_error()),
-        "cycles": len(metrics), "steady": bool(steady), "time_step_s": float(dt),
-        "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": 2.0 * float(st.energy[E_FRICTION]),
-    })
-    return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
-                        [m.as_dict() for m in metrics])
+    return result()
+
+
+class CyclicRunError(SimulationError):
+    """A cyclic test failed after some cycles finished; ``partial`` is the :class:`CyclicResult` of
+    those cycles (``summary["steady"]`` False unless they were already steady)."""
+
+    def __init__(self, message, partial):
+        super().__init__(message)
+        self.partial = partial
 
 
 def _run_with_frames(solver, st, n_steps, drive, sample_every, dt, frames, per_cycle=50):

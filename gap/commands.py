@@ -147,10 +147,8 @@ def _parse_params(effect, items):
 
 
 def _make(args) -> int:
-    from leafspring.fem.spring import load_spring
     from leafspring.progress import Progress
 
-    from .effects import EFFECTS, OUTSIDE
     from .model import fitted_surrogate, make_rig
     from .synth import campaign_grid, make_campaign
 

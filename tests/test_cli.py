@@ -227,3 +227,25 @@ def test_help_pages_describe_the_outputs(command, outputs):
     text = _subparsers(build_parser())[command].format_help()
     for o in outputs:
         assert o in text, (command, o)
+
+
+def test_a_cyclic_run_failing_mid_way_keeps_its_finished_cycles(work, capsys, monkeypatch):
+    from leafspring.fem import rig
+    from leafspring.fem.explicit import SimulationError
+
+    real, calls = rig._run_with_frames, []
+
+    def third_cycle_blows_up(*a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            raise SimulationError("NaN in the state at step 123 (t = 0.1 s) [injected by the test]")
+        return real(*a, **k)
+
+    monkeypatch.setattr(rig, "_run_with_frames", third_cycle_blows_up)
+    out = work / "cyclic-fail"
+    code, _, err = run(capsys, ["cyclic", "--element-size", "0.04", "--amplitude", "0.005", "--frequency", "15",
+                                "--cycles", "4", "--out", str(out)])
+    assert code == 1 and "cycle 3" in err and "NaN" in err and "2 finished cycle(s) are kept" in err, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["cycles"] == 2 and s["steady"] is False and len(s["per_cycle"]) == 2
+    assert (out / "cyclic.csv").exists() and (out / "loop.png").exists()
