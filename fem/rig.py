@@ -508,6 +508,13 @@ def identify_decay(t, a, t_start=0.0):
         den = y0 - 2 * y1 + y2
         shift = 0.5 * (y0 - y2) / den if den != 0 else 0.0
     fn = float((k + shift) * (freqs[1] - freqs[0]))
+    if disp[k - 1] == 0.0 or fn * (t[-1] - t[0]) < 3.0:
+        # the peak sits on the search's lower edge, or the record holds under 3 periods of it: no
+        # frequency can be identified (rather than report the edge of the search as one)
+        log.warning("decay identification: a %.3g s record shows no spring-on-clamp mode above %g Hz with "
+                    "3 periods in it; natural frequency and damping are NaN (record longer)",
+                    float(t[-1] - t[0]), IDENT_MIN_FREQUENCY)
+        return float("nan"), float("nan")
     nyq = 0.5 / dt
     if not (0 < 2.0 * fn < nyq):
         return fn, float("nan")

@@ -197,3 +197,9 @@ def test_vtk_export_does_not_change_the_results(tmp_path):
                      "3", "--out", str(tmp_path / d)] + extra) == 0
     assert (tmp_path / "plain" / "summary.json").read_text() == (tmp_path / "vtk" / "summary.json").read_text()
     assert (tmp_path / "plain" / "cyclic.csv").read_bytes() == (tmp_path / "vtk" / "cyclic.csv").read_bytes()
+
+
+def test_impact_on_a_record_too_short_reports_no_frequency():
+    # 50 ms hold ~2.5 periods of the ~49 Hz mode: the identification says NaN instead of its 10 Hz search edge
+    r = impact_test(SPEC, 29419.95, settings=COARSE, duration=0.05)
+    assert np.isnan(r.summary["natural_frequency_Hz"]) and np.isnan(r.summary["damping_ratio"])
