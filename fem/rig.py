@@ -223,6 +223,11 @@ SAMPLES_PER_CYCLE = 400  # recorded samples per excitation period (each the mean
 PRELOAD_TOL = 0.002  # the held preload is reached within this fraction
 
 
+def _check_preload(P: float) -> None:
+    if not (math.isfinite(P) and P > 0):
+        raise ValueError(f"preload = {P!r} N must be a positive force (e.g. 29420)")
+
+
 def _preload(qs: QuasiStatic, P: float):
     """Load the clamp quasi-statically (monotonic, displacement control) until the force is P (within PRELOAD_TOL).
 
@@ -292,8 +297,11 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"amplitude = {amplitude!r} m must be a positive length (e.g. 0.010)")
     if not (frequency > 0 and math.isfinite(frequency)):
         raise ValueError(f"frequency = {frequency!r} Hz must be positive (e.g. 5.0)")
+    if int(max_cycles) < 1:
+        raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
     settings = settings or SolverSettings()
     P = spec.preload if preload is None else float(preload)
+    _check_preload(P)
     asm = assemble(spec, settings)
     qs = QuasiStatic(asm)
     d_pre, F_pre, W_pre = _preload(qs, P)
@@ -320,34 +328,55 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     m_ref = P / G_STANDARD
     ts, xs, Fs, starts, metrics = [], [], [], [], []
     steady = False
+    balance = friction = math.nan
+
+    def result():
+        summary = metrics[-1].as_dict()
+        summary.update({
+            "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
+            "preload_displacement_m": float(d_pre), "energy_balance_error": balance,
+            "cycles": len(metrics), "steady": bool(steady), "time_step_s": float(dt),
+            "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": friction,
+        })
+        return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
+                            [m.as_dict() for m in metrics])
+
     for c in range(max_cycles):
-        starts.append(st.t)
-        if frames is None:
-            rec, _ = solver.run(st, n_cycle, mode=0, drive=drive, sample_every=sample_every, dt=dt)
-        else:
+        try:
+            # always in the same pieces, with or without frames: identical arithmetic, identical results
+            t_start = st.t
             rec = _run_with_frames(solver, st, n_cycle, drive, sample_every, dt, frames)
+        except SimulationError as exc:
+            if not metrics:
+                raise
+            raise CyclicRunError(f"cycle {c + 1}: {exc}", result()) from exc
+        starts.append(t_start)
         x = -rec.group_u
         F = -2.0 * rec.group_force
         ts.append(rec.time), xs.append(x), Fs.append(F)
         metrics.append(loops.loop_metrics(x, F, frequency, mass=m_ref))
+        balance, friction = float(st.energy_balance_error()), 2.0 * float(st.energy[E_FRICTION])
         if progress:
             progress(c + 1, max_cycles)
         if c + 1 >= min_cycles and loops.is_steady(metrics):
             steady = True
             break
-    summary = metrics[-1].as_dict()
-    summary.update({
-        "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
-        "preload_displacement_m": float(d_pre), "energy_balance_error": float(st.energy_balance_error()),
-        "cycles": len(metrics), "steady": bool(steady), "time_step_s": float(dt),
-        "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": 2.0 * float(st.energy[E_FRICTION]),
-    })
-    return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
-                        [m.as_dict() for m in metrics])
+    return result()
+
+
+class CyclicRunError(SimulationError):
+    """A cyclic test failed after some cycles finished; ``partial`` is the :class:`CyclicResult` of
+    those cycles (``summary["steady"]`` False unless they were already steady)."""
+
+    def __init__(self, message, partial):
+        super().__init__(message)
+        self.partial = partial
 
 
 def _run_with_frames(solver, st, n_steps, drive, sample_every, dt, frames, per_cycle=50):
-    """Run in pieces, handing the state to ``frames`` between them; returns one merged Record."""
+    """Run in pieces, handing the state to ``frames`` (if given) between them; returns one merged Record.
+
+    The pieces do not depend on ``frames``, so a run with a VTK export is bit for bit the run without."""
     from .explicit import Record
 
     piece = max(sample_every, (n_steps // per_cycle) // sample_every * sample_every)
@@ -358,7 +387,8 @@ def _run_with_frames(solver, st, n_steps, drive, sample_every, dt, frames, per_c
         rec, _ = solver.run(st, k, mode=0, drive=drive, sample_every=sample_every, dt=dt)
         recs.append(rec)
         done += k
-        frames(st.t, st.q)
+        if frames is not None:
+            frames(st.t, st.q)
     return Record(*(np.concatenate([getattr(r, f) for r in recs]) for f in ("time", "group_u", "group_force", "group_acc")),
                   dt=dt, n_steps=done, energy_balance_error=recs[-1].energy_balance_error)
 
@@ -402,6 +432,7 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
 
     settings = settings or SolverSettings()
     P = spec.preload if preload is None else float(preload)
+    _check_preload(P)
     asm = assemble(spec, settings)
     qs = QuasiStatic(asm)
     d_pre, F_pre, W_pre = _preload(qs, P)
@@ -418,20 +449,19 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
 
     # applied group force (half model, y): the held force F_pre (exactly the relaxed state's) plus the blow
     drive = lambda t: -0.5 * (F_pre + hammer(t))
-    if frames is None:
-        rec, _ = solver.run(st, n, mode=1, drive=drive, sample_every=sample_every)
-    else:
-        recs = []
-        done, piece = 0, max(sample_every, n // 200 // sample_every * sample_every)
-        while done < n:
-            k = min(piece, n - done)
-            r, _ = solver.run(st, k, mode=1, drive=drive, sample_every=sample_every)
-            recs.append(r)
-            done += k
+    # always in the same pieces, with or without frames: identical arithmetic, identical results
+    recs = []
+    done, piece = 0, max(sample_every, n // 200 // sample_every * sample_every)
+    while done < n:
+        k = min(piece, n - done)
+        r, _ = solver.run(st, k, mode=1, drive=drive, sample_every=sample_every)
+        recs.append(r)
+        done += k
+        if frames is not None:
             frames(st.t, st.q)
-        rec = type(recs[0])(*(np.concatenate([getattr(r, f) for r in recs]) for f in
-                              ("time", "group_u", "group_force", "group_acc")), dt=dt, n_steps=done,
-                            energy_balance_error=recs[-1].energy_balance_error)
+    rec = type(recs[0])(*(np.concatenate([getattr(r, f) for r in recs]) for f in
+                          ("time", "group_u", "group_force", "group_acc")), dt=dt, n_steps=done,
+                        energy_balance_error=recs[-1].energy_balance_error)
     acc = -rec.group_acc
     t = rec.time
     fn, xi = identify_decay(t, acc, t_start=hammer_duration * 2)
@@ -478,6 +508,13 @@ def identify_decay(t, a, t_start=0.0):
         den = y0 - 2 * y1 + y2
         shift = 0.5 * (y0 - y2) / den if den != 0 else 0.0
     fn = float((k + shift) * (freqs[1] - freqs[0]))
+    if disp[k - 1] == 0.0 or fn * (t[-1] - t[0]) < 3.0:
+        # the peak sits on the search's lower edge, or the record holds under 3 periods of it: no
+        # frequency can be identified (rather than report the edge of the search as one)
+        log.warning("decay identification: a %.3g s record shows no spring-on-clamp mode above %g Hz with "
+                    "3 periods in it; natural frequency and damping are NaN (record longer)",
+                    float(t[-1] - t[0]), IDENT_MIN_FREQUENCY)
+        return float("nan"), float("nan")
     nyq = 0.5 / dt
     if not (0 < 2.0 * fn < nyq):
         return fn, float("nan")
