@@ -14,6 +14,10 @@ functions from both codes' last cycle, and leafspring's energy-balance error. Al
 ``--causes``: what each candidate cause of the stick / micro-slip gap contributes, at A = 1 and 2.5 mm,
 mu = 0.3: the liner pad as part of its leaf's section (``bonded_liners``), the contact penalty
 (``contact_dt_shrink``: the stable step shrinks to that fraction, the penalty grows accordingly) and the mesh.
+These rows use leafspring's quasi-static loop (``fem.rig.quasi_static_loop``, dynamic relaxation at every
+increment), CalculiX's own protocol, so that a stiffer penalty is judged by its statics: in the explicit
+cyclic test a penalty ~80 times the default (step 0.32 us) makes the contact chatter and the 1 mm loop softer
+(S -11 %), an artefact of the explicit penalty, not of the stuck state.
 """
 from __future__ import annotations
 
@@ -22,8 +26,6 @@ import csv
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -55,22 +57,35 @@ def ccx_loops():
     return out
 
 
-def leafspring_loop(mu, A, settings_kw):
-    """leafspring's cyclic test at 2 Hz: metrics of the last cycle, energy error, wall time, the loop."""
-    from leafspring.fem.assemble import SolverSettings
+QS_STEPS = 160  # quasi-static loop increments per cycle (the stuck secant spans >= 10 of them at 1 mm)
+
+
+def leafspring_loop(mu, A, settings_kw, protocol="cyclic"):
+    """leafspring's cyclic test at 2 Hz (or, ``protocol="quasi-static"``, its quasi-static loop): metrics of the
+    last cycle, energy error, wall time, the loop."""
+    from leafspring.fem.assemble import SolverSettings, assemble
+    from leafspring.fem.explicit import ExplicitSolver
     from leafspring.fem.loops import loop_metrics, stuck_stiffness
-    from leafspring.fem.rig import cyclic_test
+    from leafspring.fem.rig import cyclic_test, quasi_static_loop
     from leafspring.fem.spring import load_spring
 
+    spec, settings = load_spring().with_friction(mu), SolverSettings(**settings_kw)
     t0 = time.perf_counter()
-    r = cyclic_test(load_spring().with_friction(mu), A, FREQUENCY, settings=SolverSettings(**settings_kw))
-    wall = time.perf_counter() - t0
-    last = r.time >= r.cycle_start[-1] - 1e-12
-    x, F = r.displacement[last], r.force[last]
+    if protocol == "quasi-static":
+        x, F, _ = quasi_static_loop(spec, A, settings=settings, steps_per_cycle=QS_STEPS)
+        wall = time.perf_counter() - t0
+        asm = assemble(spec, settings)
+        extra = dict(energy_error=math.nan, cycles=2, dt=ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2).dt)
+    else:
+        r = cyclic_test(spec, A, FREQUENCY, settings=settings)
+        wall = time.perf_counter() - t0
+        last = r.time >= r.cycle_start[-1] - 1e-12
+        x, F = r.displacement[last], r.force[last]
+        extra = dict(energy_error=r.summary["energy_balance_error"], cycles=r.summary["cycles"],
+                     dt=r.summary["time_step_s"])
     m = loop_metrics(x, F, FREQUENCY)
-    return dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F),
-                energy_error=r.summary["energy_balance_error"], wall=wall, cycles=r.summary["cycles"],
-                x=x, F=F, dt=r.summary["time_step_s"])
+    return dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), wall=wall, x=x, F=F,
+                **extra)
 
 
 def _rel(a, b):
@@ -78,16 +93,22 @@ def _rel(a, b):
 
 
 def run_all(jobs, workers):
-    """Results of leafspring_loop for each (mu, A, settings_kw) job, on ``workers`` processes."""
-    if workers <= 1:
-        return [leafspring_loop(*j) for j in jobs]
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as ex:
-        futs = [ex.submit(leafspring_loop, *j) for j in jobs]
-        out = []
-        for i, f in enumerate(futs):
-            out.append(f.result())
-            print(f"  {i + 1}/{len(jobs)} done", file=sys.stderr, flush=True)
-        return out
+    """Results of leafspring_loop for each job tuple, in job order, on ``workers`` local processes."""
+    from contextlib import closing
+
+    from leafspring.parallel import map_unordered
+    from leafspring.progress import Progress
+
+    import accuracy_loops  # this script as a module: workers import the task by that name, not as __main__
+
+    out = [None] * len(jobs)
+    bar = Progress(len(jobs), "loops")
+    with closing(map_unordered(accuracy_loops.leafspring_loop, jobs, workers)) as outcomes:
+        for o in outcomes:
+            out[o.index] = o.result()
+            bar.update(1)
+    bar.close()
+    return out
 
 
 def accuracy(a):
@@ -176,22 +197,25 @@ CAUSES = (  # (label, settings)
 def causes(a):
     ref = ccx_loops()
     amps = [A for A in (0.001, 0.0025) if (0.3, A) in ref]
-    jobs = [(0.3, A, kw) for A in amps for _, kw in CAUSES]
+    jobs = [(0.3, A, kw, "quasi-static") for A in amps for _, kw in CAUSES]
     res = run_all(jobs, a.workers)
     lines = ["# What each candidate cause contributes to the stick / micro-slip gap (mu = 0.3)", "",
              f"`{' '.join(['python', *sys.argv])}`", "",
-             f"leafspring `cyclic_test` at {FREQUENCY:g} Hz against the CalculiX loop; kst = stuck stiffness after "
-             "the top reversal (secant over its first 0.5 mm).", "",
-             "| A [mm] | model | S | E | kst | time step [us] |", "|---|---|---|---|---|---|"]
+             "leafspring's quasi-static loop (`fem.rig.quasi_static_loop`, dynamic relaxation at each of "
+             f"{QS_STEPS} increments per cycle, last of 2 cycles) against the CalculiX loop (same protocol); kst = stuck "
+             "stiffness after the top reversal (secant over its first 0.5 mm). Time step: the explicit step these "
+             "settings give the dynamic tests.", "",
+             "| A [mm] | model | S | E | kst | time step [us] | wall [s] |", "|---|---|---|---|---|---|---|"]
     k = 0
     for A in amps:
         c = ref[(0.3, A)]
-        lines.append(f"| {A * 1e3:g} | CalculiX | {c['S'] / 1e6:.4f} kN/mm | {c['E']:.3f} J | {c['kst'] / 1e6:.3f} kN/mm | |")
+        lines.append(f"| {A * 1e3:g} | CalculiX | {c['S'] / 1e6:.4f} kN/mm | {c['E']:.3f} J | {c['kst'] / 1e6:.3f} kN/mm "
+                     "| | |")
         for label, _ in CAUSES:
             r = res[k]
             k += 1
             lines.append(f"| | {label} | {_rel(r['S'], c['S'])} | {_rel(r['E'], c['E'])} | {_rel(r['kst'], c['kst'])} "
-                         f"| {r['dt'] * 1e6:.2f} |")
+                         f"| {r['dt'] * 1e6:.2f} | {r['wall']:.0f} |")
     emit(lines + [""], a.out)
 
 
