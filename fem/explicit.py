@@ -166,13 +166,17 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
          mode, drive, f_ext_pat, load, q, v, f_int, f_net, eint, energy, sample_every, out_t, out_u, out_f,
          out_a, t0, dr_tol, kinetic_damping,
          sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off, chain_ptr, mu_s, mu_k, v_s,
-         sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, qs_friction, q_conv, T_conv, e_conv, v_rel, cn_zero):
+         sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, qs_friction, q_conv, T_conv, e_conv, v_rel, cn_zero,
+         damp_ref):
     """Advance ``n_steps`` central-difference steps in place (see module docstring).
 
     mode 0: clamp group displacement-driven, ``drive[k]`` = group displacement (uy) at step k+1;
     mode 1: clamp group force-driven, ``drive[k]`` = applied group force (y) at step k.
     ``load[k]`` scales the external force pattern ``f_ext_pat`` at step k.
-    alpha: mass-proportional damping [1/s]; dr_tol > 0 switches on the dynamic-relaxation
+    alpha: mass-proportional damping [1/s], acting on the velocity relative to the reference field
+    ``damp_ref[i] * v_clamp`` (``damp_ref`` (3n,) the rig's imposed motion per unit clamp velocity; zeros:
+    relative to the ground; the clamp's rigid ``group_mass`` is damped with ``1 - damp_ref`` of the first
+    group DOF); dr_tol > 0 switches on the dynamic-relaxation
     convergence test (max |residual| at free DOFs below dr_tol stops the loop).
     Outputs per sample (averaged over the sample's steps): time, group displacement, actuator
     force on the group (y), group acceleration. Returns (status, steps done, n_samples).
@@ -221,16 +225,21 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
         gsum = 0.0
         rmax = 0.0
         pm = 0.0
+        v_ref = v[group[0]] if ng > 0 else 0.0  # lagged clamp velocity v(n-1/2): the reference field's scale
         for i in range(ndof):
             fe = f_ext_pat[i] * lk
             r = fe - f_int[i]
-            fd = alpha * mass[i] * v[i]
+            fd = alpha * mass[i] * (v[i] - damp_ref[i] * v_ref)
             f_net[i] = r - fd
             pm += fd * v[i]
             if is_free[i] and abs(r) > rmax:
                 rmax = abs(r)
         for g in range(ng):
             gsum += f_net[group[g]]
+        if ng > 0 and alpha > 0.0:
+            fd = alpha * group_mass * (1.0 - damp_ref[group[0]]) * v_ref
+            gsum -= fd
+            pm += fd * v_ref
         if ng > 0 and mode == 1 and abs(gsum + drive[k]) > rmax:
             rmax = abs(gsum + drive[k])  # a force-driven clamp must be in balance too
         if not (rmax == rmax) or not (eint[0] == eint[0]):
@@ -374,13 +383,25 @@ class ExplicitSolver:
     dt : float or None  time step [s]; default SAFETY x the stable estimate. A larger value than the
         estimate is refused unless ``allow_unstable`` (tests only), and then caught when it blows up.
     beta : float [s]    stiffness-proportional damping; alpha : float [1/s] mass-proportional damping.
+    damping_reference : (3n,) array or None
+        the rig's imposed velocity field per unit clamp velocity; the mass-proportional damping acts on
+        v - damping_reference * v_clamp (None: on the absolute velocity). See :mod:`leafspring.fem.damping`.
+
+    Mass-proportional damping with the lagged velocity v(n-1/2) keeps central difference explicit; its
+    stable step is dt <= (2/w_max) sqrt(1 - alpha dt / 2) (from the characteristic polynomial
+    z^2 - (2 - alpha dt - w^2 dt^2) z + 1 - alpha dt, Jury's test), a shrink of alpha dt / 4 (~1e-5 for
+    structural damping), unlike stiffness-proportional damping (below).
     """
 
     CHUNK = 20000  # steps per kernel call between Python-side checks (NaN, energy blow-up)
 
-    def __init__(self, model: Model, dt=None, beta=0.0, alpha=0.0, allow_unstable=False, contact_omega2=None):
+    def __init__(self, model: Model, dt=None, beta=0.0, alpha=0.0, allow_unstable=False, contact_omega2=None,
+                 damping_reference=None):
         self.model = model
         self.dt_crit = critical_time_step(model, contact_omega2)
+        if alpha > 0:
+            # lagged mass-proportional damping: (2/w) sqrt(1 - alpha dt/2) with dt ~ 2/w
+            self.dt_crit *= math.sqrt(max(1.0 - alpha * self.dt_crit / 2.0, 0.0))
         if dt is None:
             dt = SAFETY * self.dt_crit
         elif dt > self.dt_crit and not allow_unstable:
@@ -398,6 +419,10 @@ class ExplicitSolver:
         self.beta = float(beta)
         self.alpha = float(alpha)
         n = model.n_dof
+        self.damping_reference = (np.zeros(n) if damping_reference is None
+                                  else np.ascontiguousarray(damping_reference, dtype=float))
+        if self.damping_reference.shape != (n,):
+            raise ValueError(f"damping_reference has shape {self.damping_reference.shape}; expected ({n},)")
         self._f_int = np.zeros(n)
         self._f_net = np.zeros(n)
         self._eint = np.zeros(2)
@@ -465,7 +490,7 @@ class ExplicitSolver:
                                      state.q, state.v, self._f_int, self._f_net, self._eint, state.energy,
                                      sample_every, *views, state.t, dr_tol, kinetic_damping,
                                      *self._contact_args(state), self._f_c, self._e_c(state),
-                                     *self._qs_args(state, dr_tol > 0.0))
+                                     *self._qs_args(state, dr_tol > 0.0), self.damping_reference)
             n_out += ns
             done += steps
             state.t += steps * dt
