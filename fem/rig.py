@@ -301,7 +301,10 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"amplitude {amplitude} m is not below the preload deflection {d_pre:.4g} m: the "
                          f"clamp would lift off the spring; lower the amplitude or raise the preload")
     st = _dynamic_start(asm, qs, W_pre)
-    solver = ExplicitSolver(asm.model, beta=settings.beta, contact_omega2=asm.contact_omega2)
+    from .damping import solver_damping
+
+    solver = ExplicitSolver(asm.model, beta=settings.beta, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, st.q, asm.model.group, driven=True))
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -341,6 +344,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         "preload_displacement_m": float(d_pre), "energy_balance_error": float(st.energy_balance_error()),
         "cycles": len(metrics), "steady": bool(steady), "time_step_s": float(dt),
         "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": 2.0 * float(st.energy[E_FRICTION]),
+        "structural_damping_ratio": float(spec.damping_ratio),
+        "structural_damping_frequency_Hz": float(spec.damping_frequency),
     })
     return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
                         [m.as_dict() for m in metrics])
@@ -407,7 +412,10 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
     d_pre, F_pre, W_pre = _preload(qs, P)
     model = dc_replace(asm.model, group_mass=asm.model.group_mass + 0.5 * fixture_mass)
     st = _dynamic_start(asm, qs, W_pre)
-    solver = ExplicitSolver(model, beta=settings.beta, contact_omega2=asm.contact_omega2)
+    from .damping import solver_damping
+
+    solver = ExplicitSolver(model, beta=settings.beta, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, st.q, model.group, driven=False))
     dt = solver.dt
     n = int(math.ceil(duration / dt))
     sample_every = max(1, int(round(2e-5 / dt)))  # 50 kHz record
@@ -438,6 +446,8 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
     summary = {"preload_N": float(P), "preload_displacement_m": float(d_pre), "hammer_peak_N": float(hammer_peak),
                "hammer_duration_s": float(hammer_duration), "fixture_mass_kg": float(fixture_mass),
                "natural_frequency_Hz": fn, "damping_ratio": xi,
+               "structural_damping_ratio": float(spec.damping_ratio),
+               "structural_damping_frequency_Hz": float(spec.damping_frequency),
                "energy_balance_error": float(st.energy_balance_error()), "time_step_s": float(dt)}
     return ImpactResult(t, acc, hammer(t), summary)
 

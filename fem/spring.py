@@ -44,7 +44,8 @@ class SpringSpec:
     """A validated parabolic leaf spring (all SI units).
 
     Attributes mirror the spring file: ``[material]``, ``[geometry]``, ``[[leaf]]``
-    (leaf 1 first, the lowest), ``[contact]``, ``[test]``.
+    (leaf 1 first, the lowest), ``[contact]``, ``[test]`` and the optional ``[damping]``
+    (``ratio`` [-] at ``frequency`` [Hz]; default DEFAULT_DAMPING_RATIO at DEFAULT_DAMPING_FREQUENCY).
     """
 
     youngs_modulus: float  # [Pa]
@@ -56,7 +57,29 @@ class SpringSpec:
     leaves: tuple[Leaf, ...]
     friction: float  # [-] Coulomb coefficient between leaves
     preload: float  # [N]
+    damping_ratio: float = None  # [-] structural damping ratio at damping_frequency ([damping] ratio)
+    damping_frequency: float = None  # [Hz] frequency at which damping_ratio holds ([damping] frequency)
     source: str = field(default="<memory>", compare=False)
+
+    def __post_init__(self):
+        if self.damping_ratio is None:
+            object.__setattr__(self, "damping_ratio", DEFAULT_DAMPING_RATIO)
+        if self.damping_frequency is None:
+            object.__setattr__(self, "damping_frequency", DEFAULT_DAMPING_FREQUENCY)
+
+    @property
+    def damping_alpha(self) -> float:
+        """Mass-proportional coefficient alpha = 2 xi omega_ref [1/s] of the structural damping.
+
+        A mode at frequency f then has the ratio xi(f) = damping_ratio * damping_frequency / f
+        (``leafspring.fem.damping``).
+        """
+        return 2.0 * self.damping_ratio * 2.0 * math.pi * self.damping_frequency
+
+    def with_damping(self, ratio: float, frequency: float | None = None) -> "SpringSpec":
+        """The spring with the structural damping ``ratio`` [-] at ``frequency`` [Hz] (default: unchanged)."""
+        return replace(self, damping_ratio=float(ratio),
+                       damping_frequency=float(self.damping_frequency if frequency is None else frequency))
 
     @property
     def n_leaves(self) -> int:
@@ -100,7 +123,9 @@ class SpringSpec:
                       f"tip_thickness = {lf.tip_thickness!r}"]
             if lf.liner_length > 0:
                 lines.append(f"liner_length = {lf.liner_length!r}")
-        lines += ["", "[contact]", f"friction = {self.friction!r}", "", "[test]", f"preload = {self.preload!r}", ""]
+        lines += ["", "[contact]", f"friction = {self.friction!r}", "", "[damping]",
+                  f"ratio = {self.damping_ratio!r}", f"frequency = {self.damping_frequency!r}",
+                  "", "[test]", f"preload = {self.preload!r}", ""]
         return "\n".join(lines)
 
     def content_hash(self) -> str:
@@ -108,12 +133,23 @@ class SpringSpec:
         return hashlib.sha256(self.to_toml().encode()).hexdigest()[:16]
 
 
+# Structural damping (material, clamp and liner joints; the inter-leaf friction is modelled apart) when a spring
+# file has no [damping] table: logarithmic decrement 0.03 of steel structures with high-resistance (preloaded)
+# bolted joints, EN 1991-1-4:2005 Annex F, Table F.2 (xi = delta / 2 pi = 0.0048), taken at the frequency of the
+# spring-on-clamp mode (about 50-60 Hz for the reference spring). An assumption for a leaf spring: no published
+# figure for leaf springs alone was found; it is at the low (conservative) end of bolted-steel values.
+DEFAULT_DAMPING_RATIO = 0.0048
+DEFAULT_DAMPING_FREQUENCY = 50.0  # [Hz]
+DAMPING_RATIO_MAX = 0.2  # [-] above this the spring would not ring at all: not structural damping
+DAMPING_FREQUENCY_MAX = 1000.0  # [Hz]
+
 _SCHEMA = {
     "material": {"youngs_modulus", "poisson_ratio", "density"},
     "geometry": {"width", "clamp_length", "camber"},
     "contact": {"friction"},
     "test": {"preload"},
 }
+_OPTIONAL_SECTIONS = {"damping": {"ratio", "frequency"}}
 _LEAF_KEYS = {"length", "center_thickness", "tip_thickness"}
 _LEAF_OPTIONAL = {"liner_length"}
 
@@ -151,9 +187,9 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         raise SpringFileError(f"{source}: {key}: {msg}")
 
     for key in data:
-        if key not in _SCHEMA and key != "leaf":
+        if key not in _SCHEMA and key not in _OPTIONAL_SECTIONS and key != "leaf":
             warnings.warn(f"{source}: unknown section or key '{key}' ignored (known: "
-                          f"{', '.join(sorted(list(_SCHEMA) + ['leaf']))})", stacklevel=2)
+                          f"{', '.join(sorted(list(_SCHEMA) + list(_OPTIONAL_SECTIONS) + ['leaf']))})", stacklevel=2)
 
     def number(table, sect, key, *, positive=True, lo=None, hi=None, lo_open=False):
         name = f"{sect}.{key}"
@@ -195,6 +231,17 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
     camber = number(g, "geometry", "camber", positive=False, lo=0.0)
     mu = number(sections["contact"], "contact", "friction", positive=False, lo=0.0)
     preload = number(sections["test"], "test", "preload")
+    damp = data.get("damping", {})
+    if not isinstance(damp, dict):
+        fail("[damping]", f"must be a table, found {type(damp).__name__}")
+    for key in damp:
+        if key not in _OPTIONAL_SECTIONS["damping"]:
+            warnings.warn(f"{source}: unknown key 'damping.{key}' ignored (known: "
+                          f"{', '.join(sorted(_OPTIONAL_SECTIONS['damping']))})", stacklevel=2)
+    xi = (number(damp, "damping", "ratio", positive=False, lo=0.0, hi=DAMPING_RATIO_MAX) if "ratio" in damp
+          else DEFAULT_DAMPING_RATIO)
+    f_xi = (number(damp, "damping", "frequency", hi=DAMPING_FREQUENCY_MAX) if "frequency" in damp
+            else DEFAULT_DAMPING_FREQUENCY)
 
     raw_leaves = data.get("leaf")
     if raw_leaves is None:
@@ -235,4 +282,4 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         if camber >= limit:
             fail("geometry.camber", f"value {camber!r} is too large for leaf 1's length "
                                     f"{leaves[0].length!r}; a circular arc of that length needs camber < {limit:.4g}")
-    return SpringSpec(E, nu, rho, width, clamp, camber, tuple(leaves), mu, preload, source=source)
+    return SpringSpec(E, nu, rho, width, clamp, camber, tuple(leaves), mu, preload, xi, f_xi, source=source)

@@ -86,3 +86,27 @@ def test_unknown_key_warns():
 def test_missing_file(tmp_path):
     with pytest.raises(SpringFileError, match="not found"):
         load_spring(tmp_path / "nope.toml")
+
+
+def test_damping_table_defaults_validates_and_roundtrips():
+    from leafspring.fem.spring import DEFAULT_DAMPING_FREQUENCY, DEFAULT_DAMPING_RATIO
+
+    # a file without [damping] (every older spring file) gets the documented default
+    old = GOOD.split("[damping]")[0] + "[test]" + GOOD.split("[test]")[1]
+    s = loads_spring(old)
+    assert (s.damping_ratio, s.damping_frequency) == (DEFAULT_DAMPING_RATIO, DEFAULT_DAMPING_FREQUENCY)
+    assert s.damping_alpha == pytest.approx(2 * DEFAULT_DAMPING_RATIO * 2 * np.pi * DEFAULT_DAMPING_FREQUENCY)
+    d = s.with_damping(0.013, 47.5)
+    d2 = loads_spring(d.to_toml())
+    assert d2 == d and (d2.damping_ratio, d2.damping_frequency) == (0.013, 47.5)
+    assert d.content_hash() != s.content_hash()
+    t = d.to_toml()
+    _bad(t.replace("ratio = 0.013", "ratio = -0.01"), "damping.ratio", "-0.01", ">= 0.0")
+    _bad(t.replace("ratio = 0.013", "ratio = 0.3"), "damping.ratio", "0.3", "< 0.2")
+    _bad(t.replace("ratio = 0.013", 'ratio = "low"'), "damping.ratio", "a number is required")
+    _bad(t.replace("frequency = 47.5", "frequency = 0.0"), "damping.frequency", "> 0")
+    _bad("damping = 3\n" + old, "[damping]", "must be a table")
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        loads_spring(t.replace("[damping]", "[damping]\nmodel = 1"), source="x.toml")
+    assert any("damping.model" in str(x.message) for x in w)

@@ -1,0 +1,129 @@
+"""Structural damping of the spring (material, clamp and liner joints) for the explicit runs.
+
+The inter-leaf Coulomb friction is modelled by the contact; what it leaves out (steel hysteresis, micro-slip in
+the U-bolt clamp and under the liners, which stay stuck under a hammer blow) is lumped here into one viscous
+term a user sets in the spring file and identifies from an impact test::
+
+    [damping]
+    ratio = 0.0048     # [-] damping ratio of a mode at `frequency`
+    frequency = 50.0   # [Hz], e.g. the spring-on-clamp mode of the impact test
+
+Model: mass-proportional (Rayleigh alpha) damping, f_d = alpha M (v - v_rig), alpha = 2 ratio (2 pi frequency),
+so a mode at f has xi(f) = ratio * frequency / f. Why this and not the other explicit options:
+
+- Stiffness-proportional (Rayleigh beta, ``SolverSettings.stiffness_damping_ratio``) bounds the stable step by
+  dt <= 2/w_max (sqrt(1 + x^2) - x), x = beta w_max / 2: a 0.5 % ratio at 50 Hz puts x near 10 at the
+  mesh's w_max, a 20x smaller step; it also grows with frequency, damping the quasi-static loops of the
+  2-8 Hz surface (c = beta k: 5 J of a 75 J loop at 8 Hz, 10 mm).
+- A frequency-range damping (LS-DYNA *DAMPING_FREQUENCY_RANGE, Huang & Wang's filtered velocity) holds xi
+  nearly constant over a band, at the cost of a per-DOF filter state and a band to choose; the modes that
+  ring here lie in one band (the spring-on-clamp mode and its neighbours, 40-80 Hz), so one reference
+  frequency serves as well.
+- Mass-proportional damping with the lagged velocity leaves the step bound at (2/w_max) sqrt(1 - alpha dt/2),
+  a shrink of alpha dt / 4 ~ 1e-6 here (``fem.explicit.ExplicitSolver``), costs one multiply-add per DOF,
+  and falls off with frequency (xi ~ 1/f): it does not touch the fast leaf modes the time step resolves.
+
+Mass-proportional damping on the absolute velocity would also resist the rig's imposed motion (a force
+alpha m v on every node of a spring that is being cycled at 8 Hz). The damping therefore acts on the velocity
+relative to the rig's imposed motion, v_rig = phi v_clamp:
+
+- displacement-driven clamp (cyclic test): phi is the quasi-static deflection shape of the preload per unit
+  clamp displacement (q_pre / q_pre,clamp: 1 on the clamp, 0 at the rollers), so the quasi-static path of
+  the loop is not damped, only the dynamic deviation from it (the modes of the spring on a held clamp);
+- force-driven clamp (impact test): phi = 0, the rig is the ground; every mass including the clamp's is
+  damped, so the spring-on-clamp mode has exactly xi = alpha / (2 w_n) (plus the friction's share), which
+  is what ``leafspring impact --identify`` measures and writes back.
+
+The quasi-static path (static test, dynamic relaxation) never sees this damping. Energy bookkeeping: the
+damping forces' work is booked as viscous dissipation (``E_VISCOUS``) with the absolute velocity, so the
+energy balance stays exact.
+
+References: Belytschko, Liu & Moran, *Nonlinear Finite Elements for Continua and Structures* (2000),
+sec. 6.2 (central difference with damping); EN 1991-1-4:2005 Annex F, Table F.2 (structural logarithmic
+decrement 0.03 of steel structures with high-resistance bolts: xi = 0.03 / 2 pi = 0.0048, the default);
+LS-DYNA Keyword User's Manual, *DAMPING_FREQUENCY_RANGE.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .spring import SpringSpec
+
+__all__ = ["rig_reference", "solver_damping"]
+
+
+def rig_reference(q_pre: np.ndarray, group: np.ndarray, driven: bool) -> np.ndarray:
+    """Velocity field of the rig's imposed motion per unit clamp velocity, shape (3n,) [-].
+
+    Parameters
+    ----------
+    q_pre : (3n,) displacements of the relaxed preload state [m, rad]
+    group : clamp DOFs (vertical)
+    driven : True for a displacement-driven clamp (the quasi-static shape q_pre / q_pre[clamp]),
+        False for a free (force-driven) clamp (zeros: relative to the ground).
+    """
+    if not driven:
+        return np.zeros_like(q_pre)
+    u = float(q_pre[group[0]])
+    if u == 0.0:
+        return np.zeros_like(q_pre)
+    phi = q_pre / u
+    phi[group] = 1.0
+    return phi
+
+
+def solver_damping(spec: SpringSpec, q_pre: np.ndarray, group: np.ndarray, driven: bool) -> dict:
+    """Keyword arguments of :class:`~leafspring.fem.explicit.ExplicitSolver` for the spring's damping.
+
+    ``alpha`` [1/s] = 2 * spec.damping_ratio * 2 pi spec.damping_frequency and the ``damping_reference``
+    of :func:`rig_reference`; ``{}`` when the ratio is 0 (the undamped kernel path).
+    """
+    if spec.damping_ratio <= 0.0:
+        return {}
+    return {"alpha": spec.damping_alpha, "damping_reference": rig_reference(q_pre, group, driven)}
+
+
+IMPACT_COLUMNS = ("time_s", "acceleration_m_per_s2")  # the campaign format's impact record (and `leafspring impact`'s)
+
+
+def identify_record(path) -> dict:
+    """Natural frequency [Hz] and damping ratio [-] of a measured (or simulated) impact record.
+
+    The record is a CSV in the campaign's impact format (``time_s,acceleration_m_per_s2`` first, optional
+    ``hammer_force_N``; read by ``leafspring.gap.campaign.read_csv_columns``, which names file, row and column
+    of any bad cell). The free decay starts one pulse length after the blow ends (from ``hammer_force_N``:
+    the last sample above 1 % of its peak), or, without a force column, at the largest acceleration;
+    f_n and xi come from :func:`leafspring.fem.rig.identify_decay` on the decay.
+
+    Returns
+    -------
+    dict with ``natural_frequency_Hz``, ``damping_ratio``, ``decay_start_s``, ``record``.
+
+    Raises
+    ------
+    leafspring.gap.campaign.CampaignError
+        for an unreadable record or one whose decay cannot be identified.
+    """
+    from pathlib import Path
+
+    from leafspring.gap.campaign import CampaignError, read_csv_columns
+
+    from .rig import identify_decay
+
+    p = Path(path)
+    cols = read_csv_columns(p, IMPACT_COLUMNS, ("hammer_force_N",))
+    t, a = cols["time_s"], cols["acceleration_m_per_s2"]
+    h = cols.get("hammer_force_N")
+    if h is not None and np.max(np.abs(h)) > 0:
+        on = np.nonzero(np.abs(h) > 0.01 * np.max(np.abs(h)))[0]
+        t_end = float(t[on[-1]])
+        t_start = t_end + (t_end - float(t[on[0]]))
+    else:
+        t_start = float(t[int(np.argmax(np.abs(a)))])
+    fn, xi = identify_decay(t, a, t_start=t_start)
+    if not (np.isfinite(fn) and np.isfinite(xi)):
+        raise CampaignError(f"{p}: no free decay identified after t = {t_start:.6g} s (f_n = {fn:.4g} Hz, "
+                            f"damping ratio {xi:.4g}); the record needs at least 3 periods of the decay above "
+                            f"10 Hz after the blow")
+    return {"record": str(p), "natural_frequency_Hz": float(fn), "damping_ratio": float(xi),
+            "decay_start_s": t_start}
