@@ -35,6 +35,11 @@ def register(sub) -> None:
     p.add_argument("--preload", type=float, nargs="+", default=None,
                    help="one or more preloads [N] (the paper: 2, 3, 4, 5 t = 19613 29420 39227 49033)")
     p.add_argument("--export-vtk", action="store_true", help="write the deformed mesh over time (XDMF)")
+    p.add_argument("--identify", metavar="RECORD.csv", default=None,
+                   help="no FE run: identify f_n and the damping ratio of a measured impact record (campaign "
+                        "format: time_s,acceleration_m_per_s2[,hammer_force_N]) -> identify.json")
+    p.add_argument("--write-spring", metavar="OUT.toml", default=None,
+                   help="with --identify: write the spring (--spring) with [damping] ratio/frequency identified")
     p.set_defaults(func=_impact)
 
 
@@ -154,6 +159,12 @@ def _impact(args):
 
     spec = _load(args)
     out = Path(args.out)
+    if args.identify is not None:
+        return _impact_identify(args, spec, out)
+    if args.write_spring is not None:
+        from leafspring.cli import UserError
+
+        raise UserError("--write-spring needs --identify RECORD.csv (the record to identify the damping from)")
     preloads = args.preload or [spec.preload]
     bar = Progress(len(preloads), "impact")
     results = []
@@ -175,4 +186,32 @@ def _impact(args):
         s = r.summary
         print(f"preload {s['preload_N']:.0f} N: f_n = {s['natural_frequency_Hz']:.1f} Hz, "
               f"damping ratio {s['damping_ratio']:.4f}")
+    return 0
+
+
+def _impact_identify(args, spec, out):
+    """``impact --identify``: f_n and damping ratio of a record; optionally the spring with that damping."""
+    from leafspring.cli import UserError
+    from leafspring.io import atomic_write, write_json
+
+    from .damping import identify_record
+    from .spring import DAMPING_FREQUENCY_MAX, DAMPING_RATIO_MAX, loads_spring
+
+    r = identify_record(args.identify)
+    fn, xi = r["natural_frequency_Hz"], r["damping_ratio"]
+    if args.write_spring is not None:
+        if not (0.0 <= xi < DAMPING_RATIO_MAX and 0.0 < fn < DAMPING_FREQUENCY_MAX):
+            raise UserError(f"{args.identify}: identified damping ratio {xi:.4g} at {fn:.4g} Hz is outside the "
+                            f"spring file's range (0 <= ratio < {DAMPING_RATIO_MAX}, 0 < frequency < "
+                            f"{DAMPING_FREQUENCY_MAX} Hz); {args.write_spring} not written")
+        damped = spec.with_damping(xi, fn)
+        text = damped.to_toml()
+        loads_spring(text, source=str(args.write_spring))  # what is written must load
+        with atomic_write(args.write_spring) as fh:
+            fh.write(f"# {spec.source} with [damping] identified from the impact record {args.identify}\n")
+            fh.write(text)
+        r["spring_written"] = str(args.write_spring)
+    write_json(out / "identify.json", {"spring": str(spec.source), **r})
+    print(f"{args.identify}: f_n = {fn:.2f} Hz, damping ratio {xi:.5f}"
+          + (f" -> {args.write_spring}" if args.write_spring else "") + f" ({out / 'identify.json'})")
     return 0

@@ -141,3 +141,42 @@ def test_identify_decay_on_a_known_decay():
     f_id, xi_id = identify_decay(t, a)
     assert f_id == pytest.approx(fn, rel=0.01)
     assert xi_id == pytest.approx(xi, rel=0.05)
+
+
+def test_identify_cli_recovers_the_fe_damping_of_a_synthetic_record(tmp_path):
+    # an FE impact record with a known structural damping: ratio 0.02 at 60 Hz, mass-proportional, so the
+    # spring-on-clamp mode at f_n has xi = 0.02 * 60 / f_n (the liners stay stuck: friction adds ~0.0006);
+    # `impact --identify` reads the record and writes a spring file with the identified damping
+    spring = tmp_path / "damped.toml"
+    spring.write_text(SPEC.with_damping(0.02, 60.0).to_toml())
+    out = tmp_path / "fe"
+    assert main(["impact", "--spring", str(spring), "--element-size", "0.04", "--preload", "63743.2",
+                 "--out", str(out)]) == 0
+    fn = json.loads((out / "summary.json").read_text())["tests"][0]["natural_frequency_Hz"]
+    written = tmp_path / "identified.toml"
+    assert main(["impact", "--identify", str(out / "impact_63743N.csv"), "--write-spring", str(written),
+                 "--out", str(tmp_path / "id")]) == 0
+    ident = json.loads((tmp_path / "id" / "identify.json").read_text())
+    s = load_spring(written)
+    assert s.damping_frequency == pytest.approx(fn, rel=1e-4) and s.damping_frequency == ident["natural_frequency_Hz"]
+    assert s.damping_ratio == pytest.approx(0.02 * 60.0 / fn, rel=0.05)  # measured 1.3 % off (the brief: 10 %)
+    assert s.leaves == SPEC.leaves and s.preload == SPEC.preload  # the rest of the spring is kept
+
+
+def test_identify_cli_refuses_write_spring_without_record_and_bad_records(tmp_path, capsys):
+    assert main(["impact", "--write-spring", str(tmp_path / "x.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "--identify" in capsys.readouterr().err
+    bad = tmp_path / "rec.csv"
+    bad.write_text("time_s,acceleration_m_per_s2\n0.0,1.0\n0.001,oops\n")
+    assert main(["impact", "--identify", str(bad), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert "rec.csv" in err and "row 3" in err and not (tmp_path / "x.toml").exists()
+
+
+def test_static_test_does_not_see_the_structural_damping():
+    # the quasi-static path (dynamic relaxation) is undamped by construction: identical results
+    from leafspring.fem.rig import static_test
+
+    a = static_test(SPEC.with_damping(0.0), COARSE, steps=10)
+    b = static_test(SPEC.with_damping(0.05, 50.0), COARSE, steps=10)
+    assert np.array_equal(a.force, b.force) and a.summary == b.summary
