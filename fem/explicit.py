@@ -226,14 +226,20 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
         rmax = 0.0
         pm = 0.0
         v_ref = v[group[0]] if ng > 0 else 0.0  # lagged clamp velocity v(n-1/2): the reference field's scale
-        for i in range(ndof):
-            fe = f_ext_pat[i] * lk
-            r = fe - f_int[i]
-            fd = alpha * mass[i] * (v[i] - damp_ref[i] * v_ref)
-            f_net[i] = r - fd
-            pm += fd * v[i]
-            if is_free[i] and abs(r) > rmax:
-                rmax = abs(r)
+        if alpha > 0.0:
+            for i in range(ndof):
+                r = f_ext_pat[i] * lk - f_int[i]
+                fd = alpha * mass[i] * (v[i] - damp_ref[i] * v_ref)
+                f_net[i] = r - fd
+                pm += fd * v[i]
+                if is_free[i] and abs(r) > rmax:
+                    rmax = abs(r)
+        else:  # the undamped path: no damping terms at all
+            for i in range(ndof):
+                r = f_ext_pat[i] * lk - f_int[i]
+                f_net[i] = r
+                if is_free[i] and abs(r) > rmax:
+                    rmax = abs(r)
         for g in range(ng):
             gsum += f_net[group[g]]
         if ng > 0 and alpha > 0.0:
