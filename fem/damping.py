@@ -127,3 +127,31 @@ def identify_record(path) -> dict:
                             f"10 Hz after the blow")
     return {"record": str(p), "natural_frequency_Hz": float(fn), "damping_ratio": float(xi),
             "decay_start_s": t_start}
+
+
+RING_DOWN = 0.01  # a start transient counts as rung down at 1 % of its amplitude (the steadiness tolerance)
+MIN_CYCLE_LIMIT = 6  # [cycles] the cycle limit never drops below this (the rig's default limit)
+MAX_CYCLE_LIMIT = 24  # [cycles] nor rises above this (a 15 Hz point then costs ~2 s of simulated time)
+
+
+def cycle_limit(spec: SpringSpec, frequency: float) -> int:
+    """Cycle limit of a sweep point [-]: enough cycles for the start transient to ring down.
+
+    With mass-proportional damping every mode decays as exp(-alpha t / 2) whatever its frequency
+    (xi_k omega_k = alpha / 2), so the slowest decay is alpha / 2 and the transient is down to RING_DOWN after
+    t = 2 ln(1 / RING_DOWN) / alpha, i.e. ``1 + ceil(f t)`` cycles with the run-in cycle; clipped to
+    [MIN_CYCLE_LIMIT, MAX_CYCLE_LIMIT] (undamped: MAX_CYCLE_LIMIT). The loop still stops as soon as it is
+    steady (``fem.loops.is_steady``).
+
+    Parameters
+    ----------
+    spec : the spring (its ``damping_alpha`` [1/s])
+    frequency : drive frequency [Hz]
+    """
+    import math
+
+    alpha = spec.damping_alpha
+    if alpha <= 0.0:
+        return MAX_CYCLE_LIMIT
+    t = 2.0 * math.log(1.0 / RING_DOWN) / alpha
+    return int(min(max(1 + math.ceil(frequency * t), MIN_CYCLE_LIMIT), MAX_CYCLE_LIMIT))

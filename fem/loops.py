@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LoopMetrics", "loop_metrics", "loop_energy", "split_cycles", "cycle_metrics", "is_steady",
+__all__ = ["LoopMetrics", "loop_metrics", "loop_energy", "split_cycles", "cycle_metrics", "is_steady", "cycle_scatter",
            "stuck_stiffness", "STEADY_TOL", "D_FLOOR", "STUCK_WINDOW"]
 
 STEADY_TOL = 0.01  # cycle-to-cycle relative change of S and D below 1 % counts as steady (issue 4)
@@ -258,6 +258,20 @@ def is_steady(metrics_list, tol=STEADY_TOL) -> bool:
     dS = abs(last.stiffness - prev.stiffness) / abs(last.stiffness)
     dD = abs(last.damping - prev.damping) / max(abs(last.damping), D_FLOOR)
     return bool(dS < tol and dD < tol)
+
+
+def cycle_scatter(metrics_list) -> float:
+    """Cycle-to-cycle scatter of the last two loops [-]: the larger of the relative changes of S and D that
+    :func:`is_steady` compares with its tolerance (so a loop is steady when this is below ``STEADY_TOL``).
+
+    NaN for fewer than two cycles.
+    """
+    if len(metrics_list) < 2:
+        return float("nan")
+    prev, last = metrics_list[-2], metrics_list[-1]
+    dS = abs(last.stiffness - prev.stiffness) / abs(last.stiffness)
+    dD = abs(last.damping - prev.damping) / max(abs(last.damping), D_FLOOR)
+    return float(max(dS, dD))
 
 
 def stuck_stiffness(x, F, window=STUCK_WINDOW) -> float:

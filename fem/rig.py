@@ -283,7 +283,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     ``min_cycles`` cycles, at most ``max_cycles``. The summary holds the loop metrics of the last cycle
     (``fem.loops.loop_metrics``: S = F0/x0 paper eq. 2, D = E/(F0 x0) eq. 3 after Berg 1998, loss factor
     D/pi, c_eq = E/(pi omega x0^2), xi of eq. 9 with m = preload/g), ``energy_balance_error``, ``cycles``,
-    ``steady``, the preload displacement and the time step.
+    ``steady``, ``cycle_scatter`` (``fem.loops.cycle_scatter`` of the last two cycles), the preload
+    displacement and the time step.
     ``frames`` (optional callable(t, q)) receives the state about 50 times per cycle (VTK export).
     """
     from . import loops
@@ -342,7 +343,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     summary.update({
         "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
         "preload_displacement_m": float(d_pre), "energy_balance_error": float(st.energy_balance_error()),
-        "cycles": len(metrics), "steady": bool(steady), "time_step_s": float(dt),
+        "cycles": len(metrics), "steady": bool(steady), "cycle_scatter": loops.cycle_scatter(metrics),
+        "time_step_s": float(dt),
         "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": 2.0 * float(st.energy[E_FRICTION]),
         "structural_damping_ratio": float(spec.damping_ratio),
         "structural_damping_frequency_Hz": float(spec.damping_frequency),
@@ -369,11 +371,18 @@ def _run_with_frames(solver, st, n_steps, drive, sample_every, dt, frames, per_c
 
 
 def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, element_size: float | None = None,
-                 max_cycles: int = 6, **settings_kw) -> dict:
-    """One grid point of a sweep: the cyclic test's summary as a plain dict (picklable entry point)."""
+                 max_cycles: int | None = None, **settings_kw) -> dict:
+    """One grid point of a sweep: the cyclic test's summary as a plain dict (picklable entry point).
+
+    ``max_cycles`` None: the limit of ``fem.damping.cycle_limit`` (enough cycles for the start transient to
+    ring down at the spring's structural damping and this frequency); the run stops earlier once steady.
+    """
+    from .damping import cycle_limit
     from .spring import loads_spring
 
     spec = loads_spring(spring_toml_text, source="<sweep spring>")
+    if max_cycles is None:
+        max_cycles = cycle_limit(spec, frequency)
     kw = dict(settings_kw)
     if element_size is not None:
         kw["element_size"] = element_size

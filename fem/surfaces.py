@@ -40,7 +40,7 @@ __all__ = ["CSV_COLUMNS", "POINT_COLUMNS", "Surfaces", "load", "run_sweep", "plo
 CSV_COLUMNS = (
     "amplitude_m", "frequency_Hz", "measured_amplitude_m", "force_amplitude_N", "loop_energy_J",
     "stiffness_N_per_m", "damping_D", "loss_factor", "equivalent_viscous_N_s_per_m", "damping_ratio",
-    "energy_balance_error", "cycles", "steady",
+    "energy_balance_error", "cycles", "steady", "cycle_scatter",
 )
 #: Columns a point function returns (its ``amplitude_m`` is the measured x0 -> ``measured_amplitude_m``).
 POINT_COLUMNS = CSV_COLUMNS[3:]
@@ -271,7 +271,10 @@ COLUMN_DOC = {
     "energy_balance_error": "relative energy-balance error of the explicit run [-]",
     "cycles": "cycles run [-]",
     "steady": "cycle-to-cycle change of S and D below 1 % (true) or cycle limit reached (false)",
+    "cycle_scatter": "larger relative change of S and D between the last two cycles [-] (fem.loops.cycle_scatter); "
+                     "steady when below 0.01",
 }
+_OPTIONAL_POINT_COLUMNS = {"cycle_scatter"}  # point functions that do not report it give NaN
 
 
 def _as_spring(spec):
@@ -349,14 +352,14 @@ def _normalise_row(result, fn_name, amplitude, frequency) -> dict:
     if not isinstance(result, dict):
         raise SweepError(f"{fn_name} returned {type(result).__name__} at A={amplitude!r} m, f={frequency!r} Hz; "
                          f"a summary dict is required")
-    need = ["amplitude_m", *[c for c in POINT_COLUMNS]]
+    need = ["amplitude_m", *[c for c in POINT_COLUMNS if c not in _OPTIONAL_POINT_COLUMNS]]
     missing = [k for k in need if k not in result]
     if missing:
         raise SweepError(f"{fn_name} result at A={amplitude!r} m, f={frequency!r} Hz lacks {missing} "
                          f"(required: {need})")
     row = {"measured_amplitude_m": float(result["amplitude_m"])}
     for c in POINT_COLUMNS:
-        v = result[c]
+        v = result.get(c)
         if c == "cycles":
             row[c] = int(v)
         elif c == "steady":
@@ -555,6 +558,13 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
             fh.write(",".join(_fmt(r[c]) for c in CSV_COLUMNS) + "\n")
     S = np.array([r["stiffness_N_per_m"] for r in rows])
     C = np.array([r["equivalent_viscous_N_s_per_m"] for r in rows])
+    unsteady = [{"amplitude_m": r["amplitude_m"], "frequency_Hz": r["frequency_Hz"], "cycles": r["cycles"],
+                 "cycle_scatter": r["cycle_scatter"]} for r in rows if not r["steady"]]
+    if unsteady:
+        log.warning("%d of %d points not steady within their cycle limit (A [mm], f [Hz]: last cycle-to-cycle "
+                    "change of S or D): %s", len(unsteady), total,
+                    "; ".join(f"{u['amplitude_m'] * 1e3:g}, {u['frequency_Hz']:g}: {u['cycle_scatter']:.1%}"
+                              for u in unsteady))
     meta = {
         "format": _FORMAT,
         "spring": {"source": spring.source, "content_hash": spring.content_hash(), "toml": text},
@@ -565,7 +575,8 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
         "versions": _versions(),
         "columns": COLUMN_DOC,
         "summary": {"mean_k1_N_per_m": float(np.mean(S)), "mean_c1_N_s_per_m": float(np.mean(C)),
-                    "steady_points": int(sum(r["steady"] for r in rows)), "points": total},
+                    "steady_points": int(sum(r["steady"] for r in rows)), "points": total,
+                    "unsteady_points": unsteady},
         # Everything under "run" describes this invocation, not the results: it differs between
         # an interrupted-and-resumed and an uninterrupted sweep, and between executors.
         "run": {"finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -635,7 +646,8 @@ def _run_dask(todo, fn, text, kwargs, scheduler, finished) -> str:
 
 def plot_surfaces(surf: Surfaces, out_dir) -> list[Path]:
     """Plot S and D against f (one curve per A; paper Figs 10-11), against A (one curve per f;
-    Figs 13-14) and as 3-D surfaces over (A, f) (Fig. 15). Non-steady points are marked x.
+    Figs 13-14) and as 3-D surfaces over (A, f) (Fig. 15). Non-steady points are marked x with their
+    ``cycle_scatter`` (last cycle-to-cycle change of S or D).
 
     Writes ``S_D_vs_frequency.png``, ``S_D_vs_amplitude.png`` and, if both axes have at least
     two values, ``S_D_surfaces_3d.png`` into ``out_dir``; returns their paths.
@@ -666,19 +678,24 @@ def plot_surfaces(surf: Surfaces, out_dir) -> list[Path]:
                 bad = unsteady_of[i]
                 if np.any(bad):
                     ax.plot(x[bad], Z[i][bad], "x", color="k", ms=7)
+                    for xb, zb, sc in zip(x[bad], Z[i][bad], scatter_of[i][bad]):
+                        if np.isfinite(sc):
+                            ax.annotate(f"{sc:.0%}", (xb, zb), textcoords="offset points", xytext=(3, 3), fontsize=6)
             ax.set_xlabel(xlabel)
             ax.set_ylabel(labels[key])
             ax.grid(True, alpha=0.3)
         axes[1].legend(fontsize=7, ncol=2 if n > 8 else 1)
-        fig.suptitle(title + ("   (x: not steady within the cycle limit)" if np.any(unsteady) else ""))
+        fig.suptitle(title + ("   (x: not steady within the cycle limit, with its last cycle-to-cycle change)"
+                              if np.any(unsteady) else ""))
         path = out / name
         save_figure(fig, path)
         written.append(path)
 
-    unsteady_of = unsteady
+    scatter = surf.grids.get("cycle_scatter", np.full_like(S, np.nan))
+    unsteady_of, scatter_of = unsteady, scatter
     family(f, (S, D), A_mm, lambda v: f"A = {v:g} mm", "frequency f [Hz]", "S_D_vs_frequency.png",
            "S and D against frequency, one curve per amplitude (cf. paper Figs 10-11)")
-    unsteady_of = unsteady.T
+    unsteady_of, scatter_of = unsteady.T, scatter.T
     family(A_mm, (S.T, D.T), f, lambda v: f"f = {v:g} Hz", "amplitude A [mm]", "S_D_vs_amplitude.png",
            "S and D against amplitude, one curve per frequency (cf. paper Figs 13-14)")
 
@@ -745,4 +762,4 @@ def synthetic_point(spring_toml_text: str, amplitude: float, frequency: float, *
     direction[direction == 0] = -np.sign(x[direction == 0])
     F = k * x + slip * direction + viscous * v
     m = loop_metrics(x, F, frequency, mass=spring.preload / G)
-    return {**m.as_dict(), "energy_balance_error": 0.0, "cycles": 2, "steady": True}
+    return {**m.as_dict(), "energy_balance_error": 0.0, "cycles": 2, "steady": True, "cycle_scatter": 0.0}

@@ -202,6 +202,19 @@ def test_is_steady():
     assert is_steady([m(1e6, 1.0), m(1.02e6, 1.0)], tol=0.05)
 
 
+def test_cycle_scatter_is_what_is_steady_compares():
+    from leafspring.fem.loops import STEADY_TOL, cycle_scatter
+
+    def m(S, D):
+        return LoopMetrics(0.01, S * 0.01, D * S * 1e-4, S, D, D / math.pi, 0.0, math.nan, 1.0)
+
+    assert math.isnan(cycle_scatter([m(1e6, 1.0)]))
+    assert cycle_scatter([m(1e6, 1.0), m(1.04e6, 1.01)]) == pytest.approx(0.04 / 1.04)
+    assert cycle_scatter([m(1e6, 1.0), m(1e6, 1.05)]) == pytest.approx(0.05 / 1.05)
+    for pair in ([m(1e6, 1.0), m(1.009e6, 1.0)], [m(1e6, 1.0), m(1.011e6, 1.0)], [m(1e6, 0.001), m(1e6, 0.0012)]):
+        assert is_steady(pair) == (cycle_scatter(pair) < STEADY_TOL)
+
+
 @pytest.mark.parametrize("x, F, f, mass, msg", [
     ([0, 1], [0, 1], 1.0, None, "at least 3"),
     ([0, 1, 2], [0, 1], 1.0, None, "equal length"),

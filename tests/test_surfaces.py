@@ -291,3 +291,49 @@ def test_cli_sweep_errors(tmp_path, capsys):
     assert "spring file not found" in capsys.readouterr().err
     assert main(["sweep", "--point-function", "leafspring.fem.no_such:fn", "--out", str(tmp_path)]) == 1
     assert "cannot be imported" in capsys.readouterr().err
+
+
+def _half_steady_point(spring_toml_text, amplitude, frequency, **kw):
+    r = synthetic_point(spring_toml_text, amplitude, frequency)
+    if frequency >= 10.0:
+        r.update(steady=False, cycles=24, cycle_scatter=0.05)
+    return r
+
+
+def _old_point(spring_toml_text, amplitude, frequency, **kw):
+    r = synthetic_point(spring_toml_text, amplitude, frequency)
+    del r["cycle_scatter"]  # a point function written before the column existed
+    return r
+
+
+def test_unsteady_points_reported_with_their_scatter(tmp_path):
+    import json
+    import math
+
+    from leafspring.fem.surfaces import load
+
+    run_sweep(None, [0.005, 0.010], [5.0, 12.0], tmp_path / "a", point_fn=_half_steady_point, workers=1)
+    surf = load(tmp_path / "a")
+    assert list(surf.grids["cycle_scatter"][:, 1]) == [0.05, 0.05] and list(surf.grids["cycle_scatter"][:, 0]) == [0, 0]
+    meta = json.loads((tmp_path / "a" / "surfaces.json").read_text())
+    un = meta["summary"]["unsteady_points"]
+    assert [(u["amplitude_m"], u["frequency_Hz"], u["cycle_scatter"]) for u in un] == [(0.005, 12.0, 0.05),
+                                                                                     (0.010, 12.0, 0.05)]
+    assert "cycle_scatter" in meta["columns"]
+    run_sweep(None, [0.005], [5.0, 12.0], tmp_path / "b", point_fn=_old_point, workers=1)
+    assert all(math.isnan(v) for v in load(tmp_path / "b").grids["cycle_scatter"].ravel())
+
+
+def test_cycle_limit_rings_the_slowest_mode_down():
+    # mass-proportional damping: every mode decays as exp(-alpha t / 2); 1 % after t = 2 ln(100) / alpha
+    import math
+
+    from leafspring.fem.damping import MAX_CYCLE_LIMIT, MIN_CYCLE_LIMIT, cycle_limit
+    from leafspring.fem.spring import load_spring
+
+    s = load_spring().with_damping(0.02, 50.0)  # alpha = 2 * 0.02 * 2 pi 50 = 12.566 1/s
+    t = 2 * math.log(100) / (2 * 0.02 * 2 * math.pi * 50)
+    assert cycle_limit(s, 10.0) == 1 + math.ceil(10.0 * t) == 9
+    assert cycle_limit(s, 0.5) == MIN_CYCLE_LIMIT
+    assert cycle_limit(s.with_damping(0.0), 5.0) == MAX_CYCLE_LIMIT
+    assert cycle_limit(load_spring(), 13.0) == MAX_CYCLE_LIMIT  # the default damping: 40 cycles, clipped
