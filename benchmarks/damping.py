@@ -1,7 +1,7 @@
 """Structural damping (spring file [damping]): what it does to the surfaces, the impact test and the run time.
 Run from the repository root (not a test)::
 
-    python benchmarks/damping.py [--repeats 3] [--out benchmarks/results/damping.md]
+    python benchmarks/damping.py [--repeats 5] [--out benchmarks/results/damping.md]
 
 Measured in one run, reference spring, default mesh, damping off (ratio 0) against the spring's default
 (``fem.spring.DEFAULT_DAMPING_RATIO`` at ``DEFAULT_DAMPING_FREQUENCY``; mass-proportional, relative to the
@@ -11,8 +11,11 @@ rig's imposed motion, ``fem.damping``):
   at most 6 cycles, stops when steady); goal: S and D move by < 1 %;
 * the 13 Hz spike: S at A = 7.5, 10 mm for 12, 13, 14 Hz, off, default and 2 % at 50 Hz, with the cycles run,
   steadiness and the last cycle-to-cycle change of S;
+* steadiness of four sweep points at the large-amplitude / high-frequency corner: off with the former
+  6-cycle limit, on with the damping-dependent limit (``fem.damping.cycle_limit``);
 * the impact test at the paper's four preloads (2-5 t): f_n and damping ratio, off and default;
-* wall time of one cyclic point (3 cycles, 5 Hz, 10 mm, one core, median of ``--repeats``), off and on;
+* wall time of one cyclic point (3 cycles, 5 Hz, 10 mm, one core, median of ``--repeats``, off and on
+  interleaved);
   goal < 5 s.
 """
 from __future__ import annotations
@@ -28,7 +31,8 @@ import time
 
 import numpy as np
 
-from leafspring.fem.rig import cyclic_test, impact_test
+from leafspring.fem.damping import cycle_limit
+from leafspring.fem.rig import cyclic_point, cyclic_test, impact_test
 from leafspring.fem.spring import load_spring
 from _table import emit
 
@@ -53,9 +57,13 @@ def _cyc(spec, A, f, **kw):
                 n=s["cycles"], steady=s["steady"], scatter=scatter)
 
 
+def _spike(S3):
+    return S3[1] / (0.5 * (S3[0] + S3[2])) - 1.0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default="benchmarks/results/damping.md")
     args = ap.parse_args()
     on = load_spring()
@@ -84,15 +92,30 @@ def main():
               "## The 13 Hz spike: S [kN/mm] (cycles run, steady, last cycle-to-cycle change of S)", "",
               "| A [mm] | f [Hz] | off | on (default) | on (0.02 at 50 Hz) | S1 off / on / 0.02 |",
               "|---|---|---|---|---|---|"]
+    bumps = {}
     for A in (0.0075, 0.010):
         for f in (12.0, 13.0, 14.0):
             cells, s1 = [], []
             for sp in (off, on, strong):
                 c = _cyc(sp, A, f)
+                bumps.setdefault((A, id(sp)), []).append(c["S"])
                 cells.append(f"{c['S'] / 1e6:.4f} ({c['n']}, {'steady' if c['steady'] else 'NOT steady'}, "
                              f"{c['scatter']:.2%})")
                 s1.append(f"{c['S1'] / 1e6:.4f}")
             lines.append(f"| {A * 1e3:g} | {f:g} | " + " | ".join(cells) + " | " + " / ".join(s1) + " |")
+    lines += ["", "Spike = S(13 Hz) / mean(S(12), S(14)) - 1: " + "; ".join(
+        f"A = {A * 1e3:g} mm: off {_spike(bumps[(A, id(off))]):+.2%}, on {_spike(bumps[(A, id(on))]):+.2%}, "
+        f"0.02 {_spike(bumps[(A, id(strong))]):+.2%}" for A in (0.0075, 0.010)) + ".", "",
+              "## Steadiness at the large-amplitude / high-frequency corner (sweep points, `cyclic_point`)", "",
+              "off: the former fixed limit of 6 cycles; on: the default damping with `fem.damping.cycle_limit` "
+              "(cycles for the start transient to ring down to 1 %, clipped to 6-24).", "",
+              "| A [mm] | f [Hz] | off: cycles, steady, scatter | on: limit | on: cycles, steady, scatter |",
+              "|---|---|---|---|---|"]
+    for A, f in ((0.0125, 10.0), (0.015, 12.0), (0.020, 13.0), (0.020, 15.0)):
+        a = cyclic_point(off.to_toml(), A, f, max_cycles=6)
+        b = cyclic_point(on.to_toml(), A, f)
+        lines.append(f"| {A * 1e3:g} | {f:g} | {a['cycles']}, {a['steady']}, {a['cycle_scatter']:.2%} | "
+                     f"{cycle_limit(on, f)} | {b['cycles']}, {b['steady']}, {b['cycle_scatter']:.2%} |")
     lines += ["", "## Impact test: f_n [Hz] and damping ratio per preload", "",
               "| preload [N] | f_n off | xi off | f_n on | xi on | expected on: xi off + ratio x f_ref / f_n |",
               "|---|---|---|---|---|---|"]
@@ -104,14 +127,16 @@ def main():
                      f"{b['natural_frequency_Hz']:.2f} | {b['damping_ratio']:.5f} | {exp:.5f} |")
     lines += ["", "## Wall time of one cyclic point (3 cycles, 5 Hz, A = 10 mm, one core; goal < 5 s)", "",
               "| damping | median [s] | min | max |", "|---|---|---|---|"]
-    for name, sp in (("off", off), ("on", on)):
+    ts = {"off": [], "on": []}
+    for sp in (off, on):
         cyclic_test(sp, 0.010, 5.0, min_cycles=3, max_cycles=3)  # compile / load the cache
-        ts = []
-        for _ in range(args.repeats):
+    for _ in range(args.repeats):  # interleaved, so a change of the machine's load hits both alike
+        for name, sp in (("off", off), ("on", on)):
             t0 = time.perf_counter()
             cyclic_test(sp, 0.010, 5.0, min_cycles=3, max_cycles=3)
-            ts.append(time.perf_counter() - t0)
-        lines.append(f"| {name} | {statistics.median(ts):.2f} | {min(ts):.2f} | {max(ts):.2f} |")
+            ts[name].append(time.perf_counter() - t0)
+    for name, v in ts.items():
+        lines.append(f"| {name} | {statistics.median(v):.2f} | {min(v):.2f} | {max(v):.2f} |")
     lines += ["", f"Load average {os.getloadavg()[0]:.1f} at the end (the machine is shared: times are upper bounds).", ""]
     emit(lines, args.out)
 

@@ -13,14 +13,13 @@ so a mode at f has xi(f) = ratio * frequency / f. Why this and not the other exp
 
 - Stiffness-proportional (Rayleigh beta, ``SolverSettings.stiffness_damping_ratio``) bounds the stable step by
   dt <= 2/w_max (sqrt(1 + x^2) - x), x = beta w_max / 2: a 0.5 % ratio at 50 Hz puts x near 10 at the
-  mesh's w_max, a 20x smaller step; it also grows with frequency, damping the quasi-static loops of the
-  2-8 Hz surface (c = beta k: 5 J of a 75 J loop at 8 Hz, 10 mm).
-- A frequency-range damping (LS-DYNA *DAMPING_FREQUENCY_RANGE, Huang & Wang's filtered velocity) holds xi
-  nearly constant over a band, at the cost of a per-DOF filter state and a band to choose; the modes that
-  ring here lie in one band (the spring-on-clamp mode and its neighbours, 40-80 Hz), so one reference
-  frequency serves as well.
+  mesh's w_max (6e5 rad/s), a 20x smaller step; its ratio also grows with frequency.
+- A frequency-range damping (LS-DYNA *DAMPING_FREQUENCY_RANGE) holds xi nearly constant over a band, at
+  the cost of a filter state per DOF and a band to choose; the ringing to be damped lies in one narrow
+  band (near 4 x 13 Hz in the cyclic test; the spring-on-clamp mode at 56-61 Hz over the preloads 2-6.5 t in
+  the impact test), so one reference frequency serves as well.
 - Mass-proportional damping with the lagged velocity leaves the step bound at (2/w_max) sqrt(1 - alpha dt/2),
-  a shrink of alpha dt / 4 ~ 1e-6 here (``fem.explicit.ExplicitSolver``), costs one multiply-add per DOF,
+  a shrink of alpha dt / 4 ~ 2e-6 here (``fem.explicit.ExplicitSolver``), costs one multiply-add per DOF,
   and falls off with frequency (xi ~ 1/f): it does not touch the fast leaf modes the time step resolves.
 
 Mass-proportional damping on the absolute velocity would also resist the rig's imposed motion (a force
@@ -31,17 +30,19 @@ relative to the rig's imposed motion, v_rig = phi v_clamp:
   clamp displacement (q_pre / q_pre,clamp: 1 on the clamp, 0 at the rollers), so the quasi-static path of
   the loop is not damped, only the dynamic deviation from it (the modes of the spring on a held clamp);
 - force-driven clamp (impact test): phi = 0, the rig is the ground; every mass including the clamp's is
-  damped, so the spring-on-clamp mode has exactly xi = alpha / (2 w_n) (plus the friction's share), which
-  is what ``leafspring impact --identify`` measures and writes back.
+  damped, so the spring-on-clamp mode has xi = alpha / (2 w_n) (plus the friction's share, up to ~0.0007
+  for the reference spring; not additive, as friction damping is not viscous), which is what
+  ``leafspring impact --identify`` measures and writes back.
 
 The quasi-static path (static test, dynamic relaxation) never sees this damping. Energy bookkeeping: the
 damping forces' work is booked as viscous dissipation (``E_VISCOUS``) with the absolute velocity, so the
 energy balance stays exact.
 
 References: Belytschko, Liu & Moran, *Nonlinear Finite Elements for Continua and Structures* (2000),
-sec. 6.2 (central difference with damping); EN 1991-1-4:2005 Annex F, Table F.2 (structural logarithmic
-decrement 0.03 of steel structures with high-resistance bolts: xi = 0.03 / 2 pi = 0.0048, the default);
-LS-DYNA Keyword User's Manual, *DAMPING_FREQUENCY_RANGE.
+sec. 6.2 (central difference with damping); EN 1991-1-4:2005 Annex F, Table F.2, as in ENV 1991-2-4:1995
+Annex C before it (structural logarithmic decrement 0.03 of steel bridges with high-resistance bolts:
+xi = 0.03 / 2 pi = 0.0048, the default; no published figure for leaf springs alone was found, so this is
+an assumption at the low end of bolted steel); LS-DYNA Keyword User's Manual, *DAMPING_FREQUENCY_RANGE.
 """
 from __future__ import annotations
 

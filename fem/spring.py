@@ -134,8 +134,8 @@ class SpringSpec:
 
 
 # Structural damping (material, clamp and liner joints; the inter-leaf friction is modelled apart) when a spring
-# file has no [damping] table: logarithmic decrement 0.03 of steel structures with high-resistance (preloaded)
-# bolted joints, EN 1991-1-4:2005 Annex F, Table F.2 (xi = delta / 2 pi = 0.0048), taken at the frequency of the
+# file has no [damping] table: logarithmic decrement 0.03 of steel bridges with high-resistance (preloaded)
+# bolts, EN 1991-1-4:2005 Annex F, Table F.2 (xi = delta / 2 pi = 0.0048), taken at the frequency of the
 # spring-on-clamp mode (about 50-60 Hz for the reference spring). An assumption for a leaf spring: no published
 # figure for leaf springs alone was found; it is at the low (conservative) end of bolted-steel values.
 DEFAULT_DAMPING_RATIO = 0.0048
