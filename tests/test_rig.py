@@ -180,3 +180,20 @@ def test_static_test_does_not_see_the_structural_damping():
     a = static_test(SPEC.with_damping(0.0), COARSE, steps=10)
     b = static_test(SPEC.with_damping(0.05, 50.0), COARSE, steps=10)
     assert np.array_equal(a.force, b.force) and a.summary == b.summary
+
+
+def test_structural_damping_leaves_the_quasi_static_loop_alone(monkeypatch):
+    # the damping acts on the velocity relative to the rig's imposed motion (the preload's deflection shape
+    # times the clamp velocity): at 2 Hz even a 5 % ratio at 50 Hz moves the loop energy by < 0.3 % (0.07 %
+    # measured); referenced to the ground instead, the same damping would add ~7 % (viscous work on the
+    # imposed motion), which is what the reference field is for
+    from leafspring.fem import damping
+
+    def E(spec):
+        return cyclic_test(spec, 0.010, 2.0, max_cycles=3, min_cycles=3, settings=COARSE).summary["loop_energy_J"]
+
+    e_off = E(SPEC.with_damping(0.0))
+    strong = SPEC.with_damping(0.05, 50.0)
+    assert E(strong) == pytest.approx(e_off, rel=0.003)
+    monkeypatch.setattr(damping, "rig_reference", lambda q, group, driven: np.zeros_like(q))
+    assert E(strong) > 1.03 * e_off
