@@ -190,7 +190,12 @@ def _impact(args):
 
 
 def _impact_identify(args, spec, out):
-    """``impact --identify``: f_n and damping ratio of a record; optionally the spring with that damping."""
+    """``impact --identify``: f_n and damping ratio of a record; optionally the spring with that damping.
+
+    The ratio written is the record's total. The FE adds its own inter-leaf friction share on top under the
+    hammer (0.0000-0.0007 for the reference spring at 2-5 t, ``benchmarks/results/damping.md``), so an FE
+    impact test of the written spring identifies that much more than the record.
+    """
     from leafspring.cli import UserError
     from leafspring.io import atomic_write, write_json
 
