@@ -288,7 +288,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     ``min_cycles`` cycles, at most ``max_cycles``. The summary holds the loop metrics of the last cycle
     (``fem.loops.loop_metrics``: S = F0/x0 paper eq. 2, D = E/(F0 x0) eq. 3 after Berg 1998, loss factor
     D/pi, c_eq = E/(pi omega x0^2), xi of eq. 9 with m = preload/g), ``energy_balance_error``, ``cycles``,
-    ``steady``, the preload displacement and the time step.
+    ``steady``, ``cycle_scatter`` (``fem.loops.cycle_scatter`` of the last two cycles), the preload
+    displacement and the time step.
     ``frames`` (optional callable(t, q)) receives the state about 50 times per cycle (VTK export).
     """
     from . import loops
@@ -309,7 +310,10 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"amplitude {amplitude} m is not below the preload deflection {d_pre:.4g} m: the "
                          f"clamp would lift off the spring; lower the amplitude or raise the preload")
     st = _dynamic_start(asm, qs, W_pre)
-    solver = ExplicitSolver(asm.model, beta=settings.beta, contact_omega2=asm.contact_omega2)
+    from .damping import solver_damping
+
+    solver = ExplicitSolver(asm.model, beta=settings.beta, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, st.q, asm.model.group, driven=True))
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -335,8 +339,11 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         summary.update({
             "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
             "preload_displacement_m": float(d_pre), "energy_balance_error": balance,
-            "cycles": len(metrics), "steady": bool(steady), "time_step_s": float(dt),
+            "cycles": len(metrics), "steady": bool(steady), "cycle_scatter": loops.cycle_scatter(metrics),
+            "time_step_s": float(dt),
             "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": friction,
+            "structural_damping_ratio": float(spec.damping_ratio),
+            "structural_damping_frequency_Hz": float(spec.damping_frequency),
         })
         return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
                             [m.as_dict() for m in metrics])
@@ -394,11 +401,18 @@ def _run_with_frames(solver, st, n_steps, drive, sample_every, dt, frames, per_c
 
 
 def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, element_size: float | None = None,
-                 max_cycles: int = 6, **settings_kw) -> dict:
-    """One grid point of a sweep: the cyclic test's summary as a plain dict (picklable entry point)."""
+                 max_cycles: int | None = None, **settings_kw) -> dict:
+    """One grid point of a sweep: the cyclic test's summary as a plain dict (picklable entry point).
+
+    ``max_cycles`` None: the limit of ``fem.damping.cycle_limit`` (enough cycles for the start transient to
+    ring down at the spring's structural damping and this frequency); the run stops earlier once steady.
+    """
+    from .damping import cycle_limit
     from .spring import loads_spring
 
     spec = loads_spring(spring_toml_text, source="<sweep spring>")
+    if max_cycles is None:
+        max_cycles = cycle_limit(spec, frequency)
     kw = dict(settings_kw)
     if element_size is not None:
         kw["element_size"] = element_size
@@ -438,7 +452,10 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
     d_pre, F_pre, W_pre = _preload(qs, P)
     model = dc_replace(asm.model, group_mass=asm.model.group_mass + 0.5 * fixture_mass)
     st = _dynamic_start(asm, qs, W_pre)
-    solver = ExplicitSolver(model, beta=settings.beta, contact_omega2=asm.contact_omega2)
+    from .damping import solver_damping
+
+    solver = ExplicitSolver(model, beta=settings.beta, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, st.q, model.group, driven=False))
     dt = solver.dt
     n = int(math.ceil(duration / dt))
     sample_every = max(1, int(round(2e-5 / dt)))  # 50 kHz record
@@ -468,6 +485,8 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
     summary = {"preload_N": float(P), "preload_displacement_m": float(d_pre), "hammer_peak_N": float(hammer_peak),
                "hammer_duration_s": float(hammer_duration), "fixture_mass_kg": float(fixture_mass),
                "natural_frequency_Hz": fn, "damping_ratio": xi,
+               "structural_damping_ratio": float(spec.damping_ratio),
+               "structural_damping_frequency_Hz": float(spec.damping_frequency),
                "energy_balance_error": float(st.energy_balance_error()), "time_step_s": float(dt)}
     return ImpactResult(t, acc, hammer(t), summary)
 
