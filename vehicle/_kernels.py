@@ -1,6 +1,7 @@
 """Numba kernels of the vehicle side: arrays and scalars in SI units only, outputs written in place.
 
-Public wrappers: :func:`leafspring.vehicle.track.RandomTrack.evaluate_grid` (rail sum) and
+Public wrappers: :func:`leafspring.vehicle.track.RandomTrack.evaluate_grid` (rail sum, direct or
+through :func:`czt_combine`) and
 :func:`leafspring.vehicle.ride.simulate` (ride integration). Plain-NumPy twins live in
 ``tests/test_vehicle.py``.
 """
@@ -42,6 +43,27 @@ def rail_sum_grid(amp, wavenumber, phase, x0, dx, n, out_r, out_d1, out_d2):
             c, s = c * cd - s * sd, s * cd + c * sd
 
 
+@njit(cache=True, nogil=True)
+def czt_combine(conv, off, wj, k0, dk, s, m, out_r, out_d1, out_d2):
+    """The last step of the chunked chirp-z rail synthesis (:func:`leafspring.vehicle.track.rail_czt_grid`).
+
+    conv (3, L) complex: the convolutions a*b, a*(m b), a*(m^2 b); off: index of j = 0 in them;
+    wj (>= m,) complex: w^(j^2/2) times the ramp exp(i kappa_0 j dx); k0 = kappa_0, dk = kappa
+    spacing [rad/m]. Writes r, r', r'' of chunk samples j < m to out_*[s + j].
+    """
+    for j in range(m):
+        c0 = conv[0, off + j]
+        c1 = conv[1, off + j]
+        c2 = conv[2, off + j]
+        w = wj[j]
+        s0 = w * c0
+        s1 = w * (j * c0 - c1)                     # sum_k k C_k w^(kj), with the ramp
+        s2 = w * (j * (j * c0 - 2.0 * c1) + c2)    # sum_k k^2 C_k w^(kj)
+        out_r[s + j] = s0.real
+        out_d1[s + j] = -(k0 * s0 + dk * s1).imag
+        out_d2[s + j] = -(k0 * k0 * s0 + 2.0 * k0 * dk * s1 + dk * dk * s2).real
+
+
 @njit(cache=True)
 def _deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u, out):
     """out = A x + B u with A, B in compressed-row form (the wagon's A is ~30 % full)."""
@@ -61,7 +83,7 @@ def _gather(A, rowptr, cols, vals):
             vals[e] = A[i, cols[e]]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def hermite_uniform(x0, h, f, df, xq, out):
     """Cubic Hermite interpolation of samples f, df (= f') on the uniform grid x0 + i h at xq.
 

@@ -18,8 +18,14 @@ def _user_error(msg):
 
 def register(sub) -> None:
     """Add ``track``, ``ride`` and ``ride-study`` to the ``leafspring`` parser."""
-    p = sub.add_parser("track", help="realise a rail irregularity (PSD of paper eq. 4, classes of Table 1)",
-                       description="Write track.csv (x_m, irregularity_m) and plots like the paper's Figs. 16-17.")
+    p = sub.add_parser(
+        "track", help="realise a rail irregularity (PSD of paper eq. 4, classes of Table 1)",
+        description="Write track.csv (x_m, irregularity_m every 0.05 m), track.json and plots like the paper's "
+                    "Figs. 16-17. The rail is synthesised by FFT (chunked chirp-z transform of the equally spaced "
+                    "lines of eqs. 5-8), O(n log n): 100 km take about a second. The other classes in the plot are "
+                    "the same realisation scaled by sqrt(A_v ratio). Class constants: the paper's Table 1 gives "
+                    "A_v = 1.55e-8 and 0.88e-8 for classes 5 and 6, where codes citing Fryba use 1.57e-8 and "
+                    "0.98e-8 (classes 1-4 agree); the default is the paper's, --class-constants fryba the latter.")
     p.add_argument("--track-class", type=int, default=4, choices=range(1, 7), metavar="C",
                    help="class 1..6 (paper Table 1; 1 roughest), default 4")
     p.add_argument("--length", type=float, default=1000.0, metavar="L", help="track length [m], default 1000")
@@ -27,6 +33,10 @@ def register(sub) -> None:
     p.add_argument("--n-lines", type=int, default=None, help="cosine lines N of eq. 8 (default: see docs)")
     p.add_argument("--one-sided", action="store_true",
                    help="amplitudes a_k = sqrt(2 G dOmega) (G one-sided) instead of eq. 6's 2 sqrt(G dOmega)")
+    _class_constants_arg(p)
+    p.add_argument("--method", choices=("fft", "direct"), default="fft",
+                   help="rail synthesis: fft (default, O(n log n)) or direct (the plain sum of cosines, O(n N); "
+                        "the same rail to ~1e-12 of its RMS, for checks)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.set_defaults(func=_track)
 
@@ -61,6 +71,12 @@ def register(sub) -> None:
     study.set_defaults(func=_study)
 
 
+def _class_constants_arg(p):
+    p.add_argument("--class-constants", choices=("paper", "fryba"), default="paper",
+                   help="A_v of the classes: paper (Table 1, default) or fryba (classes 5, 6 = 1.57e-8, 0.98e-8 "
+                        "as in codes citing Fryba, instead of the paper's 1.55e-8, 0.88e-8)")
+
+
 def _load_surfaces(args):
     if not args.surfaces:
         return None
@@ -79,28 +95,48 @@ def _track(args) -> int:
 
     from leafspring.io import write_csv, write_json
 
-    from .plots import track_figures
-    from .track import GRID_SPACING, random_track, variance_integral, CLASS_AV
+    import math
+
+    from .plots import envelope, track_classes_figure, track_profile_figure
+    from .track import GRID_SPACING, class_av, random_track, variance_integral
 
     conv = "one-sided" if args.one_sided else "paper"
+    if args.n_lines is not None and args.n_lines < 1:
+        raise _user_error(f"--n-lines {args.n_lines}: give a positive number of lines (or leave it out)")
     try:
-        tracks = {c: random_track(c, args.length, args.seed, n_lines=args.n_lines, convention=conv)
-                  for c in range(1, 7)}
+        tr = random_track(args.track_class, args.length, args.seed, n_lines=args.n_lines, convention=conv,
+                          method=args.method, constants=args.class_constants)
     except ValueError as exc:
-        raise _user_error(str(exc)) from None
-    tr = tracks[args.track_class]
+        raise _user_error(f"--length/--n-lines: {exc}") from None
     out = Path(args.out)
     x = np.arange(0.0, args.length + 1e-9, GRID_SPACING)
-    r = tr.profile(x)
-    write_csv(out / "track.csv", ["x_m", "irregularity_m"], [x, r])
+    av = class_av(args.track_class, args.class_constants)
+
+    def rail_and_csv():
+        r = tr.profile(x)
+        write_csv(out / "track.csv", ["x_m", "irregularity_m"], [x, r])
+        return r
+
+    # the rail synthesis (FFT) and the CSV formatting release the GIL: they run on a second thread
+    # while the amplitude figure is drawn
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1) as pool:
+        fut = pool.submit(rail_and_csv)
+        track_classes_figure({c: tr.scaled_to(c, samples=False) for c in range(1, 7)}, out)
+        r = fut.result()
+    # the other classes: the same lines and phases, so the same rail scaled by sqrt(A_v ratio) (eq. 6)
+    xe, re = envelope(x, r)
+    track_profile_figure({c: (xe, re * math.sqrt(class_av(c, args.class_constants) / av)) for c in range(1, 7)},
+                         out, highlight=args.track_class)
     write_json(out / "track.json", {
-        "track_class": args.track_class, "A_v": CLASS_AV[args.track_class], "length_m": args.length,
+        "track_class": args.track_class, "A_v": av, "class_constants": args.class_constants,
+        "method": args.method, "length_m": args.length,
         "seed": args.seed, "convention": conv, "n_lines": int(tr.amplitudes.size),
         "omega1_cycles_per_m": 0.0233, "omega2_cycles_per_m": 0.131,
         "band_cycles_per_m": [float(tr.frequencies[0]), float(tr.frequencies[-1])],
         "rms_m": float(np.sqrt(np.mean(r**2))), "rms_expected_m": float(np.sqrt(variance_integral(
-            CLASS_AV[args.track_class], convention=conv)))})
-    track_figures(tracks, out, highlight=args.track_class)
+            av, convention=conv)))})
     print(f"track class {args.track_class}: {x.size} samples, rms {1e3 * np.sqrt(np.mean(r**2)):.2f} mm -> {out}")
     return 0
 

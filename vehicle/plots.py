@@ -17,36 +17,76 @@ def _plt():
     return plt
 
 
+PLOT_POINTS = 4_000   # a line with more samples is drawn as its min/max envelope over this many bins
+
+
+def envelope(x, y, bins: int = PLOT_POINTS):
+    """(x, y) unchanged if short, else the zigzag through each bin's min and max (what a plot of
+    every sample would show, at a fraction of the drawing cost)."""
+    x, y = np.asarray(x), np.asarray(y)
+    if y.size <= 2 * bins:
+        return x, y
+    per = y.size // bins
+    m = per * bins
+    yb = y[:m].reshape(bins, per)
+    xb = x[:m].reshape(bins, per)[:, [0, -1]]
+    ys = np.column_stack([yb.min(axis=1), yb.max(axis=1)])
+    return np.concatenate([xb.ravel(), x[m:]]), np.concatenate([ys.ravel(), y[m:]])
+
+
 def track_figures(tracks: dict, out_dir, highlight=None) -> None:
     """track.png (irregularity vs x per class, Fig. 16) and track_classes.png (amplitudes, Fig. 17).
 
     ``tracks``: {class: RandomTrack}; ``highlight``: the class written to track.csv.
     """
-    from .track import CLASS_AV, psd
+    track_classes_figure(tracks, out_dir)
+    track_profile_figure(tracks, out_dir, highlight)
 
+
+def track_profile_figure(tracks: dict, out_dir, highlight=None) -> None:
+    """track.png: irregularity vs x per class (cf. Fig. 16); long rails drawn as min/max envelopes.
+
+    ``tracks``: {class: RandomTrack, or (x [m], r [m]) already sampled (an envelope is fine)}.
+    """
     plt = _plt()
     out = Path(out_dir)
     fig, axes = plt.subplots(len(tracks), 1, figsize=(9, 1.6 * len(tracks) + 1), sharex=True, squeeze=False)
     for ax, (c, tr) in zip(axes[:, 0], tracks.items()):
-        x = np.arange(0.0, tr.length, 0.05)
-        ax.plot(x, 1e3 * tr.profile(x), lw=0.7, color="C3" if c == highlight else "C0")
+        if isinstance(tr, tuple):
+            x, r = tr
+        else:
+            x = np.arange(0.0, tr.length, 0.05)
+            r = tr.profile(x)
+        ax.plot(*envelope(x, 1e3 * r), lw=0.7, color="C3" if c == highlight else "C0")
         ax.set_ylabel(f"class {c}\n[mm]")
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("x [m]")
     fig.suptitle("Generated rail irregularities (cf. paper Fig. 16)")
     save_figure(fig, out / "track.png")
 
+
+def track_classes_figure(tracks: dict, out_dir) -> None:
+    """track_classes.png: the PSD of eq. 4 per class and the line amplitudes a_k (cf. Fig. 17)."""
+    from .track import CLASS_AV, psd
+
+    plt = _plt()
+    out = Path(out_dir)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     om = np.geomspace(1 / 304.8, 1 / 1.524, 400)
-    for c in sorted(CLASS_AV):
-        a1.loglog(om, psd(om, CLASS_AV[c]), label=f"class {c}")
+    consts = next(iter(tracks.values())).constants if tracks else "paper"
+    from .track import CLASS_CONSTANTS
+
+    table = CLASS_CONSTANTS.get(consts, CLASS_AV)
+    for c in sorted(table):
+        a1.loglog(om, psd(om, table[c]), label=f"class {c}")
     a1.set_xlabel("spatial frequency Omega [cycles/m]")
     a1.set_ylabel("G [m$^2$/(cycles/m)]")
     a1.set_title("PSD, eq. 4 (Omega1 = 0.0233, Omega2 = 0.131)")
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3, which="both")
     for c, tr in tracks.items():
-        a2.loglog(1 / tr.frequencies, 1e3 * tr.amplitudes, lw=0.8, label=f"class {c}")
+        step = max(1, tr.frequencies.size // 4000)      # a smooth curve: every step-th line is enough
+        a2.loglog(1 / tr.frequencies[::step], 1e3 * tr.amplitudes[::step], lw=0.8, label=f"class {c}")
     a2.set_xlabel("wavelength [m]")
     a2.set_ylabel("line amplitude a_k [mm]")
     a2.set_title("Amplitudes of the classes (cf. Fig. 17)")
