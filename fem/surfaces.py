@@ -410,10 +410,9 @@ def _versions() -> dict:
 
 
 def _default_workers() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+    from leafspring.executor import default_workers
+
+    return default_workers()
 
 
 def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kwargs=None, workers=None,
@@ -579,54 +578,26 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     return surf
 
 
+def _point_tasks(todo, fn, text, kwargs):
+    # the content key makes the Dask task key: identical points are computed once on a shared cluster
+    return [(gp, _call_point, (fn, text, gp[0], gp[1], kwargs), f"leafspring-point-{gp[2]}") for gp in todo]
+
+
 def _run_local(todo, fn, text, kwargs, workers, finished) -> str:
     """Run ``todo`` on ``workers`` local processes (in this process for 1); ``finished`` per point."""
-    if workers == 1:
-        for gp in todo:
-            finished(gp, lambda gp=gp: _call_point(fn, text, gp[0], gp[1], kwargs))
-        return "in-process (1 worker)"
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from leafspring.executor import run_tasks
 
-    n = min(int(workers), len(todo))
-    ex = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
-    try:
-        futures = {ex.submit(_call_point, fn, text, gp[0], gp[1], kwargs): gp for gp in todo}
-        for fut in as_completed(futures):
-            finished(futures[fut], fut.result)
-    except BaseException:
-        ex.shutdown(wait=False, cancel_futures=True)
-        raise
-    ex.shutdown(wait=True)
-    return f"local processes ({n} workers, spawn)"
+    return run_tasks(_point_tasks(todo, fn, text, kwargs), finished, workers=workers)
 
 
 def _run_dask(todo, fn, text, kwargs, scheduler, finished) -> str:
     """Run ``todo`` on a Dask distributed cluster; ``finished`` per point as results arrive."""
+    from leafspring.executor import ClusterUnavailable, run_tasks
+
     try:
-        from distributed import Client, as_completed
-    except ImportError as exc:
-        raise SweepError("a scheduler address needs dask.distributed: pip install 'leafspring[cluster]'") from exc
-    own = not isinstance(scheduler, Client)
-    client = Client(scheduler) if own else scheduler
-    address = getattr(client.scheduler, "address", None) or str(scheduler)
-    n_workers = len(client.scheduler_info().get("workers", {}))
-    log.info("sweep on Dask scheduler %s (%d workers)", address, n_workers)
-    futures = {}
-    try:
-        for gp in todo:
-            # the content key makes the task key: identical points are computed once on a shared cluster
-            fut = client.submit(_call_point, fn, text, gp[0], gp[1], kwargs, key=f"leafspring-point-{gp[2]}")
-            futures[fut] = gp
-        for fut in as_completed(list(futures)):
-            finished(futures[fut], fut.result)
-    except BaseException:
-        client.cancel(list(futures))
-        raise
-    finally:
-        if own:
-            client.close()
-    return f"dask ({address}, {n_workers} workers)"
+        return run_tasks(_point_tasks(todo, fn, text, kwargs), finished, scheduler=scheduler)
+    except ClusterUnavailable as exc:
+        raise SweepError(str(exc)) from exc
 
 
 # --------------------------------------------------------------------------------------------
