@@ -200,62 +200,58 @@ def window_amplitude_frequency(y, col, i_end, nwin, win_cos, win_sin, kmin, kmax
 
 
 @njit(cache=True)
-def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x0, u_half, dt, n_steps, idx_defl,
+def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, step0, n_steps, idx_defl,
              dec, hop, nwin, win_cos, win_sin, kmin, kmax, df, band,
-             amp_nodes, freq_nodes, k_tab, c_tab, online, sched_k, sched_c,
+             amp_nodes, freq_nodes, k_tab, c_tab, online, sched_k, sched_c, k, c, acc,
              out_x, out_xdot, out_dec, out_k, out_c, out_amp, out_freq):
-    """Fixed-step RK4 of dx/dt = A(k1, c1) x + B(c1) u with k1, c1 per axle updated every hop.
+    """Fixed-step RK4 of dx/dt = A(k1, c1) x + B(c1) u with k1, c1 per axle updated every hop,
+    over one chunk: steps step0 .. step0 + n_steps of a ride (called chunk after chunk).
 
     Inputs (n_axles = 4, n_x = 14)
     ------
-    A0 (n_x, n_x); Ak, Ac (n_axles, n_x, n_x); B0 (n_x, n_axles); Bc (n_axles, n_x, n_axles); x0 (n_x,)
+    A0 (n_x, n_x); Ak, Ac (n_axles, n_x, n_x); B0 (n_x, n_axles); Bc (n_axles, n_x, n_axles)
     rowptr, cols / browptr, bcols : int arrays, compressed-row pattern of the entries of A / B
         that can be nonzero
-    u_half : (2 n_steps + 1, n_axles), rail velocities [m/s] at t = i dt / 2
+    x : (n_x,) state at step step0; **updated** to the state at step0 + n_steps
+    u_half : (2 n_steps + 1, n_axles), rail velocities [m/s] at t = (2 step0 + i) dt / 2
     idx_defl : (n_axles,) int, state index of each axle spring's extension
     dec : fine steps per tracker sample; the tracker sample is the mean of the last dec steps'
-        extensions (a boxcar anti-alias filter), sample 0 is x0
+        extensions (a boxcar anti-alias filter), sample 0 is the initial state (set by the caller)
     hop : tracker samples between updates of k1, c1; nwin: window length [samples]
     win_cos, win_sin, kmin, kmax, df, band : see :func:`window_amplitude_frequency`
     amp_nodes, freq_nodes, k_tab, c_tab : surfaces on their grid (bilinear, clamped)
     online : if True, update u = m >= 1 uses the trailing window ending at tracker sample
         m*hop once it holds nwin samples (before that the values of sched_*[0]); if False,
         update m uses sched_k[m], sched_c[m]
-    sched_k, sched_c : (n_upd, n_axles), n_upd = n_steps // (dec*hop) + 1
+    sched_k, sched_c : (n_upd, n_axles), n_upd = n_total // (dec*hop) + 1
+    k, c : (n_axles,) k1, c1 in force at step0; **updated**
+    acc : (n_axles,) sum of the extensions since the last tracker sample; **updated**
 
     Outputs (overwritten)
     -------
-    out_x (n_steps+1, n_x); out_xdot (n_steps+1, n_x): dx/dt at each step (k1, c1 in force there);
-    out_dec (n_steps//dec + 1, n_axles); out_k, out_c, out_amp,
-    out_freq (n_upd, n_axles): values in force from update m on (amp/freq NaN where not tracked)
+    out_x (>= n_steps+1, n_x): states at the chunk's steps (row 0 = step0); out_xdot (same):
+    dx/dt at each of them (k1, c1 in force there). Whole-ride arrays, indexed by global
+    sample / update number (the caller fills row 0): out_dec (n_total//dec + 1, n_axles);
+    out_k, out_c, out_amp, out_freq (n_upd, n_axles): values in force from update m on
+    (amp/freq NaN where not tracked)
     """
-    nx = x0.size
+    nx = x.size
     na = idx_defl.size
     A = np.empty((nx, nx))
     B = np.empty(B0.shape)
-    k = sched_k[0].copy()
-    c = sched_c[0].copy()
     _assemble(A0, Ak, Ac, B0, Bc, k, c, A, B)
     vals = np.empty(cols.size)
     bvals = np.empty(bcols.size)
     _gather(A, rowptr, cols, vals)
     _gather(B, browptr, bcols, bvals)
-    x = x0.copy()
     k1v = np.empty(nx)
     k2v = np.empty(nx)
     k3v = np.empty(nx)
     k4v = np.empty(nx)
     tmp = np.empty(nx)
-    acc = np.zeros(na)
     power = np.empty(kmax + 1)
     for i in range(nx):
         out_x[0, i] = x[i]
-    for a in range(na):
-        out_dec[0, a] = x[idx_defl[a]]
-        out_k[0, a] = k[a]
-        out_c[0, a] = c[a]
-        out_amp[0, a] = np.nan
-        out_freq[0, a] = np.nan
     per_update = dec * hop
     h2 = 0.5 * dt
     for n in range(n_steps):
@@ -276,7 +272,7 @@ def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x0, u_half, dt, n
             out_x[n + 1, i] = x[i]
         for a in range(na):
             acc[a] += x[idx_defl[a]]
-        step = n + 1
+        step = step0 + n + 1
         if step % dec == 0:
             m = step // dec
             for a in range(na):

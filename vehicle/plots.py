@@ -96,18 +96,22 @@ def track_classes_figure(tracks: dict, out_dir) -> None:
 
 
 def ride_figures(result, track, out_dir, companion=None) -> None:
-    """ride_body.png (Fig. 21/23), ride_bogies.png, ride_input.png (Figs. 24-25), ride_k1c1.png."""
+    """ride_body.png (Fig. 21/23), ride_bogies.png, ride_input.png (Figs. 24-25), ride_k1c1.png.
+
+    The histories are the result's kept samples (its output rate); long ones are drawn as
+    min/max envelopes (:func:`envelope`).
+    """
     plt = _plt()
     out = Path(out_dir)
     r = result
     t = r.t
     fig, ax = plt.subplots(figsize=(9, 3.6))
     if companion is not None:
-        ax.plot(companion.t, companion.outputs["body_centre"], lw=0.8, label="linear")
-        ax.plot(t, r.outputs["body_centre"], lw=0.8, label="nonlinear", alpha=0.8)
+        ax.plot(*envelope(companion.t, companion.outputs["body_centre"]), lw=0.8, label="linear")
+        ax.plot(*envelope(t, r.outputs["body_centre"]), lw=0.8, label="nonlinear", alpha=0.8)
         ax.legend()
     else:
-        ax.plot(t, r.outputs["body_centre"], lw=0.8)
+        ax.plot(*envelope(t, r.outputs["body_centre"]), lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("body vertical acceleration [m/s$^2$]")
     ax.set_title(f"Wagon body centre, V = {r.config.speed:g} m/s ({r.config.mode}; cf. Figs. 21, 23)")
@@ -116,13 +120,13 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
 
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for name in ("body_pivot1", "body_pivot2"):
-        axes[0].plot(t, r.outputs[name], lw=0.7, label=name)
+        axes[0].plot(*envelope(t, r.outputs[name]), lw=0.7, label=name)
     axes[0].set_ylabel("body above pivots\n[m/s$^2$]")
     for name in ("bogie1", "bogie2"):
-        axes[1].plot(t, r.outputs[name], lw=0.7, label=name)
+        axes[1].plot(*envelope(t, r.outputs[name]), lw=0.7, label=name)
     axes[1].set_ylabel("bogies [m/s$^2$]")
     for a in range(4):
-        axes[2].plot(t, 1e3 * r.outputs[f"deflection_axle{a + 1}"], lw=0.7, label=f"axle {a + 1}")
+        axes[2].plot(*envelope(t, 1e3 * r.outputs[f"deflection_axle{a + 1}"]), lw=0.7, label=f"axle {a + 1}")
     axes[2].set_ylabel("spring extension [mm]")
     axes[2].set_xlabel("t [s]")
     for ax in axes:
@@ -130,13 +134,16 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
         ax.grid(alpha=0.3)
     save_figure(fig, out / "ride_bogies.png")
 
-    # input acceleration of the leading wheel: V^2 r''(x), by differencing the rail velocity
+    # input acceleration of the leading wheel: V^2 r''(x), by a central difference of the rail
+    # velocity over one integration step at each kept sample
     V = r.config.speed
+    h = r.config.dt
     x_lead = V * t + r.config.params.axle_delays[0]
-    v_rail = track.slope(x_lead) * V
-    a_in = np.gradient(v_rail, t)
+    lo = np.maximum(x_lead - V * h, 0.0)
+    hi = np.minimum(x_lead + V * h, track.length)
+    a_in = V * V * (track.slope(hi) - track.slope(lo)) / np.where(hi > lo, hi - lo, 1.0)
     fig, ax = plt.subplots(figsize=(9, 3.2))
-    ax.plot(t, a_in, lw=0.7)
+    ax.plot(*envelope(t, a_in), lw=0.7)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("rail acceleration under axle 1 [m/s$^2$]")
     ax.set_title(f"Input acceleration signal, V = {V:g} m/s (cf. Figs. 24-25)")
@@ -144,9 +151,12 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     save_figure(fig, out / "ride_input.png")
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    uk = r.update_k1 if r.update_k1 is not None else r.k1
+    uc = r.update_c1 if r.update_c1 is not None else r.c1
+    ut = r.update_t if r.update_k1 is not None else t
     for a in range(4):
-        a1.plot(t, r.k1[:, a] / 1e6, lw=0.8, label=f"axle {a + 1}")
-        a2.plot(t, r.c1[:, a] / 1e3, lw=0.8)
+        a1.step(*envelope(ut, uk[:, a] / 1e6), lw=0.8, where="post", label=f"axle {a + 1}")
+        a2.step(*envelope(ut, uc[:, a] / 1e3), lw=0.8, where="post")
     a1.set_ylabel("k1 [MN/m]")
     a2.set_ylabel("c1 [kN s/m]")
     a2.set_xlabel("t [s]")

@@ -31,7 +31,7 @@ from .tracker import SurfaceTable, TrackerSettings, constant_table, stft_estimat
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RideConfig", "RideResult", "simulate", "sperling_wz", "sperling_weighting", "sperling_wz_rms",
+__all__ = ["RideConfig", "RideResult", "RideDiverged", "simulate", "output_stride", "DEFAULT_OUTPUT_RATE", "sperling_wz", "sperling_weighting", "sperling_wz_rms",
            "DEFAULT_DT", "run_ride"]
 
 DEFAULT_DT = 1.0e-3       # s, RK4 step (module docstring)
@@ -41,6 +41,19 @@ FIXED_POINT_MAX_ITER = 30
 FIXED_POINT_RELAXATION = 0.5  # under-relaxation: the peak bin can switch between two close lines, which makes
 #                               the plain map jump back and forth (a 2-cycle); halving each step damps that
 SPERLING_BAND = (0.5, 30.0)  # Hz, range of Sperling's weighting
+CHUNK_STEPS = 1 << 15     # RK4 steps per kernel call of a streamed ride (buffers of 2 x 3.7 MB)
+RK4_REAL_LIMIT = 2.78    # |lambda| dt at which RK4 turns unstable on the negative real axis
+DIVERGED_EXTENSION = 1.0  # m: a spring extension beyond this means the integration blew up
+DEFAULT_OUTPUT_RATE = 50.0  # Hz, samples kept / written by ``leafspring ride`` unless --output-rate/--full-rate
+
+
+class RideDiverged(ValueError):
+    """The integration blew up (the step is too large for the stiffest mode)."""
+
+
+def stiffest_rate(model, k1: float, c1: float) -> float:
+    """max |lambda| [1/s] of A with every spring at k1, c1."""
+    return float(np.max(np.abs(np.linalg.eigvals(model.A(np.full(N_AXLES, k1), np.full(N_AXLES, c1))))))
 
 
 @dataclass(frozen=True)
@@ -51,6 +64,8 @@ class RideConfig:
     k1, c1 : per spring for the linear mode; None -> the surfaces' means, or the model defaults
     fixed_point : nonlinear only: iterate offline (centred STFT windows) until k1(t), c1(t)
         change by < FIXED_POINT_TOL
+    output_rate : Hz, the rate of the histories kept in the result (every step if None); must
+        divide 1/dt. The summary and the tracker always use every step.
     """
 
     speed: float = 10.0
@@ -61,24 +76,28 @@ class RideConfig:
     params: WagonParams = WagonParams()
     tracker: TrackerSettings = TrackerSettings()
     fixed_point: bool = False
+    output_rate: float | None = None
 
     def __post_init__(self):
         if not (self.speed > 0 and math.isfinite(self.speed)):
             raise ValueError(f"speed {self.speed!r} m/s must be positive")
         if self.mode not in ("linear", "nonlinear"):
             raise ValueError(f"mode {self.mode!r}: 'linear' or 'nonlinear'")
-        if not self.dt > 0:
+        if not (self.dt > 0 and math.isfinite(self.dt)):
             raise ValueError(f"dt {self.dt!r} s must be positive")
+        output_stride(self.output_rate, self.dt)
 
 
 @dataclass(frozen=True, eq=False)
 class RideResult:
     """Histories and summary of one ride; arrays are read-only views.
 
+    At the output rate (``config.output_rate``; every step if None), n samples:
     t : (n,) [s]; outputs : dict name -> (n,) (see :meth:`WagonModel.output_matrices`);
     k1, c1 : (n, 4) per-spring values in force; rail : (n, 4) rail displacement under each
-    axle [m]; x : (n, 14) states; update_t (n_upd,) [s], update_amp [m] / update_freq [Hz]
-    (n_upd, 4): tracker estimates per k1/c1 update (NaN where none).
+    axle [m]; x : (n, 14) states. Per k1/c1 update: update_t (n_upd,) [s], update_amp [m] /
+    update_freq [Hz] (n_upd, 4): tracker estimates (NaN where none), update_k1, update_c1
+    (n_upd, 4): the values in force from then on. ``summary`` is over every integration step.
     """
 
     config: RideConfig
@@ -93,6 +112,8 @@ class RideResult:
     update_freq: np.ndarray
     tracker_samples: np.ndarray = None   # (n_samples, 4) spring extensions at the tracker rate [m]
     summary: dict = field(default_factory=dict)
+    update_k1: np.ndarray = None
+    update_c1: np.ndarray = None
 
 
 @functools.lru_cache(maxsize=8)
@@ -116,9 +137,44 @@ def _as_table(surfaces) -> SurfaceTable | None:
     return SurfaceTable.from_surfaces(surfaces)
 
 
+def _round_step(dt: float) -> float:
+    """The largest of 1, 2, 5 x 10^k not above dt."""
+    e = math.floor(math.log10(dt))
+    for m in (5, 2, 1):
+        if m * 10.0**e <= dt:
+            return m * 10.0**e
+    return 10.0**e
+
+
+def output_stride(output_rate, dt: float) -> int:
+    """Integration steps per output sample for ``output_rate`` [Hz] (None: every step).
+
+    Raises ValueError unless 0 < output_rate <= 1/dt and output_rate divides 1/dt.
+    """
+    if output_rate is None:
+        return 1
+    rate = float(output_rate)
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ValueError(f"output rate {output_rate!r} Hz must be positive")
+    full = 1.0 / dt
+    if rate > full * (1 + 1e-9):
+        raise ValueError(f"output rate {rate:g} Hz is above the integration rate 1/dt = {full:g} Hz")
+    stride = int(round(full / rate))
+    if abs(stride * rate * dt - 1) > 1e-9:
+        raise ValueError(f"output rate {rate:g} Hz must divide the integration rate 1/dt = {full:g} Hz "
+                         f"(e.g. {full / max(1, stride):g} Hz)")
+    return stride
+
+
 def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None = None,
-             x0=None) -> RideResult:
+             x0=None, chunk_steps: int = CHUNK_STEPS) -> RideResult:
     """Run the wagon over ``track`` at ``config.speed``.
+
+    The integration streams: the kernel runs ``chunk_steps`` steps at a time into reused
+    buffers; the summary (RMS, maxima, Sperling) and the tracker use every step, the histories
+    kept in the result are every ``config.output_rate``-th-of-a-second sample (all steps if
+    None). Memory: the output samples, the tracker samples, the body-centre acceleration at
+    every step (Sperling's spectrum needs it: 8 bytes a step) and one chunk.
 
     Parameters
     ----------
@@ -130,6 +186,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         Default: until the leading axle reaches the end of the track.
     x0 : ndarray (14,), optional
         Initial state about equilibrium (default 0: at rest in equilibrium on a level rail).
+    chunk_steps : int
+        Steps per kernel call (results do not depend on it, bit for bit).
 
     Returns
     -------
@@ -150,47 +208,101 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     k_lin = config.k1 if config.k1 is not None else (table.mean_k1 if table is not None else p.k1)
     c_lin = config.c1 if config.c1 is not None else (table.mean_c1 if table is not None else p.c1)
     V, dt = float(config.speed), float(config.dt)
+    stride = output_stride(config.output_rate, dt)
     if duration is None:
         duration = (track.length - p.length) / V
     n = int(math.floor(duration / dt + 1e-9))
     if n < 1:
         raise ValueError(f"track of {track.length} m is too short for the {p.length:.1f} m wagon at {V} m/s")
     dec, hop, nwin, kmin, kmax, df = config.tracker.discrete(dt)
-    th = 0.5 * dt * np.arange(2 * n + 1)
-    xs = V * th[:, None] + p.axle_delays[None, :]
-    u_half = np.ascontiguousarray(track.slope(xs) * V)
-    if not np.all(np.isfinite(u_half)):
-        raise ValueError("rail slope not finite along the run (track shorter than the run?)")
-    n_upd = n // (dec * hop) + 1
+    per_update = dec * hop
+    n_upd = n // per_update + 1
     tab = table if table is not None else constant_table(k_lin, c_lin)
     sched_k = np.full((n_upd, N_AXLES), float(k_lin))
     sched_c = np.full((n_upd, N_AXLES), float(c_lin))
     x0 = np.zeros(14) if x0 is None else np.asarray(x0, dtype=float)
     idx = np.array([10, 11, 12, 13], dtype=np.int64)
+    chunk = max(1, int(chunk_steps))
+    lw = p.body_half_pivot_distance
+    names = list(model.output_matrices(k_lin, c_lin)[0])
+
+    def outputs_of(xs, xd):
+        out = {
+            "body_centre": xd[:, 0] / p.body_mass,
+            "body_pivot1": xd[:, 0] / p.body_mass + lw * xd[:, 1] / p.body_inertia,
+            "body_pivot2": xd[:, 0] / p.body_mass - lw * xd[:, 1] / p.body_inertia,
+            "bogie1": xd[:, 2] / p.bogie_mass,
+            "bogie2": xd[:, 4] / p.bogie_mass,
+        }
+        for a in range(N_AXLES):
+            out[f"deflection_axle{a + 1}"] = xs[:, 10 + a]
+        return out
 
     kernel_time = [0.0, 0.0]   # wall, CPU of this thread
+    n_out = n // stride + 1
+    out_steps = stride * np.arange(n_out)
 
     def run(online, sk, sc, n=n, timed=True):
-        t_k, c_k = time.perf_counter(), time.thread_time()
-        out_x = np.empty((n + 1, 14))
-        out_xdot = np.empty((n + 1, 14))
+        """One pass over the ride, chunk by chunk; returns the kept samples and the full-rate statistics."""
         out_dec = np.empty((n // dec + 1, N_AXLES))
         ok, oc, oa, of = (np.empty((n_upd, N_AXLES)) for _ in range(4))
-        ride_rk4(model.A0, model.Ak, model.Ac, model.B0, model.Bc, *model.pattern, x0, u_half, dt, n, idx, dec,
-                 hop, nwin, wc, ws, kmin, kmax, df, 2, tab.amplitudes, tab.frequencies, tab.k1, tab.c1, online,
-                 sk, sc, out_x, out_xdot, out_dec, ok, oc, oa, of)
-        if timed:
-            kernel_time[0] += time.perf_counter() - t_k
-            kernel_time[1] += time.thread_time() - c_k
-        return out_x, out_xdot, out_dec, ok, oc, oa, of
+        x = x0.copy()
+        k, c = sk[0].copy(), sc[0].copy()
+        acc = np.zeros(N_AXLES)
+        out_dec[0] = x[idx]
+        ok[0], oc[0], oa[0], of[0] = k, c, np.nan, np.nan
+        nb = min(chunk, max(n, 0))
+        buf_x = np.empty((nb + 1, 14))
+        buf_xd = np.empty((nb + 1, 14))
+        keep_x = np.empty((n_out, 14))
+        keep_xd = np.empty((n_out, 14))
+        body = np.empty(n + 1)                       # body-centre acceleration at every step (Sperling)
+        peak = dict.fromkeys(names, 0.0)
+        for g0 in range(0, max(n, 1), chunk) if n > 0 else [0]:
+            nc = min(chunk, n - g0)
+            th = 0.5 * dt * np.arange(2 * g0, 2 * (g0 + nc) + 1)
+            u_half = np.ascontiguousarray(track.slope(V * th[:, None] + p.axle_delays[None, :]) * V)
+            if not np.all(np.isfinite(u_half)):
+                raise ValueError("rail slope not finite along the run (track shorter than the run?)")
+            t_k, c_k = time.perf_counter(), time.thread_time()
+            ride_rk4(model.A0, model.Ak, model.Ac, model.B0, model.Bc, *model.pattern, x, u_half, dt, g0, nc, idx,
+                     dec, hop, nwin, wc, ws, kmin, kmax, df, 2, tab.amplitudes, tab.frequencies, tab.k1, tab.c1,
+                     online, sk, sc, k, c, acc, buf_x, buf_xd, out_dec, ok, oc, oa, of)
+            if timed:
+                kernel_time[0] += time.perf_counter() - t_k
+                kernel_time[1] += time.thread_time() - c_k
+            if not (np.all(np.isfinite(x)) and np.max(np.abs(x[idx])) < DIVERGED_EXTENSION):
+                lam = stiffest_rate(model, max(tab.k1.max(), k_lin), max(tab.c1.max(), c_lin))
+                raise RideDiverged(
+                    f"the ride diverged by t = {(g0 + nc) * dt:.1f} s: dt = {dt:g} s is too large for the stiffest "
+                    f"mode with k1, c1 up to {max(tab.k1.max(), k_lin):.3g} N/m, {max(tab.c1.max(), c_lin):.3g} N s/m "
+                    f"(|lambda| dt = {lam * dt:.2f}, RK4 is stable below {RK4_REAL_LIMIT}); give a smaller --dt, "
+                    f"e.g. {_round_step(0.8 * RK4_REAL_LIMIT / lam):g}")
+            r0 = 0 if g0 == 0 else 1                 # row 0 of a later chunk repeats the previous chunk's last
+            xs, xd = buf_x[r0:nc + 1], buf_xd[r0:nc + 1]
+            for name, v in outputs_of(xs, xd).items():
+                peak[name] = max(peak[name], float(np.max(np.abs(v))))
+            body[g0 + r0:g0 + nc + 1] = xd[:, 0] / p.body_mass
+            first = -(-(g0 + r0) // stride)          # kept samples of this chunk: global steps first*stride ...
+            last = (g0 + nc) // stride
+            if last >= first:
+                loc = stride * np.arange(first, last + 1) - g0
+                keep_x[first:last + 1] = buf_x[loc]
+                keep_xd[first:last + 1] = buf_xd[loc]
+        return keep_x, keep_xd, body, peak, out_dec, ok, oc, oa, of
 
     online = config.mode == "nonlinear"
+    if online:
+        lam = stiffest_rate(model, float(tab.k1.max()), float(tab.c1.max()))
+        if lam * dt > RK4_REAL_LIMIT:
+            log.warning("dt = %g s may be too large: with the surfaces' largest k1, c1 the stiffest mode has "
+                        "|lambda| dt = %.2f (RK4 is stable below %.2f)", dt, lam * dt, RK4_REAL_LIMIT)
     if not ride_rk4.signatures:        # load the compiled kernel (numba cache) outside the timings
         t_jit, c_jit = time.perf_counter(), time.thread_time()
         run(online, sched_k, sched_c, n=0, timed=False)
         t_wall += time.perf_counter() - t_jit
         t_cpu += time.thread_time() - c_jit
-    out_x, xdot, out_dec, ok, oc, oa, of = run(online, sched_k, sched_c)
+    out_x, xdot, body, peak, out_dec, ok, oc, oa, of = run(online, sched_k, sched_c)
     iterations = 0
     change = float("nan")
     if online and config.fixed_point:
@@ -204,7 +316,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
             # RMS over the updates (a max-norm never settles: the peak bin of some window can sit
             # on the edge between two nearly equal lines and flip)
             change = max(np.sqrt(np.mean(((new_k - ok) / ok) ** 2)), np.sqrt(np.mean(((new_c - oc) / oc) ** 2)))
-            out_x, xdot, out_dec, ok, oc, _, _ = run(False, new_k, new_c)
+            out_x, xdot, body, peak, out_dec, ok, oc, _, _ = run(False, new_k, new_c)
             oa, of = np.where(good, amp, np.nan), np.where(good, fr, np.nan)
             log.info("fixed-point iteration %d: RMS relative change of k1, c1 %.2e", iterations, change)
             if change < FIXED_POINT_TOL:
@@ -212,66 +324,63 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         else:
             log.warning("fixed-point iteration did not converge in %d iterations", FIXED_POINT_MAX_ITER)
 
-    t = dt * np.arange(n + 1)
-    upd_of_step = np.minimum(np.arange(n + 1) // (dec * hop), n_upd - 1)
+    t = dt * out_steps
+    upd_of_step = np.minimum(out_steps // per_update, n_upd - 1)
     k_hist, c_hist = ok[upd_of_step], oc[upd_of_step]
-    # outputs from dx/dt at every step (the kernel stores it, with the k1, c1 in force there)
-    names = list(model.output_matrices(k_lin, c_lin)[0])
-    lw = p.body_half_pivot_distance
-    outputs = {
-        "body_centre": xdot[:, 0] / p.body_mass,
-        "body_pivot1": xdot[:, 0] / p.body_mass + lw * xdot[:, 1] / p.body_inertia,
-        "body_pivot2": xdot[:, 0] / p.body_mass - lw * xdot[:, 1] / p.body_inertia,
-        "bogie1": xdot[:, 2] / p.bogie_mass,
-        "bogie2": xdot[:, 4] / p.bogie_mass,
-    }
-    for a in range(N_AXLES):
-        outputs[f"deflection_axle{a + 1}"] = out_x[:, 10 + a]
+    # steps each update is in force (for the means over every step)
+    weight = np.full(n_upd, float(per_update))
+    weight[-1] = n + 1 - (n_upd - 1) * per_update
+    # outputs from dx/dt at the kept steps (the kernel stores it, with the k1, c1 in force there)
+    outputs = outputs_of(out_x, xdot)
     assert list(outputs) == names
     rail = track.profile(V * t[:, None] + p.axle_delays[None, :])
     for arr in (t, out_x, k_hist, c_hist, rail, out_dec, *outputs.values()):
         arr.setflags(write=False)
-    acc = outputs["body_centre"]
     outside = 0.0
     if online:
         good = np.isfinite(oa)
         outside = float(np.mean(tab.outside(oa[good], of[good]))) if good.any() else 0.0
-    spec = _spectrum(acc, dt)
+    spec = _spectrum(body, dt)
     sim_wall, sim_cpu = time.perf_counter() - t_wall, time.thread_time() - t_cpu
+    duration_s = float(dt * n)
     summary = {
         "mode": config.mode,
         "speed_m_per_s": V,
-        "duration_s": float(t[-1]),
+        "duration_s": duration_s,
         "dt_s": dt,
         "n_steps": n,
-        "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(acc**2))),
-        "body_accel_max_m_per_s2": float(np.max(np.abs(acc))),
-        "sperling_wz": sperling_wz(acc, dt, _spec=spec),
-        "sperling_wz_rms_form": sperling_wz_rms(acc, dt, _spec=spec),
-        "bogie1_accel_max_m_per_s2": float(np.max(np.abs(outputs["bogie1"]))),
-        "bogie2_accel_max_m_per_s2": float(np.max(np.abs(outputs["bogie2"]))),
-        "body_pivot_accel_max_m_per_s2": float(max(np.max(np.abs(outputs["body_pivot1"])),
-                                                   np.max(np.abs(outputs["body_pivot2"])))),
-        "deflection_max_m": float(max(np.max(np.abs(outputs[f"deflection_axle{a + 1}"])) for a in range(4))),
+        "output_rate_Hz": 1.0 / (stride * dt),
+        "output_samples": int(t.size),
+        "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body**2))),
+        "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
+        "sperling_wz": sperling_wz(body, dt, _spec=spec),
+        "sperling_wz_rms_form": sperling_wz_rms(body, dt, _spec=spec),
+        "bogie1_accel_max_m_per_s2": peak["bogie1"],
+        "bogie2_accel_max_m_per_s2": peak["bogie2"],
+        "body_pivot_accel_max_m_per_s2": max(peak["body_pivot1"], peak["body_pivot2"]),
+        "deflection_max_m": max(peak[f"deflection_axle{a + 1}"] for a in range(4)),
         "k1_linear_N_per_m": float(k_lin),
         "c1_linear_N_s_per_m": float(c_lin),
-        "k1_mean_N_per_m": float(np.mean(k_hist)),
-        "c1_mean_N_s_per_m": float(np.mean(c_hist)),
-        "k1_range_N_per_m": [float(k_hist.min()), float(k_hist.max())],
-        "c1_range_N_s_per_m": [float(c_hist.min()), float(c_hist.max())],
+        "k1_mean_N_per_m": float(np.mean(weight @ ok) / (n + 1)),
+        "c1_mean_N_s_per_m": float(np.mean(weight @ oc) / (n + 1)),
+        "k1_range_N_per_m": [float(ok.min()), float(ok.max())],
+        "c1_range_N_s_per_m": [float(oc.min()), float(oc.max())],
         "tracker_outside_grid_fraction": outside,
         "fixed_point_iterations": iterations,
         "fixed_point_rms_change": change,
         "wall_time_s": sim_wall,
-        "real_time_factor": float(t[-1] / sim_wall) if sim_wall > 0 else float("inf"),
+        "real_time_factor": float(duration_s / sim_wall) if sim_wall > 0 else float("inf"),
         "cpu_time_s": sim_cpu,
         "kernel_wall_time_s": kernel_time[0],
         "kernel_cpu_time_s": kernel_time[1],
-        "kernel_real_time_factor": float(t[-1] / kernel_time[0]) if kernel_time[0] > 0 else float("inf"),
+        "kernel_real_time_factor": float(duration_s / kernel_time[0]) if kernel_time[0] > 0 else float("inf"),
         "surfaces": None if table is None else table.source,
     }
-    ut = dt * dec * hop * np.arange(n_upd)
-    return RideResult(config, t, outputs, k_hist, c_hist, rail, out_x, ut, oa, of, out_dec, summary)
+    ut = dt * per_update * np.arange(n_upd)
+    for arr in (ok, oc, oa, of, ut):
+        arr.setflags(write=False)
+    return RideResult(config, t, outputs, k_hist, c_hist, rail, out_x, ut, oa, of, out_dec, summary,
+                      update_k1=ok, update_c1=oc)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -297,19 +406,73 @@ def sperling_weighting(f) -> np.ndarray:
     return 0.588 * np.sqrt(num / den)
 
 
+SPECTRUM_RFFT_MAX = 1 << 20   # records up to this length: one rfft; longer: the band's lines by a chirp-z transform
+
+
 def _spectrum(acc, dt):
+    """Frequencies [Hz] and one-sided sine amplitudes of the record's DFT lines in SPERLING_BAND.
+
+    Records longer than :data:`SPECTRUM_RFFT_MAX` get the same lines from a chirp-z transform
+    of the band alone (:func:`_band_dft`): a plain rfft of a length with a large prime factor
+    falls back to a Bluestein transform ~6x the record in memory and seconds of time.
+    """
     a = np.asarray(acc, dtype=float)
     a = a - a.mean()
     n = a.size
-    from scipy.fft import rfft
+    f_all = None
+    if n <= SPECTRUM_RFFT_MAX:
+        from scipy.fft import rfft
 
-    X = rfft(a)
+        X = rfft(a)
+        f_all = np.fft.rfftfreq(n, dt)
+        sel = (f_all >= SPERLING_BAND[0]) & (f_all <= SPERLING_BAND[1])
+        k = np.nonzero(sel)[0]
+        X = X[sel]
+    else:
+        k0 = int(math.ceil(SPERLING_BAND[0] * n * dt - 1e-9))
+        k1 = min(n // 2, int(math.floor(SPERLING_BAND[1] * n * dt + 1e-9)))
+        k = np.arange(k0, k1 + 1)
+        keep = (k / (n * dt) >= SPERLING_BAND[0]) & (k / (n * dt) <= SPERLING_BAND[1])
+        k = k[keep]
+        X = _band_dft(a, int(k[0]), int(k.size)) if k.size else np.zeros(0, complex)
     amp = 2.0 * np.abs(X) / n          # one-sided sine amplitudes of the spectral lines
     if n % 2 == 0:
-        amp[-1] /= 2
-    f = np.fft.rfftfreq(n, dt)
-    sel = (f >= SPERLING_BAND[0]) & (f <= SPERLING_BAND[1])
-    return f[sel], amp[sel]
+        amp[k == n // 2] /= 2
+    f = k * (1.0 / (n * dt)) if f_all is None else f_all[k]     # as rfftfreq computes them
+    return f, amp
+
+
+def _band_dft(a, k0: int, m: int) -> np.ndarray:
+    """X_k = sum_n a_n exp(-2 pi i k n / N), k = k0 .. k0 + m - 1, by one Bluestein convolution.
+
+    n k = (n^2 + k^2 - (k - n)^2) / 2 with the chirp phases pi (j^2 mod 2N) / N reduced exactly
+    in integers, so the lines equal the rfft's to ~1e-15 of the largest.
+    """
+    from scipy.fft import fft, ifft
+
+    N = a.size
+    nn = np.arange(N, dtype=np.int64)
+    fb, L = _band_kernel(N, m)
+    # a_n W^(n k0) W^(n^2/2) = a_n exp(-i pi (n (n + 2 k0) mod 2N) / N)
+    x = np.zeros(L, dtype=complex)
+    x[:N] = a * np.exp((-1j * np.pi / N) * ((nn * (nn + 2 * k0)) % (2 * N)))
+    fx = fft(x, overwrite_x=True)
+    fx *= fb
+    y = ifft(fx, overwrite_x=True)[N - 1:N - 1 + m]
+    j = np.arange(m, dtype=np.int64)
+    return y * np.exp((-1j * np.pi / N) * ((j * j) % (2 * N)))
+
+
+@functools.lru_cache(maxsize=1)
+def _band_kernel(N: int, m: int):
+    """FFT of the chirp exp(+i pi j^2 / N), j = -(N-1) .. L-N, and L (kept for the companion ride)."""
+    from scipy.fft import fft, next_fast_len
+
+    L = next_fast_len(N + m - 1)
+    j = np.arange(-(N - 1), L - N + 1, dtype=np.int64)
+    fb = fft(np.exp((1j * np.pi / N) * ((j * j) % (2 * N))), overwrite_x=True)
+    fb.setflags(write=False)
+    return fb, L
 
 
 def sperling_wz(acc, dt: float, *, _spec=None) -> float:
@@ -345,24 +508,33 @@ def sperling_wz_rms(acc, dt: float, *, _spec=None) -> float:
 def write_ride(result: RideResult, track, out_dir, *, companion: RideResult | None = None) -> dict:
     """Write ride.csv, k1c1.csv, track.csv, summary.json and the plots into ``out_dir``.
 
-    ``companion``: the linear ride on the same track, overlaid in the Fig. 23-like plot.
-    Returns the summary written.
+    ride.csv: the kept samples (the output rate); k1c1.csv: one row per k1/c1 update (the values
+    in force from then on); track.csv: the rail at the output spacing V/rate (at least
+    :data:`~leafspring.vehicle.track.GRID_SPACING`). ``companion``: the linear ride on the same
+    track, overlaid in the Fig. 23-like plot. Returns the summary written.
     """
     from pathlib import Path
 
     from leafspring.io import write_csv, write_json
 
     from . import plots
+    from .track import GRID_SPACING
 
     out = Path(out_dir)
     r = result
     cols = ["t_s"] + [f"{k}_accel_m_per_s2" for k in list(r.outputs)[:5]] + \
         [f"{k}_m" for k in list(r.outputs)[5:]]
     write_csv(out / "ride.csv", cols, [r.t] + list(r.outputs.values()))
+    uk = r.update_k1 if r.update_k1 is not None else r.k1
+    uc = r.update_c1 if r.update_c1 is not None else r.c1
+    ut = r.update_t if r.update_k1 is not None else r.t
     write_csv(out / "k1c1.csv", ["t_s"] + [f"k1_axle{a + 1}_N_per_m" for a in range(4)]
               + [f"c1_axle{a + 1}_N_s_per_m" for a in range(4)],
-              [r.t] + [r.k1[:, a] for a in range(4)] + [r.c1[:, a] for a in range(4)])
-    x = np.arange(0.0, track.length, 0.05)
+              [ut] + [uk[:, a] for a in range(4)] + [uc[:, a] for a in range(4)])
+    spacing = GRID_SPACING
+    if r.t.size > 1:
+        spacing = max(GRID_SPACING, r.config.speed * float(r.t[1] - r.t[0]))
+    x = np.arange(0.0, track.length, spacing)
     write_csv(out / "track.csv", ["x_m", "irregularity_m"], [x, track.profile(x)])
     summary = dict(r.summary)
     summary["config"] = asdict(r.config)
@@ -377,7 +549,7 @@ def write_ride(result: RideResult, track, out_dir, *, companion: RideResult | No
 
 def describe_track(track) -> dict:
     d = {"type": type(track).__name__, "length_m": float(track.length)}
-    for k in ("track_class", "seed", "convention", "height", "bump_length", "position", "amplitude", "wavelength"):
+    for k in ("track_class", "seed", "convention", "constants", "method", "height", "bump_length", "position", "amplitude", "wavelength"):
         if hasattr(track, k):
             d[k] = getattr(track, k)
     if hasattr(track, "amplitudes"):
