@@ -41,8 +41,10 @@ def register(sub) -> None:
     p.set_defaults(func=_track)
 
     for name in ("ride", "ride-study"):
-        q = sub.add_parser(name, help=("simulate the 6-DOF wagon over a rail" if name == "ride" else
-                                       "speeds x classes x {linear, nonlinear} ride study"))
+        q = sub.add_parser(
+            name, help=("simulate the 6-DOF wagon over a rail" if name == "ride" else
+                        "speeds x classes x {linear, nonlinear} ride study"),
+            description=(RIDE_DESCRIPTION if name == "ride" else STUDY_DESCRIPTION))
         q.add_argument("--surfaces", metavar="DIR", default=None,
                        help="sweep folder (or its surfaces.csv) with k1, c1 over amplitude x frequency; "
                             "without it the ride is linear with the default (or --k1/--c1) values")
@@ -56,6 +58,7 @@ def register(sub) -> None:
                        help="track length [m] (default 1000; 120 with --bump)")
         q.add_argument("--seed", type=int, default=0, metavar="S")
         q.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s], default 1e-3")
+        _class_constants_arg(q)
         q.add_argument("--out", required=True, metavar="DIR")
     ride, study = sub.choices["ride"], sub.choices["ride-study"]
     ride.add_argument("--speed", type=float, default=10.0, metavar="V", help="speed [m/s], default 10")
@@ -63,12 +66,71 @@ def register(sub) -> None:
     ride.add_argument("--bump", action="store_true", help="isolated 1-cos bump, H = 20 mm, L = 1 m (Fig. 20)")
     ride.add_argument("--fixed-point", action="store_true",
                       help="nonlinear: iterate offline (centred STFT windows) until k1(t), c1(t) settle")
+    rate = ride.add_mutually_exclusive_group()
+    rate.add_argument("--output-rate", type=float, default=None, metavar="HZ",
+                      help="samples per second written to ride.csv and plotted (default 50; must divide 1/dt, "
+                           "e.g. 10, 50, 100, 200, 500, 1000 at dt = 1 ms); the summary uses every step")
+    rate.add_argument("--full-rate", action="store_true",
+                      help="write every integration step (ride.csv grows by ~170 bytes a step)")
     ride.set_defaults(func=_ride)
     study.add_argument("--speeds", type=float, nargs="+", default=None, metavar="V",
                        help="speeds [m/s], default 5 10 ... 40")
     study.add_argument("--classes", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6], metavar="C")
-    study.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    where = study.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="Dask distributed scheduler address, e.g. tcp://10.0.0.5:8786 (its workers must "
+                            "read --surfaces at the same path)")
     study.set_defaults(func=_study)
+
+
+RIDE_DESCRIPTION = (
+    "Simulate the 6-DOF wagon (RK4) over a random rail of class C (or the Fig. 20 bump). With --surfaces each "
+    "axle's k1, c1 follow the surfaces at the amplitude and frequency an STFT tracker finds in its spring "
+    "deflection; the linear companion ride on the same rail is run too. The ride streams: memory and output grow "
+    "only linearly with the length (a 100 km ride at 30 m/s takes seconds). Writes ride.csv (accelerations and "
+    "spring extensions at --output-rate), k1c1.csv (one row per k1/c1 update, 5 a second), track.csv (the rail "
+    "at the output spacing V/rate, at least 0.05 m), summary.json (RMS, maxima and Sperling's Wz over every "
+    "step) and the plots.")
+STUDY_DESCRIPTION = (
+    "Run rides over speeds x classes x {linear, nonlinear} (one rail per class) on local worker processes or a "
+    "Dask cluster (as sweep does); writes study.csv, study.json and the plots.")
+
+
+def _check_ride_options(args) -> None:
+    """One-line errors naming the option, before any work."""
+    import math
+
+    def positive(value, option, unit, hint=""):
+        if value is not None and not (value > 0 and math.isfinite(value)):
+            raise _user_error(f"{option} {value!r}: give a positive value in {unit}{hint}")
+
+    positive(args.length, "--length", "m")
+    positive(args.dt, "--dt", "s", " (default 1e-3)")
+    positive(getattr(args, "speed", None), "--speed", "m/s")
+    for v in getattr(args, "speeds", None) or []:
+        positive(v, "--speeds", "m/s")
+    if getattr(args, "workers", None) is not None and args.workers < 1:
+        raise _user_error(f"--workers {args.workers}: give at least 1")
+    for c in getattr(args, "classes", None) or []:
+        if c not in range(1, 7):
+            raise _user_error(f"--classes {c}: classes are 1..6 (paper Table 1)")
+    rate = getattr(args, "output_rate", None)
+    if rate is not None:
+        from .ride import output_stride
+
+        full = 1.0 / args.dt
+        if not (rate > 0 and math.isfinite(rate)):
+            raise _user_error(f"--output-rate {rate!r}: give a positive rate in Hz (at most 1/dt = {full:g} Hz), "
+                              "or --full-rate for every step")
+        if rate > full * (1 + 1e-9):
+            raise _user_error(f"--output-rate {rate:g} Hz is above the integration rate 1/dt = {full:g} Hz: give "
+                              f"at most {full:g}, or --full-rate (or a smaller --dt)")
+        try:
+            output_stride(rate, args.dt)
+        except ValueError:
+            raise _user_error(f"--output-rate {rate:g} Hz must divide the integration rate 1/dt = {full:g} Hz "
+                              f"(e.g. {full / max(1, round(full / rate)):g})") from None
 
 
 def _class_constants_arg(p):
@@ -143,24 +205,31 @@ def _track(args) -> int:
 
 
 def _ride(args) -> int:
-    from dataclasses import replace
-
-    from .ride import RideConfig, run_ride
+    from .ride import DEFAULT_OUTPUT_RATE, RideConfig, run_ride
     from .track import BumpTrack, random_track
 
+    _check_ride_options(args)
     surf = _load_surfaces(args)
     mode = "linear" if (args.linear or surf is None) else "nonlinear"
     if surf is None and not args.linear:
         log.info("no --surfaces: linear ride with k1, c1 = %s, %s", args.k1, args.c1)
     if mode == "nonlinear" and (args.k1 is not None or args.c1 is not None):
         raise _user_error("--k1/--c1 set the linear mode's constants; add --linear (or drop --surfaces)")
+    if args.full_rate:
+        rate = None
+    elif args.output_rate is not None:
+        rate = args.output_rate
+    else:   # the default, or every step if the step is coarser than it
+        rate = DEFAULT_OUTPUT_RATE if DEFAULT_OUTPUT_RATE * args.dt <= 1 else None
+        if rate is not None and abs(round(1 / (rate * args.dt)) * rate * args.dt - 1) > 1e-9:
+            rate = None
     try:
         if args.bump:
             track = BumpTrack(length=args.length or 120.0)
         else:
-            track = random_track(args.track_class, args.length or 1000.0, args.seed)
+            track = random_track(args.track_class, args.length or 1000.0, args.seed, constants=args.class_constants)
         cfg = RideConfig(speed=args.speed, mode=mode, k1=args.k1, c1=args.c1, dt=args.dt,
-                         fixed_point=args.fixed_point)
+                         fixed_point=args.fixed_point, output_rate=rate)
         res, comp = run_ride(track, cfg, surf, args.out)
     except ValueError as exc:
         raise _user_error(str(exc)) from None
@@ -177,6 +246,7 @@ def _study(args) -> int:
 
     from .study import DEFAULT_SPEEDS, run_study, write_study
 
+    _check_ride_options(args)
     modes = ("linear",) if (args.linear or not args.surfaces) else ("linear", "nonlinear")
     if args.surfaces:
         _load_surfaces(args)          # fail early on a bad file
@@ -193,14 +263,19 @@ def _study(args) -> int:
     try:
         rows = run_study(args.classes, speeds, modes, length=args.length or 1000.0, seed=args.seed,
                          surfaces=args.surfaces, k1=args.k1, c1=args.c1, dt=args.dt, workers=args.workers,
-                         progress=progress)
+                         scheduler=args.scheduler, class_constants=args.class_constants, progress=progress)
     except ValueError as exc:
         raise _user_error(str(exc)) from None
+    except (OSError, TimeoutError, RuntimeError) as exc:
+        if args.scheduler is None:
+            raise
+        raise _user_error(f"--scheduler {args.scheduler}: {type(exc).__name__}: {exc}") from None
     finally:
         if bar is not None:
             bar.close()
     write_study(rows, args.out, {"classes": args.classes, "speeds": speeds, "modes": modes,
                                  "length_m": args.length or 1000.0, "seed": args.seed, "surfaces": args.surfaces,
-                                 "k1": args.k1, "c1": args.c1, "dt": args.dt})
+                                 "k1": args.k1, "c1": args.c1, "dt": args.dt,
+                                 "class_constants": args.class_constants})
     print(f"ride-study: {len(rows)} rides -> {args.out}/study.csv")
     return 0

@@ -1,15 +1,16 @@
-"""Parametric ride study: speeds x track classes x {linear, nonlinear}, on local worker processes.
+"""Parametric ride study: speeds x track classes x {linear, nonlinear}, on local processes or Dask.
 
 Every class uses one rail realisation (same seed and length) for all speeds and both modes,
-so the curves against speed differ only by speed and suspension model. Workers use the
-'spawn' start method (numba and fork do not mix), like the surfaces sweep.
+so the curves against speed differ only by speed and suspension model. The rides run through
+:func:`leafspring.executor.run_tasks`, the executor of the surfaces sweep: in this process,
+on local 'spawn' worker processes (which die with their parent), or on a Dask cluster. Each
+ride keeps only its summary (the histories are sampled at ~1 Hz and dropped).
 """
 from __future__ import annotations
 
 import functools
 import logging
-import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,13 +40,14 @@ class StudyCase:
     k1: float | None = None
     c1: float | None = None
     dt: float = 1e-3
+    class_constants: str = "paper"
 
 
 @functools.lru_cache(maxsize=8)
-def _track(track_class, length, seed):
+def _track(track_class, length, seed, constants="paper"):
     from .track import random_track
 
-    return random_track(track_class, length, seed)
+    return random_track(track_class, length, seed, constants=constants)
 
 
 @functools.lru_cache(maxsize=2)
@@ -62,8 +64,9 @@ def run_case(case: StudyCase) -> dict:
     from .ride import RideConfig, simulate
 
     surf = _surfaces(case.surfaces) if case.surfaces else None
-    cfg = RideConfig(speed=case.speed, mode=case.mode, k1=case.k1, c1=case.c1, dt=case.dt)
-    res = simulate(_track(case.track_class, case.length, case.seed), cfg, surf)
+    keep_rate = 1.0 / (case.dt * max(1, round(1.0 / case.dt)))     # ~1 Hz: only the summary is used
+    cfg = RideConfig(speed=case.speed, mode=case.mode, k1=case.k1, c1=case.c1, dt=case.dt, output_rate=keep_rate)
+    res = simulate(_track(case.track_class, case.length, case.seed, case.class_constants), cfg, surf)
     s = res.summary
     row = {"track_class": case.track_class, "speed_m_per_s": case.speed, "mode": case.mode}
     row.update({k: s[k] for k in STUDY_COLUMNS[3:]})
@@ -72,42 +75,46 @@ def run_case(case: StudyCase) -> dict:
 
 def run_study(classes=(1, 2, 3, 4, 5, 6), speeds=DEFAULT_SPEEDS, modes=("linear", "nonlinear"), *,
               length=1000.0, seed=0, surfaces=None, k1=None, c1=None, dt=1e-3, workers=None,
-              progress=None) -> list:
+              scheduler=None, class_constants="paper", progress=None) -> list:
     """Run the study; returns rows sorted by (class, mode, speed).
 
     Parameters
     ----------
     surfaces : str or Path, optional
         A sweep folder or surfaces.csv; required for the nonlinear mode (its means are then the
-        linear k1, c1 unless ``k1``/``c1`` are given).
+        linear k1, c1 unless ``k1``/``c1`` are given). Workers read it by path (a Dask cluster's
+        workers must see the same file system).
     workers : int, optional
-        Worker processes (default: the cores available); 1 runs in this process.
+        Local worker processes (default: the cores available); 1 runs in this process.
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (or Client) to run the rides on instead; exclusive with workers.
     progress : callable(done, total), optional
     """
+    from leafspring.executor import run_tasks
+
     if "nonlinear" in modes and surfaces is None:
         raise ValueError("the nonlinear mode needs surfaces; give surfaces= or modes=('linear',)")
+    if workers is not None and scheduler is not None:
+        raise ValueError("give either workers (local processes) or scheduler (Dask cluster), not both")
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ValueError(f"workers {workers!r} must be a positive integer")
+    if not (length > 0 and math.isfinite(length)):
+        raise ValueError(f"track length {length!r} m must be positive")
     cases = [StudyCase(int(c), float(v), m, float(length), int(seed), None if surfaces is None else str(surfaces),
-                       k1, c1, dt) for c in classes for m in modes for v in speeds]
+                       k1, c1, dt, class_constants) for c in classes for m in modes for v in speeds]
     total = len(cases)
     if progress:
         progress(0, total)
     rows = []
-    if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if workers <= 1:
-        for i, case in enumerate(cases):
-            rows.append(run_case(case))
-            if progress:
-                progress(i + 1, total)
-    else:
-        import multiprocessing as mp
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as ex:
-            futs = [ex.submit(run_case, c) for c in cases]
-            for i, fut in enumerate(as_completed(futs)):
-                rows.append(fut.result())
-                if progress:
-                    progress(i + 1, total)
+    def finished(case, outcome):
+        rows.append(outcome())
+        if progress:
+            progress(len(rows), total)
+
+    executor = run_tasks([(c, run_case, (c,), None) for c in cases], finished, workers=workers,
+                         scheduler=scheduler)
+    log.info("ride-study: %d rides on %s", total, executor)
     rows.sort(key=lambda r: (r["track_class"], r["mode"], r["speed_m_per_s"]))
     return rows
 
