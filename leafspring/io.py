@@ -107,11 +107,15 @@ def _write_csv_fast(path, header, cols, digits) -> None:
             fh.write(buf[:nb].tobytes())
 
 
-def save_figure(fig, path) -> None:
-    """Save a matplotlib figure atomically (PNG, 120 dpi) and close it."""
+def save_figure(fig, path, tight: bool = True) -> None:
+    """Save a matplotlib figure atomically (PNG, 120 dpi) and close it.
+
+    ``tight``: crop to the drawn area (costs a second layout pass); figures laid out by
+    ``fig.subplots_adjust`` can skip it.
+    """
     import matplotlib.pyplot as plt
 
     path = Path(path)
     with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight")
+        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight" if tight else None)
     plt.close(fig)

@@ -68,3 +68,12 @@ def test_fast_len():
             while k % p == 0:
                 k //= p
         assert k == 1
+
+
+def test_variance_integral_closed_form_equals_quadrature():
+    from scipy.integrate import quad
+
+    for lo, hi in ((1 / 304.8, 1 / 1.524), (0.01, 0.2), (0.002, 2.0)):
+        q = quad(lambda o: T.psd(o, 2.75e-8), lo, hi, limit=200, points=[T.OMEGA1, T.OMEGA2])[0]
+        assert T.variance_integral(2.75e-8, lo, hi, convention="one-sided") == pytest.approx(q, rel=1e-10)
+        assert T.variance_integral(2.75e-8, lo, hi) == pytest.approx(2 * q, rel=1e-10)

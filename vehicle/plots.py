@@ -62,7 +62,8 @@ def track_profile_figure(tracks: dict, out_dir, highlight=None) -> None:
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("x [m]")
     fig.suptitle("Generated rail irregularities (cf. paper Fig. 16)")
-    save_figure(fig, out / "track.png")
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=0.94, hspace=0.12)
+    save_figure(fig, out / "track.png", tight=False)     # laid out above: skips the second layout pass
 
 
 def track_classes_figure(tracks: dict, out_dir) -> None:
@@ -92,7 +93,8 @@ def track_classes_figure(tracks: dict, out_dir) -> None:
     a2.set_title("Amplitudes of the classes (cf. Fig. 17)")
     a2.legend(fontsize=8)
     a2.grid(alpha=0.3, which="both")
-    save_figure(fig, out / "track_classes.png")
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.13, top=0.92, wspace=0.25)
+    save_figure(fig, out / "track_classes.png", tight=False)
 
 
 def ride_figures(result, track, out_dir, companion=None) -> None:

@@ -91,10 +91,19 @@ def class_av(track_class, constants: str = "paper") -> float:
 
 def variance_integral(av: float, omega_lo: float = 1 / WAVELENGTH_MAX, omega_hi: float = 1 / WAVELENGTH_MIN,
                       convention: str = "paper") -> float:
-    """Variance of a realisation [m^2]: int G over the band (x2 under the "paper" convention)."""
-    from scipy.integrate import quad
+    """Variance of a realisation [m^2]: int G over the band (x2 under the "paper" convention).
 
-    val = quad(lambda o: psd(o, av), omega_lo, omega_hi, limit=200, points=[OMEGA1, OMEGA2])[0]
+    In closed form: with u = Omega^2, (u + O1^2) / (u^2 (u + O2^2)) = a/u^2 + b/u - b/(u + O2^2),
+    a = O1^2/O2^2, b = (1 - a)/O2^2, so int G = A_v O2^2 [-a/(3 Omega^3) - b/Omega - (b/O2) atan(Omega/O2)]
+    between the limits (``tests/test_track_fft.py`` checks it against scipy's quad).
+    """
+    a = OMEGA1**2 / OMEGA2**2
+    b = (1.0 - a) / OMEGA2**2
+
+    def primitive(om):
+        return -a / (3 * om**3) - b / om - b / OMEGA2 * math.atan(om / OMEGA2)
+
+    val = av * OMEGA2**2 * (primitive(omega_hi) - primitive(omega_lo))
     return (2.0 if convention == "paper" else 1.0) * val
 
 
