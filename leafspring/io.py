@@ -61,7 +61,7 @@ def write_json(path, data) -> None:
         fh.write("\n")
 
 
-FAST_CSV_ROWS = 20_000     # from this many rows, all-numeric "%.<d>e" tables go through the numba formatter
+FAST_CSV_ROWS = 2_000     # from this many rows, all-numeric "%.<d>e" tables go through the numba formatter
 _FAST_BLOCK = 65_536       # rows formatted per block of the fast path
 
 

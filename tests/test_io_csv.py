@@ -8,7 +8,7 @@ from leafspring import io
 
 def test_fast_csv_equals_printf(tmp_path):
     rng = np.random.default_rng(0)
-    n = io.FAST_CSV_ROWS + 1234
+    n = 20_000 + 1234
     cols = [np.arange(n) * 0.05, rng.standard_normal(n) * 10.0 ** rng.integers(-12, 12, n),
             np.concatenate([[0.0, -0.0, 1.0, 9.9999999999, 1e-300, 1e300, -5e-5, np.nan, np.inf, -np.inf],
                             rng.uniform(-1, 1, n - 10)])]

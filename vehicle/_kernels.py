@@ -84,27 +84,49 @@ def _gather(A, rowptr, cols, vals):
 
 
 @njit(cache=True, nogil=True)
+def _hermite1(x0, h, f, df, xq):
+    """Cubic Hermite interpolation of samples f, df (= f') on the grid x0 + i h at one point (NaN outside)."""
+    n = f.size
+    s = (xq - x0) / h
+    if s != s:
+        return np.nan
+    i = int(np.floor(s))
+    if i == n - 1 and s <= n - 1 + 1e-12:
+        i = n - 2
+    if i < 0 or i > n - 2:
+        return np.nan
+    t = s - i
+    t2 = t * t
+    t3 = t2 * t
+    return ((2 * t3 - 3 * t2 + 1) * f[i] + (t3 - 2 * t2 + t) * h * df[i]
+            + (-2 * t3 + 3 * t2) * f[i + 1] + (t3 - t2) * h * df[i + 1])
+
+
+@njit(cache=True, nogil=True)
 def hermite_uniform(x0, h, f, df, xq, out):
     """Cubic Hermite interpolation of samples f, df (= f') on the uniform grid x0 + i h at xq.
 
     xq, out : same shape (flattened); NaN outside the grid.
     """
-    n = f.size
     xf = xq.ravel()
     of = out.ravel()
     for q in range(xf.size):
-        s = (xf[q] - x0) / h
-        i = int(np.floor(s))
-        if i == n - 1 and s <= n - 1 + 1e-12:
-            i = n - 2
-        if i < 0 or i > n - 2 or s != s:
-            of[q] = np.nan
-            continue
-        t = s - i
-        t2 = t * t
-        t3 = t2 * t
-        of[q] = ((2 * t3 - 3 * t2 + 1) * f[i] + (t3 - 2 * t2 + t) * h * df[i]
-                 + (-2 * t3 + 3 * t2) * f[i + 1] + (t3 - t2) * h * df[i + 1])
+        of[q] = _hermite1(x0, h, f, df, xf[q])
+
+
+@njit(cache=True, nogil=True)
+def rail_velocity_half_steps(x0, h, d1, d2, speed, dt, step0, n_steps, delays, out):
+    """Rail velocity V r'(x) under each axle at the half steps t = (2 step0 + i) dt / 2, i <= 2 n_steps.
+
+    x = V t + delay_a; r' by cubic Hermite interpolation of the stored r', r'' samples (grid x0 + j h).
+    out (2 n_steps + 1, n_axles), overwritten (NaN off the rail). The same arithmetic as
+    ``track.slope(V * (0.5 dt * i) + delays) * V``, bit for bit.
+    """
+    c = 0.5 * dt
+    for i in range(2 * n_steps + 1):
+        vt = speed * (c * (2 * step0 + i))
+        for a in range(delays.size):
+            out[i, a] = _hermite1(x0, h, d1, d2, vt + delays[a]) * speed
 
 
 @njit(cache=True)
@@ -199,11 +221,11 @@ def window_amplitude_frequency(y, col, i_end, nwin, win_cos, win_sin, kmin, kmax
     return amp, freq
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, step0, n_steps, idx_defl,
              dec, hop, nwin, win_cos, win_sin, kmin, kmax, df, band,
              amp_nodes, freq_nodes, k_tab, c_tab, online, sched_k, sched_c, k, c, acc,
-             out_x, out_xdot, out_dec, out_k, out_c, out_amp, out_freq):
+             stride, out_coef, out_x, out_xdot, out_body, out_peak, out_dec, out_k, out_c, out_amp, out_freq):
     """Fixed-step RK4 of dx/dt = A(k1, c1) x + B(c1) u with k1, c1 per axle updated every hop,
     over one chunk: steps step0 .. step0 + n_steps of a ride (called chunk after chunk).
 
@@ -227,12 +249,17 @@ def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, st
     k, c : (n_axles,) k1, c1 in force at step0; **updated**
     acc : (n_axles,) sum of the extensions since the last tracker sample; **updated**
 
-    Outputs (overwritten)
+    stride : steps per kept sample; out_coef (6,): m_body, lw (half pivot distance), I_body, m_bogie
+        and the state indices of the two bogies' momenta (as floats), for the outputs below
+
+    Outputs (whole-ride arrays, indexed by global step / sample / update; the caller fills row 0
+    of out_dec, out_k, out_c, out_amp, out_freq)
     -------
-    out_x (>= n_steps+1, n_x): states at the chunk's steps (row 0 = step0); out_xdot (same):
-    dx/dt at each of them (k1, c1 in force there). Whole-ride arrays, indexed by global
-    sample / update number (the caller fills row 0): out_dec (n_total//dec + 1, n_axles);
-    out_k, out_c, out_amp, out_freq (n_upd, n_axles): values in force from update m on
+    out_x, out_xdot (n_total // stride + 1, n_x): state and dx/dt (k1, c1 in force there) at the
+    kept steps 0, stride, 2 stride, ...; out_body (n_total + 1,): body-centre acceleration at every
+    step; out_peak (5 + n_axles,): running max |.| of body centre, pivot 1, pivot 2, bogie 1,
+    bogie 2 accelerations and the axle springs' extensions (updated); out_dec (n_total//dec + 1,
+    n_axles); out_k, out_c, out_amp, out_freq (n_upd, n_axles): values in force from update m on
     (amp/freq NaN where not tracked)
     """
     nx = x.size
@@ -250,14 +277,30 @@ def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, st
     k4v = np.empty(nx)
     tmp = np.empty(nx)
     power = np.empty(kmax + 1)
-    for i in range(nx):
-        out_x[0, i] = x[i]
     per_update = dec * hop
     h2 = 0.5 * dt
-    for n in range(n_steps):
+    m_body, lw, i_body, m_bogie = out_coef[0], out_coef[1], out_coef[2], out_coef[3]
+    ib1, ib2 = int(out_coef[4]), int(out_coef[5])
+    for n in range(n_steps + 1):
         _deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u_half[2 * n], k1v)
-        for i in range(nx):
-            out_xdot[n, i] = k1v[i]
+        g = step0 + n                       # the outputs of step g (x and dx/dt with the k1, c1 in force)
+        body = k1v[0] / m_body             # the same arithmetic as the outputs of ride.simulate
+        out_body[g] = body
+        pitch = lw * k1v[1] / i_body
+        _peak(out_peak, 0, body)
+        _peak(out_peak, 1, body + pitch)
+        _peak(out_peak, 2, body - pitch)
+        _peak(out_peak, 3, k1v[ib1] / m_bogie)
+        _peak(out_peak, 4, k1v[ib2] / m_bogie)
+        for a in range(na):
+            _peak(out_peak, 5 + a, x[idx_defl[a]])
+        if g % stride == 0:
+            r = g // stride
+            for i in range(nx):
+                out_x[r, i] = x[i]
+                out_xdot[r, i] = k1v[i]
+        if n == n_steps:
+            break
         for i in range(nx):
             tmp[i] = x[i] + h2 * k1v[i]
         _deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 1], k2v)
@@ -269,7 +312,6 @@ def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, st
         _deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 2], k4v)
         for i in range(nx):
             x[i] += dt / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
-            out_x[n + 1, i] = x[i]
         for a in range(na):
             acc[a] += x[idx_defl[a]]
         step = step0 + n + 1
@@ -307,6 +349,11 @@ def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, st
                     _assemble(A0, Ak, Ac, B0, Bc, k, c, A, B)
                     _gather(A, rowptr, cols, vals)
                     _gather(B, browptr, bcols, bvals)
-    _deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u_half[2 * n_steps], k1v)
-    for i in range(nx):
-        out_xdot[n_steps, i] = k1v[i]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _peak(peaks, j, v):
+    if v < 0:
+        v = -v
+    if v > peaks[j] or v != v:
+        peaks[j] = v

@@ -159,7 +159,7 @@ def _track(args) -> int:
 
     import math
 
-    from .plots import envelope, track_classes_figure, track_profile_figure
+    from .plots import track_classes_figure, track_profile_figure
     from .track import GRID_SPACING, class_av, random_track, variance_integral
 
     conv = "one-sided" if args.one_sided else "paper"
@@ -188,8 +188,7 @@ def _track(args) -> int:
         track_classes_figure({c: tr.scaled_to(c, samples=False) for c in range(1, 7)}, out)
         r = fut.result()
     # the other classes: the same lines and phases, so the same rail scaled by sqrt(A_v ratio) (eq. 6)
-    xe, re = envelope(x, r)
-    track_profile_figure({c: (xe, re * math.sqrt(class_av(c, args.class_constants) / av)) for c in range(1, 7)},
+    track_profile_figure({c: (x, r * math.sqrt(class_av(c, args.class_constants) / av)) for c in range(1, 7)},
                          out, highlight=args.track_class)
     write_json(out / "track.json", {
         "track_class": args.track_class, "A_v": av, "class_constants": args.class_constants,

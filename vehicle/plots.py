@@ -20,6 +20,23 @@ def _plt():
 PLOT_POINTS = 4_000   # a line with more samples is drawn as its min/max envelope over this many bins
 
 
+def plot_long(ax, x, y, bins: int = PLOT_POINTS, **kw):
+    """ax.plot(x, y) for a short series; for a long one its min/max band over ``bins`` bins, filled
+    (what a line through every sample would cover, at a fraction of the drawing cost)."""
+    x, y = np.asarray(x), np.asarray(y)
+    if y.size <= 2 * bins:
+        return ax.plot(x, y, **kw)
+    per = y.size // bins
+    m = per * bins
+    yb = y[:m].reshape(bins, per)
+    xb = np.append(x[:m:per], x[-1])
+    lo = np.append(yb.min(axis=1), y[m - 1:].min())      # the last bin takes the remainder too
+    hi = np.append(yb.max(axis=1), y[m - 1:].max())
+    kw.pop("lw", None)
+    kw.pop("drawstyle", None)
+    return ax.fill_between(xb, lo, hi, lw=0, **kw)
+
+
 def envelope(x, y, bins: int = PLOT_POINTS):
     """(x, y) unchanged if short, else the zigzag through each bin's min and max (what a plot of
     every sample would show, at a fraction of the drawing cost)."""
@@ -57,7 +74,7 @@ def track_profile_figure(tracks: dict, out_dir, highlight=None) -> None:
         else:
             x = np.arange(0.0, tr.length, 0.05)
             r = tr.profile(x)
-        ax.plot(*envelope(x, 1e3 * r), lw=0.7, color="C3" if c == highlight else "C0")
+        plot_long(ax, x, 1e3 * r, lw=0.7, color="C3" if c == highlight else "C0")
         ax.set_ylabel(f"class {c}\n[mm]")
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("x [m]")
@@ -101,7 +118,7 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     """ride_body.png (Fig. 21/23), ride_bogies.png, ride_input.png (Figs. 24-25), ride_k1c1.png.
 
     The histories are the result's kept samples (its output rate); long ones are drawn as
-    min/max envelopes (:func:`envelope`).
+    min/max bands (:func:`plot_long`).
     """
     plt = _plt()
     out = Path(out_dir)
@@ -109,32 +126,34 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     t = r.t
     fig, ax = plt.subplots(figsize=(9, 3.6))
     if companion is not None:
-        ax.plot(*envelope(companion.t, companion.outputs["body_centre"]), lw=0.8, label="linear")
-        ax.plot(*envelope(t, r.outputs["body_centre"]), lw=0.8, label="nonlinear", alpha=0.8)
+        plot_long(ax, companion.t, companion.outputs["body_centre"], lw=0.8, label="linear")
+        plot_long(ax, t, r.outputs["body_centre"], lw=0.8, label="nonlinear", alpha=0.8)
         ax.legend()
     else:
-        ax.plot(*envelope(t, r.outputs["body_centre"]), lw=0.8)
+        plot_long(ax, t, r.outputs["body_centre"], lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("body vertical acceleration [m/s$^2$]")
     ax.set_title(f"Wagon body centre, V = {r.config.speed:g} m/s ({r.config.mode}; cf. Figs. 21, 23)")
     ax.grid(alpha=0.3)
-    save_figure(fig, out / "ride_body.png")
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.14, top=0.91)
+    save_figure(fig, out / "ride_body.png", tight=False)     # laid out by hand: no second layout pass
 
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for name in ("body_pivot1", "body_pivot2"):
-        axes[0].plot(*envelope(t, r.outputs[name]), lw=0.7, label=name)
+        plot_long(axes[0], t, r.outputs[name], lw=0.7, label=name, alpha=0.8)
     axes[0].set_ylabel("body above pivots\n[m/s$^2$]")
     for name in ("bogie1", "bogie2"):
-        axes[1].plot(*envelope(t, r.outputs[name]), lw=0.7, label=name)
+        plot_long(axes[1], t, r.outputs[name], lw=0.7, label=name, alpha=0.8)
     axes[1].set_ylabel("bogies [m/s$^2$]")
     for a in range(4):
-        axes[2].plot(*envelope(t, 1e3 * r.outputs[f"deflection_axle{a + 1}"]), lw=0.7, label=f"axle {a + 1}")
+        plot_long(axes[2], t, 1e3 * r.outputs[f"deflection_axle{a + 1}"], lw=0.7, label=f"axle {a + 1}", alpha=0.6)
     axes[2].set_ylabel("spring extension [mm]")
     axes[2].set_xlabel("t [s]")
     for ax in axes:
         ax.legend(fontsize=7, loc="upper right")
         ax.grid(alpha=0.3)
-    save_figure(fig, out / "ride_bogies.png")
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.98, hspace=0.1)
+    save_figure(fig, out / "ride_bogies.png", tight=False)
 
     # input acceleration of the leading wheel: V^2 r''(x), by a central difference of the rail
     # velocity over one integration step at each kept sample
@@ -145,27 +164,29 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     hi = np.minimum(x_lead + V * h, track.length)
     a_in = V * V * (track.slope(hi) - track.slope(lo)) / np.where(hi > lo, hi - lo, 1.0)
     fig, ax = plt.subplots(figsize=(9, 3.2))
-    ax.plot(*envelope(t, a_in), lw=0.7)
+    plot_long(ax, t, a_in, lw=0.7)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("rail acceleration under axle 1 [m/s$^2$]")
     ax.set_title(f"Input acceleration signal, V = {V:g} m/s (cf. Figs. 24-25)")
     ax.grid(alpha=0.3)
-    save_figure(fig, out / "ride_input.png")
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.15, top=0.9)
+    save_figure(fig, out / "ride_input.png", tight=False)
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     uk = r.update_k1 if r.update_k1 is not None else r.k1
     uc = r.update_c1 if r.update_c1 is not None else r.c1
     ut = r.update_t if r.update_k1 is not None else t
     for a in range(4):
-        a1.step(*envelope(ut, uk[:, a] / 1e6), lw=0.8, where="post", label=f"axle {a + 1}")
-        a2.step(*envelope(ut, uc[:, a] / 1e3), lw=0.8, where="post")
+        plot_long(a1, ut, uk[:, a] / 1e6, lw=0.8, drawstyle="steps-post", label=f"axle {a + 1}", alpha=0.7)
+        plot_long(a2, ut, uc[:, a] / 1e3, lw=0.8, drawstyle="steps-post", alpha=0.7)
     a1.set_ylabel("k1 [MN/m]")
     a2.set_ylabel("c1 [kN s/m]")
     a2.set_xlabel("t [s]")
     a1.legend(fontsize=7)
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
-    save_figure(fig, out / "ride_k1c1.png")
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.1, top=0.97, hspace=0.08)
+    save_figure(fig, out / "ride_k1c1.png", tight=False)
 
 
 def study_figures(rows, out_dir) -> None:

@@ -193,7 +193,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     -------
     RideResult
     """
-    from ._kernels import ride_rk4
+    from ._kernels import rail_velocity_half_steps, ride_rk4
+    from .track import GRID_SPACING, RandomTrack
 
     import scipy.fft  # noqa: F401  (one-time imports stay out of the timings)
 
@@ -242,6 +243,12 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     n_out = n // stride + 1
     out_steps = stride * np.arange(n_out)
 
+    fast_rail = isinstance(track, RandomTrack)
+    if fast_rail:
+        grid = track._samples()
+    out_coef = np.array([p.body_mass, lw, p.body_inertia, p.bogie_mass, 2.0, 4.0])
+    delays = np.ascontiguousarray(p.axle_delays, dtype=float)
+
     def run(online, sk, sc, n=n, timed=True):
         """One pass over the ride, chunk by chunk; returns the kept samples and the full-rate statistics."""
         out_dec = np.empty((n // dec + 1, N_AXLES))
@@ -251,23 +258,26 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         acc = np.zeros(N_AXLES)
         out_dec[0] = x[idx]
         ok[0], oc[0], oa[0], of[0] = k, c, np.nan, np.nan
-        nb = min(chunk, max(n, 0))
-        buf_x = np.empty((nb + 1, 14))
-        buf_xd = np.empty((nb + 1, 14))
-        keep_x = np.empty((n_out, 14))
-        keep_xd = np.empty((n_out, 14))
+        m_out = n // stride + 1
+        keep_x = np.empty((m_out, 14))
+        keep_xd = np.empty((m_out, 14))
         body = np.empty(n + 1)                       # body-centre acceleration at every step (Sperling)
-        peak = dict.fromkeys(names, 0.0)
-        for g0 in range(0, max(n, 1), chunk) if n > 0 else [0]:
+        peak = np.zeros(5 + N_AXLES)
+        u_half = np.empty((2 * min(chunk, max(n, 0)) + 1, N_AXLES))
+        for g0 in range(0, n, chunk) if n > 0 else [0]:
             nc = min(chunk, n - g0)
-            th = 0.5 * dt * np.arange(2 * g0, 2 * (g0 + nc) + 1)
-            u_half = np.ascontiguousarray(track.slope(V * th[:, None] + p.axle_delays[None, :]) * V)
-            if not np.all(np.isfinite(u_half)):
+            uh = u_half[:2 * nc + 1]
+            if fast_rail:
+                rail_velocity_half_steps(grid["x0"], GRID_SPACING, grid["d1"], grid["d2"], V, dt, g0, nc, delays, uh)
+            else:
+                th = 0.5 * dt * np.arange(2 * g0, 2 * (g0 + nc) + 1)
+                uh[:] = track.slope(V * th[:, None] + p.axle_delays[None, :]) * V
+            if not np.all(np.isfinite(uh)):
                 raise ValueError("rail slope not finite along the run (track shorter than the run?)")
             t_k, c_k = time.perf_counter(), time.thread_time()
-            ride_rk4(model.A0, model.Ak, model.Ac, model.B0, model.Bc, *model.pattern, x, u_half, dt, g0, nc, idx,
+            ride_rk4(model.A0, model.Ak, model.Ac, model.B0, model.Bc, *model.pattern, x, uh, dt, g0, nc, idx,
                      dec, hop, nwin, wc, ws, kmin, kmax, df, 2, tab.amplitudes, tab.frequencies, tab.k1, tab.c1,
-                     online, sk, sc, k, c, acc, buf_x, buf_xd, out_dec, ok, oc, oa, of)
+                     online, sk, sc, k, c, acc, stride, out_coef, keep_x, keep_xd, body, peak, out_dec, ok, oc, oa, of)
             if timed:
                 kernel_time[0] += time.perf_counter() - t_k
                 kernel_time[1] += time.thread_time() - c_k
@@ -278,18 +288,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
                     f"mode with k1, c1 up to {max(tab.k1.max(), k_lin):.3g} N/m, {max(tab.c1.max(), c_lin):.3g} N s/m "
                     f"(|lambda| dt = {lam * dt:.2f}, RK4 is stable below {RK4_REAL_LIMIT}); give a smaller --dt, "
                     f"e.g. {_round_step(0.8 * RK4_REAL_LIMIT / lam):g}")
-            r0 = 0 if g0 == 0 else 1                 # row 0 of a later chunk repeats the previous chunk's last
-            xs, xd = buf_x[r0:nc + 1], buf_xd[r0:nc + 1]
-            for name, v in outputs_of(xs, xd).items():
-                peak[name] = max(peak[name], float(np.max(np.abs(v))))
-            body[g0 + r0:g0 + nc + 1] = xd[:, 0] / p.body_mass
-            first = -(-(g0 + r0) // stride)          # kept samples of this chunk: global steps first*stride ...
-            last = (g0 + nc) // stride
-            if last >= first:
-                loc = stride * np.arange(first, last + 1) - g0
-                keep_x[first:last + 1] = buf_x[loc]
-                keep_xd[first:last + 1] = buf_xd[loc]
-        return keep_x, keep_xd, body, peak, out_dec, ok, oc, oa, of
+        peaks = dict(zip(names, (float(v) for v in peak)))
+        return keep_x, keep_xd, body, peaks, out_dec, ok, oc, oa, of
 
     online = config.mode == "nonlinear"
     if online:
@@ -559,11 +559,25 @@ def describe_track(track) -> dict:
 
 
 def run_ride(track, config: RideConfig, surfaces=None, out_dir=None):
-    """simulate (and, in the nonlinear mode, its linear companion); write if ``out_dir``."""
-    res = simulate(track, config, surfaces)
+    """simulate (and, in the nonlinear mode, its linear companion); write if ``out_dir``.
+
+    The companion runs on a second thread at the same time (the kernels release the GIL), so on a
+    machine with a free core the pair takes about the time of one ride.
+    """
+    track.slope(np.array([0.0]))        # build the rail's samples once, before the two rides share them
     comp = None
     if config.mode == "nonlinear":
-        comp = simulate(track, replace(config, mode="linear", fixed_point=False), surfaces)
+        from concurrent.futures import ThreadPoolExecutor
+
+        table = _as_table(surfaces)
+        with ThreadPoolExecutor(1, thread_name_prefix="linear-companion") as pool:
+            fut = pool.submit(simulate, track, replace(config, mode="linear", fixed_point=False), table)
+            try:
+                res = simulate(track, config, table)
+            finally:
+                comp = fut.result()
+    else:
+        res = simulate(track, config, surfaces)
     if out_dir is not None:
         write_ride(res, track, out_dir, companion=comp)
     return res, comp
