@@ -50,7 +50,8 @@ def main(argv=None):
             argv_ride = ["ride", "--surfaces", str(tmp / "surfaces"), "--track-class", "4", "--speed",
                          f"{args.speed:g}", "--length", f"{args.length:g}", "--out", str(out)]
             t0 = time.perf_counter()
-            proc = subprocess.Popen([sys.executable, "-m", "leafspring.cli", *argv_ride], stdout=subprocess.DEVNULL)
+            proc = subprocess.Popen([sys.executable, "-m", "leafspring.cli", *argv_ride], stdout=subprocess.DEVNULL,
+                                    close_fds=False)
             _, status, ru = os.wait4(proc.pid, 0)
             wall = time.perf_counter() - t0
             if os.waitstatus_to_exitcode(status):

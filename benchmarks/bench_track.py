@@ -9,7 +9,7 @@ Measured in one run, on this machine:
   only up to ``--direct-max-km``, where it is still affordable), their ratio, and the FFT alone up to
   200 km; the first, compiling calls are not counted;
 * equality: for every class at 1 km and 5 km, max |FFT - direct| / RMS(direct) of r, r' and r'';
-* whole processes: ``leafspring track --length L`` (class 4, FFT; imports, synthesis, track.csv,
+* whole processes (run first, while this process is small): ``leafspring track --length L`` (class 4, FFT; imports, synthesis, track.csv,
   track.json and the two plots) in a subprocess, medians of ``--process-repeats``; wall time and the
   child's CPU time (user + system, from os.wait4) and peak memory.
 
@@ -57,7 +57,8 @@ def _process(length_m, repeats):
             t0 = time.perf_counter()
             proc = subprocess.Popen([sys.executable, "-m", "leafspring.cli", "track", "--track-class", "4",
                                      "--length", str(length_m), "--out", os.path.join(tmp, f"t{i}")],
-                                    stdout=subprocess.DEVNULL)
+                                    stdout=subprocess.DEVNULL, close_fds=False)   # posix_spawn: the child's
+            #                                      peak memory does not start from a copy of this process
             _, status, ru = os.wait4(proc.pid, 0)
             walls.append(time.perf_counter() - t0)
             proc.returncode = os.waitstatus_to_exitcode(status)
@@ -77,6 +78,12 @@ def main(argv=None):
     args = ap.parse_args(argv)
     cmd = "python " + " ".join(shlex.quote(a) for a in [os.path.relpath(__file__)] + sys.argv[1:])
 
+    proc_rows = []
+    for km in (1, 10, 50, 100, 200):
+        wall, cpu, rss = _process(1000.0 * km, args.process_repeats)
+        proc_rows.append((km, wall, cpu, rss))
+        print(f"process {km} km: {wall:.2f} s wall, {cpu:.2f} s CPU, {rss:.0f} MB", flush=True)
+
     warm = T.random_track(4, 200.0, 0)
     _grid(warm, "fft"), _grid(warm, "direct")                     # compile / load the kernels
 
@@ -95,12 +102,6 @@ def main(argv=None):
             a, b = _grid(tr, "fft"), _grid(tr, "direct")
             eq.append((km, c, [float(np.max(np.abs(u - v)) / np.sqrt(np.mean(v**2))) for u, v in zip(a, b)]))
     print("equality done", flush=True)
-
-    proc_rows = []
-    for km in (1, 10, 50, 100, 200):
-        wall, cpu, rss = _process(1000.0 * km, args.process_repeats)
-        proc_rows.append((km, wall, cpu, rss))
-        print(f"process {km} km: {wall:.2f} s wall, {cpu:.2f} s CPU, {rss:.0f} MB", flush=True)
 
     lines = [
         "# Rail synthesis: FFT (chunked chirp-z) against the direct sum; whole `leafspring track` runs",

@@ -258,3 +258,19 @@ def _sleeper(folder, i):
     with open(os.path.join(folder, f"pid{i}"), "w") as fh:
         fh.write(str(os.getpid()))
     time.sleep(60)
+
+
+def test_ride_study_on_a_dask_cluster_equals_in_process(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    from leafspring.vehicle.study import run_study
+
+    example_surfaces(tmp_path / "s" / "surfaces.csv")
+    kw = dict(classes=(2,), speeds=(20.0,), length=120.0, surfaces=str(tmp_path / "s"))
+    one = run_study(workers=1, **kw)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
+        dask_rows = run_study(scheduler=cl.scheduler_address, **kw)
+    drop = ("wall_time_s", "real_time_factor")
+    assert [{k: v for k, v in r.items() if k not in drop} for r in dask_rows] == \
+        [{k: v for k, v in r.items() if k not in drop} for r in one]
+    with pytest.raises(ValueError, match="not both"):
+        run_study(workers=2, scheduler="tcp://127.0.0.1:1", **kw)

@@ -22,8 +22,8 @@ def register(sub) -> None:
         "track", help="realise a rail irregularity (PSD of paper eq. 4, classes of Table 1)",
         description="Write track.csv (x_m, irregularity_m every 0.05 m), track.json and plots like the paper's "
                     "Figs. 16-17. The rail is synthesised by FFT (chunked chirp-z transform of the equally spaced "
-                    "lines of eqs. 5-8), O(n log n): 100 km take about a second. The other classes in the plot are "
-                    "the same realisation scaled by sqrt(A_v ratio). Class constants: the paper's Table 1 gives "
+                    "lines of eqs. 5-8), O(n log n): synthesising 100 km takes under a second. The other classes "
+                    "in the plot are the same realisation scaled by sqrt(A_v ratio). Class constants: the paper's Table 1 gives "
                     "A_v = 1.55e-8 and 0.88e-8 for classes 5 and 6, where codes citing Fryba use 1.57e-8 and "
                     "0.98e-8 (classes 1-4 agree); the default is the paper's, --class-constants fryba the latter.")
     p.add_argument("--track-class", type=int, default=4, choices=range(1, 7), metavar="C",
@@ -36,7 +36,7 @@ def register(sub) -> None:
     _class_constants_arg(p)
     p.add_argument("--method", choices=("fft", "direct"), default="fft",
                    help="rail synthesis: fft (default, O(n log n)) or direct (the plain sum of cosines, O(n N); "
-                        "the same rail to ~1e-12 of its RMS, for checks)")
+                        "the same rail to ~1e-11 of its RMS, for checks)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.set_defaults(func=_track)
 
@@ -68,7 +68,8 @@ def register(sub) -> None:
                       help="nonlinear: iterate offline (centred STFT windows) until k1(t), c1(t) settle")
     rate = ride.add_mutually_exclusive_group()
     rate.add_argument("--output-rate", type=float, default=None, metavar="HZ",
-                      help="samples per second written to ride.csv and plotted (default 50; must divide 1/dt, "
+                      help="samples per second written to ride.csv and plotted (default 50, or the nearest rate dividing 1/dt; "
+                           "must divide 1/dt, "
                            "e.g. 10, 50, 100, 200, 500, 1000 at dt = 1 ms); the summary uses every step")
     rate.add_argument("--full-rate", action="store_true",
                       help="write every integration step (ride.csv grows by ~170 bytes a step)")
@@ -218,10 +219,8 @@ def _ride(args) -> int:
         rate = None
     elif args.output_rate is not None:
         rate = args.output_rate
-    else:   # the default, or every step if the step is coarser than it
-        rate = DEFAULT_OUTPUT_RATE if DEFAULT_OUTPUT_RATE * args.dt <= 1 else None
-        if rate is not None and abs(round(1 / (rate * args.dt)) * rate * args.dt - 1) > 1e-9:
-            rate = None
+    else:   # the default: the rate nearest DEFAULT_OUTPUT_RATE that divides 1/dt (every step if dt is coarser)
+        rate = 1.0 / (args.dt * max(1, round(1.0 / (DEFAULT_OUTPUT_RATE * args.dt))))
     try:
         if args.bump:
             track = BumpTrack(length=args.length or 120.0)
