@@ -127,12 +127,14 @@ def main(argv=None):
     lines += ["", f"Worst over all: {worst:.1e} (goal < 1e-9).", "",
               f"## Whole process: `leafspring track --track-class 4 --length L --out DIR` (FFT; medians of "
               f"{args.process_repeats} runs)", "",
-              "| length [km] | wall [s] | CPU [s] | peak memory [MB] | wall above the 1 km run, per km [ms] |",
-              "|---|---|---|---|---|"]
-    base = proc_rows[0][1]
+              "| length [km] | wall [s] | CPU [s] | peak memory [MB] | CPU above the 1 km run, per km [ms] "
+              "| wall above the 1 km run, per km [ms] |",
+              "|---|---|---|---|---|---|"]
+    base_w, base_c = proc_rows[0][1], proc_rows[0][2]
     for km, wall, cpu, rss in proc_rows:
-        per = f"{1e3 * (wall - base) / (km - 1):.1f}" if km > 1 else "-"
-        lines.append(f"| {km} | {wall:.2f} | {cpu:.2f} | {rss:.0f} | {per} |")
+        per_c = f"{1e3 * (cpu - base_c) / (km - 1):.1f}" if km > 1 else "-"
+        per_w = f"{1e3 * (wall - base_w) / (km - 1):.1f}" if km > 1 else "-"
+        lines.append(f"| {km} | {wall:.2f} | {cpu:.2f} | {rss:.0f} | {per_c} | {per_w} |")
     lines += ["", "The 1 km run is the fixed cost (Python, numpy/scipy/numba/matplotlib imports, kernel loading, "
               "the two figures); the length-dependent rest is the synthesis, track.csv (20 000 rows a km) and "
               "the plot's envelope.", ""]
