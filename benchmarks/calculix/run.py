@@ -1,0 +1,284 @@
+"""Run the CalculiX reference of a leafspring spring file: static path and quasi-static loops about the preload.
+
+Commands (from the repository root):
+
+  python benchmarks/calculix/run.py static                      # 0 -> 41.3 mm -> 9.0 mm -> 28.0 mm, mu 0.3
+  python benchmarks/calculix/run.py preload --mu 0.2 0.3 0.4    # deflection at preload per mu (load ramp)
+  python benchmarks/calculix/run.py loops --mu 0.3 --amplitude 1 2.5 5   # amplitudes in mm
+  python benchmarks/calculix/run.py check                       # compare with the earlier CalculiX figures
+
+Results go to benchmarks/calculix/results/, decks and ccx output to --workdir. Each ccx process runs
+with OMP_NUM_THREADS=1; --jobs (default 1, at most 2) loops run side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+import deck  # noqa: E402
+import parse  # noqa: E402
+from leafspring.fem.loops import loop_metrics  # noqa: E402
+from leafspring.fem.rig import static_summary  # noqa: E402
+from leafspring.fem.spring import load_spring  # noqa: E402
+
+RESULTS = HERE / "results"
+INSTALL = "apt-get install -y calculix-ccx"
+STATIC_PATH_MM = (41.3, 9.0, 28.0)
+_lock = threading.Lock()
+
+
+def require_ccx():
+    exe = shutil.which("ccx")
+    if exe is None:
+        print(f"ccx (CalculiX) not found on PATH; install it with: {INSTALL}", file=sys.stderr)
+        sys.exit(2)
+    return exe
+
+
+def run_ccx(workdir: Path, name: str, points, spec, mu, opts, log=print):
+    """Write ``name.inp`` for the displacement path ``points`` [m], run ccx; return (t, x, F, n_el, wall_s)."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    mesh = deck.write_deck(workdir / f"{name}.inp", points, spec, mu, opts)
+    env = dict(os.environ, OMP_NUM_THREADS="1", CCX_NPROC_EQUATION_SOLVER="1")
+    t0 = time.time()
+    with open(workdir / f"{name}.log", "w") as fh:
+        rc = subprocess.run([require_ccx(), "-i", name], cwd=workdir, stdout=fh, stderr=subprocess.STDOUT, env=env).returncode
+    wall = time.time() - t0
+    t, x, F = parse.force_displacement(workdir / f"{name}.dat", spec.width, deck.THICKNESS)
+    if rc != 0 or len(t) < len(points) + 1 or abs(t[-1] - len(points)) > 1e-6:
+        raise RuntimeError(f"ccx {name}: rc={rc}, reached step time {t[-1]:.3f} of {len(points)} "
+                           f"(see {workdir / (name + '.log')})")
+    R = parse.roller_force(workdir / f"{name}.dat", spec.width, deck.THICKNESS)
+    dev = float(np.max(np.abs(R - F[1:]))) if len(R) else math.nan
+    log(f"{name}: {len(points)} increments, {mesh.n_elements} elements, {wall:.0f} s, "
+        f"max |clamp - roller force| {dev:.3g} N")
+    return t, x, F, mesh.n_elements, wall
+
+
+def _ramp(a, b, step):
+    n = max(1, int(math.ceil(abs(b - a) / step - 1e-9)))
+    return np.linspace(a, b, n + 1)[1:]
+
+
+def mesh_opts(args):
+    return deck.MeshOptions.uniform(args.h_uniform) if args.h_uniform else deck.MeshOptions()
+
+
+# ---------------------------------------------------------------- static path
+def cmd_static(args):
+    spec = load_spring(args.spring)
+    d1, d2, d3 = (v * 1e-3 for v in STATIC_PATH_MM)
+    legs = [_ramp(0.0, d1, args.step), _ramp(d1, d2, args.step), _ramp(d2, d3, args.step)]
+    pts = np.concatenate(legs)
+    br = ["load"] * (len(legs[0]) + 1) + ["unload"] * len(legs[1]) + ["reload"] * len(legs[2])
+    name = f"static_mu{args.mu:g}" + (f"_h{args.h_uniform * 1e3:g}mm" if args.h_uniform else "")
+    t, x, F, nel, wall = run_ccx(Path(args.workdir), name, pts, spec, args.mu, mesh_opts(args))
+    out = RESULTS / f"{name}.csv"
+    with open(out, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["displacement_m", "force_N", "branch"])
+        for xi, Fi, b in zip(x, F, br):
+            w.writerow([f"{xi:.9e}", f"{Fi:.6f}", b])
+    s = static_summary(x, F, np.array(br), spec.preload)
+    print(f"{out}: {nel} elements, {wall:.0f} s; " + ", ".join(f"{k}={v:.6g}" for k, v in s.items()))
+
+
+# ---------------------------------------------------------------- preload deflection
+def preload_table():
+    p = RESULTS / "preload.csv"
+    if not p.exists():
+        return {}
+    with open(p) as fh:
+        return {float(r["mu"]): r for r in csv.DictReader(fh)}
+
+
+def find_preload(args, mu, spec):
+    x_hi = 1.2 * spec.preload / 2.0e6  # comfortably past the preload (secant about 2.3 kN/mm)
+    pts = _ramp(0.0, x_hi, args.preload_step)
+    t, x, F, nel, wall = run_ccx(Path(args.workdir), f"preload_mu{mu:g}", pts, spec, mu, mesh_opts(args))
+    d_pre = float(np.interp(spec.preload, F, x))
+    with _lock:
+        tab = preload_table()
+        tab[mu] = {"mu": mu, "d_pre_m": f"{d_pre:.9e}", "step_m": args.preload_step, "n_elements": nel,
+                   "wall_s": f"{wall:.1f}"}
+        RESULTS.mkdir(exist_ok=True)
+        with open(RESULTS / "preload.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, ["mu", "d_pre_m", "step_m", "n_elements", "wall_s"])
+            w.writeheader()
+            for k in sorted(tab):
+                w.writerow(tab[k])
+    print(f"mu={mu:g}: deflection at preload {d_pre * 1e3:.4f} mm ({wall:.0f} s)", flush=True)
+    return d_pre
+
+
+def cmd_preload(args):
+    spec = load_spring(args.spring)
+    for mu in args.mu:
+        find_preload(args, mu, spec)
+
+
+# ---------------------------------------------------------------- loops
+SUMMARY_COLS = ["mu", "amplitude_m", "S_N_per_m", "E_J", "D", "k_stuck_N_per_m", "n_elements", "wall_s"]
+
+
+def update_summary(row):
+    p = RESULTS / "loops_summary.csv"
+    with _lock:
+        rows = {}
+        if p.exists():
+            with open(p) as fh:
+                for r in csv.DictReader(fh):
+                    rows[(float(r["mu"]), float(r["amplitude_m"]))] = r
+        rows[(float(row["mu"]), float(row["amplitude_m"]))] = row
+        with open(p, "w", newline="") as fh:
+            w = csv.DictWriter(fh, SUMMARY_COLS)
+            w.writeheader()
+            for k in sorted(rows):
+                w.writerow(rows[k])
+
+
+def loop_path(d_pre, A, per_cycle, cycles, preload_step):
+    """Clamp displacement samples: ramp to d_pre, then d_pre + A sin(phase) for ``cycles`` periods."""
+    ramp = _ramp(0.0, d_pre, preload_step)
+    ph = 2 * math.pi * np.arange(1, cycles * per_cycle + 1) / per_cycle
+    cyc = d_pre + A * np.sin(ph)
+    cycle_no = np.concatenate([np.zeros(len(ramp) + 1, int), 1 + (np.arange(cycles * per_cycle)) // per_cycle])
+    return np.concatenate([ramp, cyc]), cycle_no
+
+
+def one_loop(args, mu, A_mm, spec, d_pre):
+    A = A_mm * 1e-3
+    pts, cyc = loop_path(d_pre, A, args.per_cycle, args.cycles, args.preload_step)
+    tag = f"loop_mu{mu:g}_A{A_mm:g}mm"
+    t, x, F, nel, wall = run_ccx(Path(args.workdir), tag, pts, spec, mu, mesh_opts(args))
+    last = cyc == args.cycles
+    keep = cyc >= 1
+    RESULTS.mkdir(exist_ok=True)
+    suffix = f"_h{args.h_uniform * 1e3:g}mm" if args.h_uniform else ""
+    with open(RESULTS / f"{tag}{suffix}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["displacement_m", "force_N", "cycle"])
+        for xi, Fi, c in zip(x[keep], F[keep], cyc[keep]):
+            w.writerow([f"{xi:.9e}", f"{Fi:.6f}", int(c)])
+    m = loop_metrics(x[last], F[last], 1.0)
+    ks = parse.stuck_stiffness(x[last], F[last])
+    row = {"mu": f"{mu:g}", "amplitude_m": f"{A:.6g}", "S_N_per_m": f"{m.stiffness:.6e}",
+           "E_J": f"{m.loop_energy:.6g}", "D": f"{m.damping:.6g}", "k_stuck_N_per_m": f"{ks:.6e}",
+           "n_elements": nel, "wall_s": f"{wall:.1f}"}
+    if not suffix:
+        update_summary(row)
+    print(f"{tag}{suffix}: S={m.stiffness / 1e6:.4f} kN/mm E={m.loop_energy:.3f} J D={m.damping:.4f} "
+          f"k_stuck={ks / 1e6:.3f} kN/mm ({wall:.0f} s)", flush=True)
+    return row
+
+
+def cmd_loops(args):
+    require_ccx()
+    spec = load_spring(args.spring)
+    tab = preload_table()
+    d_pre = {}
+    for mu in args.mu:
+        d_pre[mu] = float(tab[mu]["d_pre_m"]) if mu in tab else find_preload(args, mu, spec)
+    jobs = [(mu, A) for mu in args.mu for A in args.amplitude]
+    n = max(1, min(2, args.jobs))
+
+    def work(j):
+        mu, A = j
+        try:
+            return one_loop(args, mu, A, spec, d_pre[mu])
+        except Exception as e:  # keep the rest of the matrix going
+            print(f"loop mu={mu:g} A={A:g} mm FAILED: {e}", flush=True)
+            return None
+
+    with ThreadPoolExecutor(n) as ex:
+        list(ex.map(work, jobs))
+
+
+# ---------------------------------------------------------------- check against earlier figures
+TARGET_LOOPS = {1.0: (4.459, 3.82, 6.30), 2.5: (3.154, 16.86, 6.36), 5.0: (2.720, 38.52, 6.46),
+                10.0: (2.5045, 81.91, None), 15.0: (2.435, 125.3, None)}
+TARGET_STATIC = {"secant_stiffness_N_per_m": 2.3094e6, "hysteresis_width_N": 4346.0}
+
+
+def _read(p, third):
+    with open(p) as fh:
+        r = list(csv.DictReader(fh))
+    return (np.array([float(v["displacement_m"]) for v in r]), np.array([float(v["force_N"]) for v in r]),
+            np.array([v[third] for v in r]))
+
+
+def cmd_check(args):
+    spec = load_spring(args.spring)
+    repo = HERE.parent.parent
+    print("| curve | secant at preload [N/m] | hysteresis width [N] | deflection at preload [mm] |")
+    print("|---|---|---|---|")
+    for label, p in [("earlier CalculiX (tests/data/calculix_reference_static.csv)",
+                      repo / "tests/data/calculix_reference_static.csv"),
+                     ("this deck (results/static_mu0.3.csv)", RESULTS / "static_mu0.3.csv")]:
+        if p.exists():
+            x, F, b = _read(p, "branch")
+            s = static_summary(x, F, b, spec.preload)
+            print(f"| {label} | {s['secant_stiffness_N_per_m']:.5g} | {s['hysteresis_width_N']:.0f} | "
+                  f"{s['deflection_at_preload_m'] * 1e3:.3f} |")
+    p = RESULTS / "loops_summary.csv"
+    if not p.exists():
+        return
+    with open(p) as fh:
+        rows = {(float(r["mu"]), float(r["amplitude_m"])): r for r in csv.DictReader(fh)}
+    print("\n| A [mm] | S [kN/mm] target / here | E [J] target / here | k_stuck [kN/mm] target / here |")
+    print("|---|---|---|---|")
+    for A, (S, E, k) in TARGET_LOOPS.items():
+        r = rows.get((0.3, A * 1e-3))
+        if r is None:
+            continue
+        Sh, Eh, kh = float(r["S_N_per_m"]) / 1e6, float(r["E_J"]), float(r["k_stuck_N_per_m"]) / 1e6
+        ks = f"{k:.2f} / {kh:.2f}" if k else f"- / {kh:.2f}"
+        print(f"| {A:g} | {S:.4g} / {Sh:.4f} ({100 * (Sh / S - 1):+.2f} %) | {E:.4g} / {Eh:.3f} "
+              f"({100 * (Eh / E - 1):+.2f} %) | {ks} |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    ap.add_argument("--spring", default=None, help="spring file (default: the shipped reference spring)")
+    ap.add_argument("--workdir", default=str(HERE / "work"), help="where decks and ccx output go")
+    ap.add_argument("--h-uniform", type=float, default=None, dest="h_uniform",
+                    help="finer-mesh check: element length along [m] (4 elements through thickness and pad)")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("static")
+    s.add_argument("--mu", type=float, default=0.3)
+    s.add_argument("--step", type=float, default=2.5e-4, help="displacement increment [m]")
+    p = sub.add_parser("preload")
+    p.add_argument("--mu", type=float, nargs="+", default=[0.3])
+    p.add_argument("--preload-step", type=float, default=5e-4, dest="preload_step")
+    lp = sub.add_parser("loops")
+    lp.add_argument("--mu", type=float, nargs="+", default=[0.3])
+    lp.add_argument("--amplitude", type=float, nargs="+", default=[0.5, 1, 2.5, 5, 10, 15], help="[mm]")
+    lp.add_argument("--per-cycle", type=int, default=100, dest="per_cycle", help="increments per cycle")
+    lp.add_argument("--cycles", type=int, default=2)
+    lp.add_argument("--preload-step", type=float, default=5e-4, dest="preload_step")
+    lp.add_argument("--jobs", type=int, default=1, help="ccx processes side by side (at most 2)")
+    sub.add_parser("check")
+    args = ap.parse_args(argv)
+    if args.cmd != "check":
+        require_ccx()
+    {"static": cmd_static, "preload": cmd_preload, "loops": cmd_loops, "check": cmd_check}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()
