@@ -40,6 +40,7 @@ RESULTS = HERE / "results"
 INSTALL = "apt-get install -y calculix-ccx"
 STATIC_PATH_MM = (41.3, 9.0, 28.0)
 _lock = threading.Lock()
+CONTACT: dict = {}  # contact_k / stick_slope overrides from the command line
 
 
 def require_ccx():
@@ -53,7 +54,7 @@ def require_ccx():
 def run_ccx(workdir: Path, name: str, points, spec, mu, opts, log=print):
     """Write ``name.inp`` for the displacement path ``points`` [m], run ccx; return (t, x, F, n_el, wall_s)."""
     workdir.mkdir(parents=True, exist_ok=True)
-    mesh = deck.write_deck(workdir / f"{name}.inp", points, spec, mu, opts)
+    mesh = deck.write_deck(workdir / f"{name}.inp", points, spec, mu, opts, **CONTACT)
     env = dict(os.environ, OMP_NUM_THREADS="1", CCX_NPROC_EQUATION_SOLVER="1")
     t0 = time.time()
     with open(workdir / f"{name}.log", "w") as fh:
@@ -76,7 +77,25 @@ def _ramp(a, b, step):
 
 
 def mesh_opts(args):
-    return deck.MeshOptions.uniform(args.h_uniform) if args.h_uniform else deck.MeshOptions()
+    if args.h_uniform:
+        return deck.MeshOptions.uniform(args.h_uniform)
+    if args.h_fine:
+        return deck.MeshOptions(h_fine=args.h_fine)
+    return deck.MeshOptions()
+
+
+def variant(args):
+    """File-name suffix of a non-default model (such runs stay out of loops_summary.csv)."""
+    s = ""
+    if args.h_uniform:
+        s += f"_h{args.h_uniform * 1e3:g}mm"
+    if args.h_fine:
+        s += f"_hfine{args.h_fine * 1e3:g}mm"
+    if args.stick_slope:
+        s += f"_stick{args.stick_slope:g}"
+    if args.contact_k:
+        s += f"_K{args.contact_k:g}"
+    return s
 
 
 # ---------------------------------------------------------------- static path
@@ -86,9 +105,10 @@ def cmd_static(args):
     legs = [_ramp(0.0, d1, args.step), _ramp(d1, d2, args.step), _ramp(d2, d3, args.step)]
     pts = np.concatenate(legs)
     br = ["load"] * (len(legs[0]) + 1) + ["unload"] * len(legs[1]) + ["reload"] * len(legs[2])
-    name = f"static_mu{args.mu:g}" + (f"_h{args.h_uniform * 1e3:g}mm" if args.h_uniform else "")
+    name = f"static_mu{args.mu:g}" + variant(args)
     t, x, F, nel, wall = run_ccx(Path(args.workdir), name, pts, spec, args.mu, mesh_opts(args))
-    out = RESULTS / f"{name}.csv"
+    out = (RESULTS / "checks" if variant(args) else RESULTS) / f"{name}.csv"
+    out.parent.mkdir(exist_ok=True)
     with open(out, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["displacement_m", "force_N", "branch"])
@@ -164,13 +184,15 @@ def loop_path(d_pre, A, per_cycle, cycles, preload_step):
 def one_loop(args, mu, A_mm, spec, d_pre):
     A = A_mm * 1e-3
     pts, cyc = loop_path(d_pre, A, args.per_cycle, args.cycles, args.preload_step)
+    suffix = variant(args)
     tag = f"loop_mu{mu:g}_A{A_mm:g}mm"
-    t, x, F, nel, wall = run_ccx(Path(args.workdir), tag, pts, spec, mu, mesh_opts(args))
+    t, x, F, nel, wall = run_ccx(Path(args.workdir), tag + suffix, pts, spec, mu, mesh_opts(args))
     last = cyc == args.cycles
     keep = cyc >= 1
     RESULTS.mkdir(exist_ok=True)
-    suffix = f"_h{args.h_uniform * 1e3:g}mm" if args.h_uniform else ""
-    with open(RESULTS / f"{tag}{suffix}.csv", "w", newline="") as fh:
+    outdir = RESULTS / "checks" if suffix else RESULTS
+    outdir.mkdir(exist_ok=True)
+    with open(outdir / f"{tag}{suffix}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["displacement_m", "force_N", "cycle"])
         for xi, Fi, c in zip(x[keep], F[keep], cyc[keep]):
@@ -259,6 +281,12 @@ def main(argv=None):
     ap.add_argument("--workdir", default=str(HERE / "work"), help="where decks and ccx output go")
     ap.add_argument("--h-uniform", type=float, default=None, dest="h_uniform",
                     help="finer-mesh check: element length along [m] (4 elements through thickness and pad)")
+    ap.add_argument("--h-fine", type=float, default=None, dest="h_fine",
+                    help="element length near the liner edges [m] (default %g)" % deck.MeshOptions().h_fine)
+    ap.add_argument("--stick-slope", type=float, default=None, dest="stick_slope",
+                    help="friction stick slope [N/m^3] (default %g)" % deck.STICK_SLOPE)
+    ap.add_argument("--contact-k", type=float, default=None, dest="contact_k",
+                    help="normal penalty [N/m^3] (default %g)" % deck.CONTACT_K)
     sub = ap.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("static")
     s.add_argument("--mu", type=float, default=0.3)
@@ -275,6 +303,10 @@ def main(argv=None):
     lp.add_argument("--jobs", type=int, default=1, help="ccx processes side by side (at most 2)")
     sub.add_parser("check")
     args = ap.parse_args(argv)
+    if args.stick_slope:
+        CONTACT["stick_slope"] = args.stick_slope
+    if args.contact_k:
+        CONTACT["contact_k"] = args.contact_k
     if args.cmd != "check":
         require_ccx()
     {"static": cmd_static, "preload": cmd_preload, "loops": cmd_loops, "check": cmd_check}[args.cmd](args)
