@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import fcntl
 import math
 import os
 import shutil
@@ -158,7 +159,9 @@ SUMMARY_COLS = ["mu", "amplitude_m", "S_N_per_m", "E_J", "D", "k_stuck_N_per_m",
 
 def update_summary(row):
     p = RESULTS / "loops_summary.csv"
-    with _lock:
+    RESULTS.mkdir(exist_ok=True)
+    with _lock, open(RESULTS / ".summary.lock", "w") as lk:
+        fcntl.flock(lk, fcntl.LOCK_EX)  # several run.py processes may finish loops at the same time
         rows = {}
         if p.exists():
             with open(p) as fh:
