@@ -275,6 +275,12 @@ def cmd_check(args):
         ks = f"{k:.2f} / {kh:.2f}" if k else f"- / {kh:.2f}"
         print(f"| {A:g} | {S:.4g} / {Sh:.4f} ({100 * (Sh / S - 1):+.2f} %) | {E:.4g} / {Eh:.3f} "
               f"({100 * (Eh / E - 1):+.2f} %) | {ks} |")
+    print("\n| mu | A [mm] | S [kN/mm] | E [J] | D | k_stuck [kN/mm] | elements | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for (mu, A), r in sorted(rows.items()):
+        print(f"| {mu:g} | {A * 1e3:g} | {float(r['S_N_per_m']) / 1e6:.4f} | {float(r['E_J']):.3f} | "
+              f"{float(r['D']):.4f} | {float(r['k_stuck_N_per_m']) / 1e6:.3f} | {r['n_elements']} | "
+              f"{float(r['wall_s']):.0f} |")
 
 
 def main(argv=None):
