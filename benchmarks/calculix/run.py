@@ -273,7 +273,7 @@ def cmd_check(args):
             continue
         Sh, Eh, kh = float(r["S_N_per_m"]) / 1e6, float(r["E_J"]), float(r["k_stuck_N_per_m"]) / 1e6
         ks = f"{k:.2f} / {kh:.2f}" if k else f"- / {kh:.2f}"
-        print(f"| {A:g} | {S:.4g} / {Sh:.4f} ({100 * (Sh / S - 1):+.2f} %) | {E:.4g} / {Eh:.3f} "
+        print(f"| {A:g} | {S:g} / {Sh:.4f} ({100 * (Sh / S - 1):+.2f} %) | {E:g} / {Eh:.3f} "
               f"({100 * (Eh / E - 1):+.2f} %) | {ks} |")
     print("\n| mu | A [mm] | S [kN/mm] | E [J] | D | k_stuck [kN/mm] | elements | wall [s] |")
     print("|---|---|---|---|---|---|---|---|")
