@@ -539,3 +539,35 @@ def test_liner_pad_is_part_of_the_section_of_its_leaf():
         # R ~ 6 m; 4 xi (1 - xi) of it at the chord coordinate xi)
         sag = bonded.element_size**2 / (8 * bonded.radii[k - 1])
         assert 0.5 * sag < np.hypot(*cs.sp_off[s]) - (0.5 * lf.tip_thickness + t_tip) <= 1.01 * sag
+
+
+CCX_LOOPS = Path(__file__).resolve().parents[1] / "benchmarks" / "calculix" / "results"
+
+
+def _ccx_loop(mu, A):
+    rows = list(csv.DictReader(open(CCX_LOOPS / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv")))
+    last = max(int(r["cycle"]) for r in rows)
+    x = np.array([float(r["displacement_m"]) for r in rows if int(r["cycle"]) == last])
+    F = np.array([float(r["force_N"]) for r in rows if int(r["cycle"]) == last])
+    return x, F
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("A", [0.001, 0.010])
+def test_cyclic_loop_matches_calculix_in_stick_micro_slip_and_sliding(A):
+    """Issue 10: the rig's cyclic test at 2 Hz (inertia < 0.1 % of S and E there) against the stored CalculiX
+    plane-stress continuum loop about the preload (benchmarks/calculix), mu = 0.3: S within 2 %, loop energy
+    within 10 %, stuck stiffness after the top reversal within 5 %; energy balance closed to 1 %."""
+    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.fem.rig import cyclic_test
+
+    x_c, F_c = _ccx_loop(0.3, A)
+    ref = loop_metrics(x_c, F_c, 1.0)
+    r = cyclic_test(load_spring(), A, 2.0)
+    last = r.time >= r.cycle_start[-1] - 1e-12
+    x, F = r.displacement[last], r.force[last]
+    m = loop_metrics(x, F, 2.0)
+    assert m.stiffness == pytest.approx(ref.stiffness, rel=0.02)
+    assert m.loop_energy == pytest.approx(ref.loop_energy, rel=0.10)
+    assert stuck_stiffness(x, F) == pytest.approx(stuck_stiffness(x_c, F_c), rel=0.05)
+    assert r.summary["energy_balance_error"] < 0.01
