@@ -88,7 +88,12 @@ def leafspring_loop(mu, A, settings_kw, protocol="cyclic"):
                 **extra)
 
 
-def _rel(a, b):
+E_STUCK = 0.01  # [J] a reference loop with less energy than this is fully stuck: its E is compared absolutely
+
+
+def _rel(a, b, name=""):
+    if name == "E" and abs(b) < E_STUCK:
+        return f"{a - b:+.3f} J, stuck"
     return f"{a / b - 1:+.1%}"
 
 
@@ -130,7 +135,7 @@ def accuracy(a):
         for h in a.sizes:
             r = res[(mu, A, h)]
             lines.append(f"| | | leafspring {h * 1e3:g} mm | {r['S'] / 1e6:.4f} ({_rel(r['S'], c['S'])}) | "
-                         f"{r['E']:.3f} ({_rel(r['E'], c['E'])}) | {r['D']:.4f} | {r['kst'] / 1e6:.3f} "
+                         f"{r['E']:.3f} ({_rel(r['E'], c['E'], 'E')}) | {r['D']:.4f} | {r['kst'] / 1e6:.3f} "
                          f"({_rel(r['kst'], c['kst'])}) | {r['energy_error']:.1e} | {r['wall']:.1f} |")
             if A >= 1e-3 - 1e-12:
                 for name in ("S", "E", "kst"):
@@ -214,7 +219,7 @@ def causes(a):
         for label, _ in CAUSES:
             r = res[k]
             k += 1
-            lines.append(f"| | {label} | {_rel(r['S'], c['S'])} | {_rel(r['E'], c['E'])} | {_rel(r['kst'], c['kst'])} "
+            lines.append(f"| | {label} | {_rel(r['S'], c['S'])} | {_rel(r['E'], c['E'], 'E')} | {_rel(r['kst'], c['kst'])} "
                          f"| {r['dt'] * 1e6:.2f} | {r['wall']:.0f} |")
     emit(lines + [""], a.out)
 
