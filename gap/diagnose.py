@@ -103,8 +103,9 @@ class TestCase:
     cond: dict
     base: Record
     meas: dict
-    sigma: dict
+    sigma: dict  # noise (and modelling floor) in quadrature with the model-form budget, if any
     scale: dict
+    sigma_noise: dict = field(default_factory=dict)  # noise and modelling floor alone
     s0: dict = field(default_factory=dict)  # surrogate nominal features
     bias: dict = field(default_factory=dict)  # noise-induced bias of each feature (MC mean - clean)
     fold: int = 0
@@ -155,9 +156,13 @@ def _params_to_unit(effect, params):
 class Problem:
     """The campaign prepared for fitting: measured/predicted features, noise, surrogate baselines."""
 
-    def __init__(self, campaign, rig, surrogate, n_folds=None):
+    def __init__(self, campaign, rig, surrogate, n_folds=None, budget="auto"):
+        from .budget import load_budget
+
         self.campaign, self.rig, self.surrogate = campaign, rig, surrogate
         self.mu_nom = campaign.spring.friction
+        # the model-form budget (gap.budget): the FE's known error per feature, in quadrature with the noise
+        self.budget = load_budget(rig) if budget == "auto" else budget
         self.cases: list[TestCase] = []
         self.noise = {}
         for t in campaign.tests:
@@ -176,8 +181,11 @@ class Problem:
             pred = _feats(t.kind, base, cond)
             pred["_P"] = cond.get("preload")
             scale = _scales(t.kind, pred)
-            sigma, bias = self._mc_sigma(t, base, cond, sig, scale, pred)
-            case = TestCase(t, cond, base, meas, sigma, scale, bias=bias)
+            sigma_noise, bias = self._mc_sigma(t, base, cond, sig, scale, pred)
+            rel = ((self.budget or {}).get("relative") or {}).get(t.kind, {})
+            sigma = {k: float(np.hypot(v, rel.get(k, 0.0) * scale[k])) if np.isfinite(scale[k]) else v
+                     for k, v in sigma_noise.items()}
+            case = TestCase(t, cond, base, meas, sigma, scale, sigma_noise=sigma_noise, bias=bias)
             case.s0 = _feats(t.kind, surrogate.run(cond), cond)
             self.cases.append(case)
         self.base_feats = [self._base_pred(c) for c in self.cases]
@@ -368,15 +376,17 @@ class Problem:
             return base  # quasi-static: rate effects vanish
         return _feats(kind, transform_record(c.base, effect, params), c.cond)
 
-    def z(self, i, pred, effect=None, params=None) -> np.ndarray:
+    def z(self, i, pred, effect=None, params=None, noise_only=False) -> np.ndarray:
         """z-scores of test i's features against a prediction (of ``effect`` with ``params``, whose
-        own prediction uncertainty, if any, adds to the noise in quadrature)."""
+        own prediction uncertainty, if any, adds to the noise in quadrature). ``noise_only``: in units
+        of the noise alone (without the model-form budget): the gap "beyond noise"."""
         c = self.cases[i]
         ps = self._pred_sigma(i, effect, params) if effect else {}
+        sig = c.sigma_noise if noise_only and c.sigma_noise else c.sigma
         out = []
         for k in FEATURES[c.test.kind]:
             m, p = c.meas.get(k, np.nan), pred.get(k, np.nan) + c.bias.get(k, 0.0)
-            s = float(np.hypot(c.sigma[k], ps.get(k, 0.0)))
+            s = float(np.hypot(sig[k], ps.get(k, 0.0)))
             out.append((m - p) / s if np.isfinite(m) and np.isfinite(p) and s > 0 else 0.0)
         return np.asarray(out)
 
@@ -470,13 +480,39 @@ def _shrink(before, after):
     return float(1.0 - np.sqrt(ea / eb)) if eb > 0 else float("nan")
 
 
-def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=None, options=None) -> dict:
-    """Run the diagnosis; returns the report dictionary (see module docstring)."""
+PLAUSIBLE_KINETIC_RATIO = 0.5  # a Stribeck law whose mu_k / mu_s is below this is flagged
+BOUND_TOL = 1e-3  # a fitted parameter within this fraction of its (log-)range of a bound is "at its bound"
+
+
+def plausibility(effect, params) -> list[str]:
+    """Flags on a fitted candidate: a parameter at its search bound, a Stribeck law whose kinetic friction
+    is a small fraction of its static one."""
+    flags = []
+    u = _params_to_unit(effect, params)
+    for p, ui in zip(EFFECTS[effect].params, u):
+        if ui <= BOUND_TOL or ui >= 1 - BOUND_TOL:
+            flags.append(f"{p.name} = {params[p.name]:.4g} {p.unit} is at its search bound "
+                         f"({p.lo:g}..{p.hi:g}): the fit wants more than the effect's range allows")
+    if effect == "stribeck_friction" and params["mu_static"] > 0:
+        r = params["mu_kinetic"] / params["mu_static"]
+        if r < PLAUSIBLE_KINETIC_RATIO:
+            flags.append(f"kinetic friction mu_k = {params['mu_kinetic']:.3g} is {r:.0%} of the static "
+                         f"mu_s = {params['mu_static']:.3g}: implausible for steel on steel")
+    return flags
+
+
+def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=None, options=None,
+             budget="auto") -> dict:
+    """Run the diagnosis; returns the report dictionary (see module docstring).
+
+    ``budget``: the model-form budget (``gap.budget``): "auto" (the one stored with the rig's FE
+    records, if any), a budget dict, or None (noise only)."""
     opt = dict(DEFAULTS, **(options or {}))
     t0 = time.monotonic()
-    pb = Problem(campaign, rig, surrogate, n_folds)
+    pb = Problem(campaign, rig, surrogate, n_folds, budget=budget)
     n = len(pb.cases)
     all_idx = list(range(n))
+    z_noise_before = [pb.z(i, pb.base_feats[i], noise_only=True) for i in all_idx]
     z_before = [pb.z(i, pb.base_feats[i]) for i in all_idx]
     ss_before = np.array([float(z @ z) for z in z_before])
     cnt = np.array([z.size for z in z_before])
@@ -488,6 +524,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     results = []
     for eff in effects:
         heldout_ss = np.zeros(n)
+        heldout_ss_noise = np.zeros(n)
         z_after = [None] * n
         fold_params = []
         full_params, _ = pb.fit(eff, all_idx)
@@ -499,9 +536,12 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             params, _ = pb.fit(eff, train, start=full_params)
             fold_params.append(params)
             for i in test:
-                z = pb.zc(i, eff, params)
+                pred = pb.predict(i, eff, params)
+                z = pb.z(i, pred, eff, params)
                 z_after[i] = z
                 heldout_ss[i] = float(z @ z)
+                zn = pb.z(i, pred, eff, params, noise_only=True)
+                heldout_ss_noise[i] = float(zn @ zn)
         gap_after = _rms(heldout_ss.sum(), cnt.sum())
         b_before = np.sqrt(ss_before[boots].sum(1) / cnt[boots].sum(1))
         b_after = np.sqrt(heldout_ss[boots].sum(1) / cnt[boots].sum(1))
@@ -515,6 +555,8 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             "shrink_ci90": [float(np.nanpercentile(b_shrink, 5)), float(np.nanpercentile(b_shrink, 95))]
             if np.isfinite(b_shrink).any() else [float("nan")] * 2,
             "zmax_after": float(max(np.max(np.abs(z)) for z in z_after if z is not None)),
+            "gap_after_heldout_noise_only": _rms(heldout_ss_noise.sum(), cnt.sum()),
+            "plausibility": plausibility(eff, full_params),
             "_heldout_ss": heldout_ss, "_z_after": z_after,
         })
         if progress:
@@ -540,8 +582,14 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     best = min(pool, key=lambda r: (len(EFFECTS[r["effect"]].params), r["gap_after_heldout"]))
     # Of a nested pair, the richer effect cannot explain more than the simpler one when the simpler
     # already leaves no held-out gap in excess of the noise (RMS z <= 1, a noise-corrected shrink of 100 %).
+    # It cannot either when it beats the simpler by no more than the tie margin (in units of noise and
+    # model-form budget together: what the model's known error could produce), or when its law is
+    # implausible (a parameter at its bound, a kinetic friction a small fraction of the static) while the
+    # simpler explains the data.
     simpler = next((r for r in results if r["effect"] == NESTED.get(best["effect"])), None)
-    if simpler is not None and simpler["gap_after_heldout"] <= 1.0 and _explains(simpler, gap_before, zmax_before, opt):
+    if simpler is not None and _explains(simpler, gap_before, zmax_before, opt) and (
+            simpler["gap_after_heldout"] <= 1.0 or best["plausibility"]
+            or simpler["gap_after_heldout"] - best["gap_after_heldout"] <= opt["tie_abs"]):
         best = simpler
         if best not in pool:
             pool.append(best)
@@ -565,10 +613,16 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     ranking = [{k: v for k, v in r.items() if not k.startswith("_")} for r in results]
     # put the chosen effect first if parsimony moved it
     ranking.sort(key=lambda r: (r["effect"] != best["effect"], r["gap_after_heldout"]))
+    ss_noise = np.array([float(z @ z) for z in z_noise_before])
     report = {
         "verdict": verdict,
         "ranking": ranking,
         "gap_before": gap_before,
+        "gap_before_noise_only": _rms(ss_noise.sum(), cnt.sum()),
+        "zmax_before_noise_only": float(max(np.max(np.abs(z)) for z in z_noise_before)),
+        "model_budget": ({"relative": pb.budget.get("relative"), "source": pb.budget.get("source"),
+                          "rule": pb.budget.get("rule")} if pb.budget else None),
+        "plausibility": best["plausibility"] if verdict not in ("none", "unexplained") else [],
         "zmax_before": zmax_before,
         "ties": ties if verdict not in ("none", "unexplained") else [],
         "separating_test": separating,
@@ -762,7 +816,7 @@ def campaign_jobs(campaign) -> list[tuple]:
 
 
 def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=None, n_folds=None, progress=None,
-                  rig=None, options=None, workers=None) -> dict:
+                  rig=None, options=None, workers=None, budget="auto") -> dict:
     """Build the rig (FE cached / surrogate), fit the surrogate to it, diagnose; the report dict.
 
     With the FE, the records the diagnosis needs (every test at the nominal law and at the anchor
@@ -777,7 +831,37 @@ def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=No
     surrogate, err = fitted_surrogate(rig, conds)
     if progress:
         progress.update(1, "model + surrogate")
-    rep = diagnose(campaign, rig, surrogate, n_folds=n_folds, progress=progress, options=options)
+    rep = diagnose(campaign, rig, surrogate, n_folds=n_folds, progress=progress, options=options, budget=budget)
     rep["surrogate_error"] = err
     rep["campaign"] = str(campaign.path) if campaign.path else None
     return rep
+
+
+SPRING_EFFECTS = ("friction_coefficient", "stribeck_friction")  # properties of the spring itself
+RIG_EFFECTS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
+               "force_gain")  # corrections of the rig (fixture, sensors), not of the spring
+
+
+def calibration(rep: dict, spring) -> tuple:
+    """(calibrated SpringSpec, calibration dict) from a diagnosis: the nominal spring with the fitted
+    spring-level properties (friction law) of the verdict; the rig-level corrections (series compliance,
+    bushing, damper, delay, fixture mass, gain) listed separately. A Stribeck law is not a spring-file
+    key: the spring gets mu_kinetic (what a sliding interface carries) and the full law is returned for
+    ``SolverSettings(mu_static, mu_kinetic, v_stribeck)``."""
+    v = rep["verdict"]
+    cal = {"verdict": v, "spring_properties": {}, "rig_corrections": {}, "solver_settings": None}
+    best = next((r for r in rep["ranking"] if r["effect"] == v), None)
+    spec = spring
+    if best is not None and v == "friction_coefficient":
+        spec = spring.with_friction(best["parameters"]["mu"])
+        cal["spring_properties"] = {"contact.friction": best["parameters"]["mu"]}
+    elif best is not None and v == "stribeck_friction":
+        p = best["parameters"]
+        spec = spring.with_friction(p["mu_kinetic"])
+        cal["spring_properties"] = {"contact.friction": p["mu_kinetic"]}
+        cal["solver_settings"] = {k: p[k] for k in ("mu_static", "mu_kinetic", "v_stribeck")}
+    elif best is not None and v in RIG_EFFECTS:
+        cal["rig_corrections"] = {f"{v}.{k}": x for k, x in best["parameters"].items()}
+    if best is not None and best.get("plausibility"):
+        cal["plausibility"] = best["plausibility"]
+    return spec, cal

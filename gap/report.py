@@ -134,6 +134,17 @@ def write_report(rep: dict, out, figures: bool = True) -> dict:
         lines += [f"Campaign: `{rep['campaign']}`  ", f"Model: {rep['rig'].get('model')}  "]
     lines += [f"Gap unit: {rep['gap_unit']}.", ""]
     lines += ["## Verdict", ""]
+    mb = rep.get("model_budget")
+    b0 = rep["ranking"][0] if rep["ranking"] else None
+    lines += [f"- gap beyond noise: {rep.get('gap_before_noise_only', rep['gap_before']):.2f} "
+              f"(largest feature {rep.get('zmax_before_noise_only', rep['zmax_before']):.1f} sigma)",
+              f"- gap beyond noise and model accuracy: "
+              + (f"{rep['gap_before']:.2f} (largest feature {rep['zmax_before']:.1f} sigma)" if mb else
+                 "- (no model-form budget stored for this spring and solver settings: noise only)")]
+    if b0 is not None:
+        lines.append(f"- after `{b0['effect']}` (held out): {b0.get('gap_after_heldout_noise_only', b0['gap_after_heldout']):.2f} "
+                     f"beyond noise, {b0['gap_after_heldout']:.2f} beyond noise and model accuracy")
+    lines.append("")
     if v == "none":
         lines.append(f"**none** — the rig data agree with the model within the noise (gap {rep['gap_before']:.2f}, "
                      f"largest single feature {rep['zmax_before']:.1f} sigma).")
@@ -153,11 +164,14 @@ def write_report(rep: dict, out, figures: bool = True) -> dict:
                      f"{b['gap_after_heldout']:.2f} (90 % CI {_fmt(b['gap_after_ci90'][0])}..{_fmt(b['gap_after_ci90'][1])}), "
                      f"shrink of the excess over noise {_fmt(b['shrink'])} (90 % CI {_fmt(b['shrink_ci90'][0])}.."
                      f"{_fmt(b['shrink_ci90'][1])}).")
+        for fl in rep.get("plausibility") or []:
+            lines += ["", f"**Plausibility:** {fl}."]
         if rep.get("ties"):
             s = rep.get("separating_test") or {}
             lines += ["", f"Tie: {', '.join('`' + t + '`' for t in rep['ties'])} explain(s) the data about as well. "
                           f"The test that would separate `{v}` from `{rep['ties'][0]}`: **{s.get('test', {}).get('name')}** "
                           f"(predicted difference {_fmt(s.get('separation_z'))} sigma)."]
+    flagged = [r for r in rep["ranking"] if r.get("plausibility")]
     lines += ["", "## Which effect: ranking by held-out gap", "",
               "| effect | parameters | gap before | gap after (held out) | shrink | 90 % CI shrink |",
               "| --- | --- | --- | --- | --- | --- |"]
@@ -165,6 +179,8 @@ def write_report(rep: dict, out, figures: bool = True) -> dict:
         ps = ", ".join(f"{k}={_fmt(x, 3)}" for k, x in r["parameters"].items())
         lines.append(f"| {r['effect']} | {ps} | {r['gap_before']:.2f} | {r['gap_after_heldout']:.2f} | "
                      f"{_fmt(r['shrink'])} | {_fmt(r['shrink_ci90'][0])}..{_fmt(r['shrink_ci90'][1])} |")
+    if flagged:
+        lines += [""] + [f"- `{r['effect']}` flagged: " + "; ".join(r["plausibility"]) for r in flagged]
     lines += ["", "Shrink = 1 - sqrt((after^2 - 1) / (before^2 - 1)): the fraction of the gap *in excess of the "
                   "noise* removed on tests not used for the fit (K-fold over tests, K = "
                   f"{rep['n_folds']}); CI by bootstrap over tests.", ""]
@@ -186,6 +202,20 @@ def write_report(rep: dict, out, figures: bool = True) -> dict:
     if ov:
         lines += ["", "Loop phases (RMS force residual / F0, model as it is): " +
                   ", ".join(f"{k} {x:.3g}" for k, x in ov.items())]
+    if mb:
+        lines += ["", "## Model-form budget", "", f"The model's known error per feature ({mb.get('rule')}; "
+                  f"source: {mb.get('source') or '-'}), added to the noise in quadrature; kinds not listed carry none:", ""]
+        for kind, d in (mb.get("relative") or {}).items():
+            lines.append(f"- {kind}: " + ", ".join(f"{k} {v:.2%}" for k, v in d.items()))
+    if rep.get("calibration"):
+        cal = rep["calibration"]
+        lines += ["", "## Calibration", "", f"Calibrated spring: `{cal.get('spring_file')}` "
+                  f"(spring properties: {cal.get('spring_properties') or 'nominal'})."]
+        if cal.get("solver_settings"):
+            lines.append(f"Friction law for the solver: {cal['solver_settings']}.")
+        if cal.get("rig_corrections"):
+            lines.append("Rig corrections (not properties of the spring; apply them to the rig data or the rig "
+                         "model): " + ", ".join(f"{k} = {_fmt(v, 4)}" for k, v in cal["rig_corrections"].items()))
     if rep.get("surrogate_error"):
         se = rep["surrogate_error"]
         lines += ["", "## Surrogate", "", f"Fits use a 1-D surrogate (Iwan friction + backbone + mass) fitted to the "

@@ -1,0 +1,140 @@
+"""Reference records, the model-form budget, plausibility flags, calibration (tiny surrogate campaigns)."""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from leafspring.cli import main
+from leafspring.fem.spring import load_spring
+from leafspring.gap.budget import budget_path, load_budget, measure_budget, write_budget
+from leafspring.gap.campaign import read_campaign
+from leafspring.gap.diagnose import calibration, diagnose, plausibility
+from leafspring.gap.features import cyclic_features, static_features
+from leafspring.gap.model import SurrogateRig
+from leafspring.gap.reference import loop_record, static_record
+from leafspring.gap.synth import make_campaign
+
+EFFECTS = ("series_compliance", "friction_coefficient", "force_gain")
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return SurrogateRig(load_spring())
+
+
+def _loop(n=100, x_pre=0.0276, A=0.005, k=2.7e6, w=6000.0):
+    th = 2 * np.pi * np.arange(1, n + 1) / n
+    x = x_pre + A * np.sin(th)
+    F = 64000 + k * (x - x_pre) + w * np.cos(th)  # an elliptic loop
+    return x, F
+
+
+def test_loop_record_is_the_rig_time_base():
+    x, F = _loop()
+    r = loop_record(x, F, 0.005, 2.0, n_cycles=4)
+    assert r.time[-1] == pytest.approx(2.0)  # 4 cycles at 2 Hz
+    assert np.allclose(r.displacement, 0.0276 + 0.005 * np.sin(4 * np.pi * r.time), atol=1e-12)
+    f = cyclic_features(r.time, r.displacement, r.force, 2.0)
+    assert f["S"] == pytest.approx(0.5 * np.ptp(F) / 0.005, rel=0.01)
+    with pytest.raises(ValueError, match="phase"):
+        loop_record(x[::-1], F, 0.005)
+
+
+def test_static_record_from_a_path():
+    x = np.concatenate([np.linspace(0, 0.04, 50), np.linspace(0.04, 0.01, 40)[1:], np.linspace(0.01, 0.03, 30)[1:]])
+    F = 2.5e6 * x
+    r = static_record(x, F)
+    assert np.all(np.diff(r.time) > 0) and r.time[-1] == pytest.approx(100.0)
+    assert static_features(r.time, r.displacement, r.force, 64000.0)["k_secant"] == pytest.approx(2.5e6, rel=1e-3)
+
+
+class _FakeFE(SurrogateRig):
+    """The surrogate dressed as a cached FE rig (a budget lives with the FE's cache)."""
+
+    name = "fe"
+
+    def __init__(self, spring, cache_dir):
+        super().__init__(spring)
+        self.cache_dir = Path(cache_dir)
+        from leafspring.fem.assemble import SolverSettings
+
+        self.settings = SolverSettings()
+
+
+def test_budget_is_measured_stored_and_widens_sigma(tmp_path, rig):
+    fe = _FakeFE(rig.spring, tmp_path / "cache")
+    cond = {"name": "cyclic_A5_f2", "kind": "cyclic", "preload": rig.spring.preload, "amplitude": 0.005,
+            "frequency": 2.0}
+    ref = rig.record(cond)
+    ref = type(ref)("cyclic", ref.time, displacement=ref.displacement, force=ref.force * 1.01)  # a 1 % "model error"
+    b = measure_budget(fe, [(cond, ref)], source="test")
+    assert b["relative"]["cyclic"]["S"] == pytest.approx(0.01 / 1.01, rel=0.02)
+    assert budget_path(rig) is None and load_budget(rig) is None
+    p = write_budget(fe, b)
+    assert p.parent.name == rig.spring.content_hash() and load_budget(fe)["relative"] == b["relative"]
+    out = tmp_path / "c"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect="force_gain", params={"gain": 1.005}, noise=0.0005,
+                  seed=3, grid="small")
+    camp = read_campaign(out)
+    r0 = diagnose(camp, rig, rig.surrogate, effects=EFFECTS, budget=None)
+    r1 = diagnose(camp, rig, rig.surrogate, effects=EFFECTS, budget=b)
+    assert r0["model_budget"] is None and r1["model_budget"]["relative"] == b["relative"]
+    assert r1["gap_before_noise_only"] == pytest.approx(r0["gap_before"])
+    assert r1["gap_before"] < r0["gap_before"]  # a 0.5 % gain hides inside a 1 % model budget on S ...
+    assert r0["verdict"] == "force_gain"  # ... that the noise alone resolves
+    assert "gap_after_heldout_noise_only" in r1["ranking"][0]
+
+
+def test_plausibility_flags():
+    assert any("bound" in f for f in plausibility("stribeck_friction",
+                                                  {"mu_static": 0.4, "mu_kinetic": 0.03, "v_stribeck": 1.0}))
+    assert any("kinetic" in f for f in plausibility("stribeck_friction",
+                                                    {"mu_static": 0.4, "mu_kinetic": 0.1, "v_stribeck": 0.05}))
+    assert plausibility("stribeck_friction", {"mu_static": 0.32, "mu_kinetic": 0.3, "v_stribeck": 0.05}) == []
+    assert plausibility("friction_coefficient", {"mu": 0.35}) == []
+    assert plausibility("signal_delay", {"delay": 0.01})
+
+
+def test_calibration_separates_spring_and_rig(rig):
+    spring = rig.spring
+    rep = {"verdict": "friction_coefficient", "ranking": [{"effect": "friction_coefficient", "parameters": {"mu": 0.37}}]}
+    spec, cal = calibration(rep, spring)
+    assert spec.friction == 0.37 and cal["rig_corrections"] == {}
+    rep = {"verdict": "series_compliance", "ranking": [{"effect": "series_compliance", "parameters": {"stiffness": 2e7}}]}
+    spec, cal = calibration(rep, spring)
+    assert spec == spring and cal["rig_corrections"] == {"series_compliance.stiffness": 2e7}
+    spec, cal = calibration({"verdict": "none", "ranking": []}, spring)
+    assert spec == spring
+
+
+def test_cli_calibrated_spring(tmp_path):
+    camp, rep, out = tmp_path / "c", tmp_path / "rep", tmp_path / "cal" / "spring.toml"
+    assert main(["make-campaign", "--effect", "friction_coefficient", "--param", "mu=0.36", "--noise", "0.001",
+                 "--seed", "5", "--out", str(camp), "--grid", "small", "--model", "surrogate"]) == 0
+    assert main(["diagnose", str(camp), "--out", str(rep), "--model", "surrogate", "--no-plots",
+                 "--calibrated-spring", str(out)]) == 0
+    js = json.loads((rep / "report.json").read_text())
+    assert js["verdict"] == "friction_coefficient"
+    assert load_spring(out).friction == pytest.approx(0.36, abs=0.02)
+    assert js["calibration"]["spring_properties"]["contact.friction"] == pytest.approx(load_spring(out).friction)
+    assert "Calibration" in (rep / "report.md").read_text()
+
+
+def test_independent_campaign_builder(tmp_path):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import bench_gap_independent as b
+
+    x, F = _loop()
+    spring = load_spring()
+    cond = {"name": "cyclic_A5_f2", "kind": "cyclic", "preload": spring.preload, "amplitude": 0.005, "frequency": 2.0}
+    recs = [(cond, loop_record(x, F, 0.005)), (dict(cond, name="cyclic_A5b_f2"), loop_record(x, F, 0.005))]
+    out = b.build_campaign(tmp_path / "camps" / "k1", recs, "force_gain", {"gain": 1.02}, seed=1,
+                           label_path=tmp_path / "labels" / "k1.json")
+    camp = read_campaign(out)
+    assert [t.name for t in camp.tests] == ["cyclic_A5_f2", "cyclic_A5b_f2"]
+    assert not any(p.suffix == ".json" for p in out.iterdir())
+    assert json.loads((tmp_path / "labels" / "k1.json").read_text())["effect"] == "force_gain"
+    assert np.ptp(camp.tests[0].force) == pytest.approx(1.02 * np.ptp(F), rel=0.02)
+    assert len(b.plan("indep1")) >= 30
