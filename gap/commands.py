@@ -37,6 +37,10 @@ def register(sub) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--folds", type=int, default=None, help="cross-validation folds over tests (default 4, 3 if <10 tests)")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--calibrated-spring", metavar="OUT.toml", default=None,
+                   help="write the nominal spring with the fitted spring properties (friction law) here, for "
+                        "'sweep --spring OUT.toml'; rig corrections (series compliance, delay, gain, fixture mass, "
+                        "...) are listed separately in the report")
     p.add_argument("--workers", type=int, default=None,
                    help="local processes for the FE runs a first campaign of a spring needs (default: all cores)")
     _model_args(p)
@@ -172,6 +176,22 @@ def _diagnose(args) -> int:
         raise
     finally:
         pr.close()
+    if args.calibrated_spring:
+        from leafspring.io import atomic_write
+
+        from .diagnose import calibration
+
+        spec, cal = calibration(rep, camp.spring)
+        head = [f"# calibrated by 'leafspring diagnose {args.campaign}': verdict {rep['verdict']}"]
+        if cal["solver_settings"]:
+            head.append(f"# friction law for SolverSettings: {cal['solver_settings']}")
+        if cal["rig_corrections"]:
+            head.append(f"# rig corrections (not in this file): {cal['rig_corrections']}")
+        Path(args.calibrated_spring).parent.mkdir(parents=True, exist_ok=True)
+        with atomic_write(Path(args.calibrated_spring)) as fh:
+            fh.write("\n".join(head) + "\n" + spec.to_toml())
+        cal["spring_file"] = str(args.calibrated_spring)
+        rep["calibration"] = cal
     write_report(rep, Path(args.out), figures=not args.no_plots)
     b = rep["ranking"][0]
     print(f"verdict: {rep['verdict']} (gap {rep['gap_before']:.2f} -> {b['gap_after_heldout']:.2f} with "

@@ -1,0 +1,321 @@
+"""Blind benchmark of the gap diagnosis on rig data its own model did not make (the CalculiX continuum).
+
+    python benchmarks/bench_gap_independent.py --budget              # FE vs CalculiX (mu 0.3): the model-form budget
+    python benchmarks/bench_gap_independent.py --five --out results/indep_five [--no-budget]
+    python benchmarks/bench_gap_independent.py --out results/bench_gap_independent [--stream indep1] [--no-budget]
+
+Base records come from the CalculiX 2-D plane-stress continuum of the reference spring
+(``benchmarks/calculix/results/``: ``static_mu{mu}.csv``, the static path, and ``loop_mu{mu}_A{A}mm.csv``,
+quasi-static loops about the preload, last cycle steady), turned into rig records by
+``gap.reference`` (the static path on a pseudo time uniform in path length; the loops on the rig's time
+base x = x_pre + A sin(2 pi 2 t), 4 steady cycles; the FE's inertia effect at 2 Hz is < 0.1 %). A
+campaign holds the static test (when the CSV exists) and the loops at the amplitudes ``--amplitudes``
+that exist for its mu. Effects of the library that act on a record (``gap.effects.transform_record``:
+series compliance, Kelvin bushing, viscous damping, signal delay, added mass, force gain) are applied on
+top, a displacement drift (outside the library) on some; friction campaigns are CalculiX at mu != 0.3
+(label ``friction_coefficient``, mu = the CalculiX mu); white sensor noise last (sigma 2e-5 m and 50 N
+times a random factor 0.5..3). Campaign folders go to ``OUT/campaigns/``, labels to ``OUT/labels/``;
+labels are read only after each diagnosis is stored.
+
+``--budget`` measures the model-form budget (``gap.budget``): the FE at the nominal spring against the
+CalculiX records at mu 0.3 (static and every loop amplitude present), stored with the spring's cached FE
+records, so every later diagnosis of that spring and solver settings adds it to the noise.
+
+"Above the floor" (scored separately): the noise-free campaign against the noise-free CalculiX campaign
+at mu 0.3 without the effect (same tests), in units of the diagnoser's feature sigma (noise and model
+budget): visible when RMS z >= 2 or a single feature >= 5.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+CCX = ROOT / "benchmarks" / "calculix" / "results"
+FREQUENCY = 2.0
+NOISE_X, NOISE_F = 2e-5, 50.0  # [m], [N] sensor noise of the issue's campaigns
+AMPLITUDES = (0.0025, 0.005, 0.010, 0.015)
+# Seed entropies, never shared; each stream scores one version of the diagnoser once.
+STREAMS = {"indep1": 0x1DE9_0001_2026, "indep-tune": 0x1DE9_7E57}
+TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
+              "force_gain")
+N_NONE, N_PER_EFFECT, N_DRIFT = 8, 3, 2
+FRICTION_MUS = (0.2, 0.4)
+N_PER_FRICTION = 2
+VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
+
+
+def base_records(mu, amplitudes=AMPLITUDES, folder=CCX):
+    """[(conditions, Record)] of the CalculiX records at friction mu (static if present, loops present)."""
+    from leafspring.fem.spring import load_spring
+    from leafspring.gap.reference import loop_record, read_loop_csv, read_static_csv, static_record
+
+    spring = load_spring()
+    out = []
+    sp = Path(folder) / f"static_mu{mu:g}.csv"
+    if sp.exists():
+        out.append(({"name": "static", "kind": "static", "preload": spring.preload}, static_record(*read_static_csv(sp))))
+    for a in amplitudes:
+        lp = Path(folder) / f"loop_mu{mu:g}_A{a * 1e3:g}mm.csv"
+        if lp.exists():
+            x, F = read_loop_csv(lp)
+            out.append(({"name": f"cyclic_A{a * 1e3:g}_f{FREQUENCY:g}", "kind": "cyclic", "preload": spring.preload,
+                         "amplitude": a, "frequency": FREQUENCY}, loop_record(x, F, a, FREQUENCY)))
+    return out
+
+
+def build_campaign(out, records, effect=None, params=None, noise=(NOISE_X, NOISE_F), seed=0, label_path=None,
+                   base_mu=0.3):
+    """Write a campaign from reference records + one transform effect + noise; the label outside."""
+    from leafspring.fem.spring import load_spring
+    from leafspring.gap.campaign import RigTest, write_campaign
+    from leafspring.gap.effects import transform_record
+    from leafspring.io import write_json
+
+    spring = load_spring()
+    rng = np.random.default_rng(seed)
+    tests = []
+    for cond, rec in records:
+        r = transform_record(rec, effect, params) if effect and effect != "friction_coefficient" else rec
+        x = r.displacement + noise[0] * rng.standard_normal(r.time.size)
+        f = r.force + noise[1] * rng.standard_normal(r.time.size)
+        tests.append(RigTest(name=cond["name"], kind=cond["kind"], time=r.time, displacement=x, force=f,
+                             preload=cond.get("preload"), amplitude=cond.get("amplitude"),
+                             frequency=cond.get("frequency"), file=f"{cond['name']}.csv"))
+    write_campaign(out, spring, tests, description="rig campaign")
+    if label_path:
+        write_json(label_path, {"effect": effect or "none", "parameters": params or {}, "noise_m_N": list(noise),
+                                "seed": seed, "base": f"CalculiX mu {base_mu:g}", "tests": [c["name"] for c, _ in records]})
+    return Path(out)
+
+
+def draw(rng, effect):
+    from bench_gap_blind import draw as draw_blind
+
+    return draw_blind(rng, effect, 0.3)
+
+
+def plan(stream):
+    rng = np.random.default_rng(np.random.SeedSequence(STREAMS[stream]))
+    items = ([("none", 0.3)] * N_NONE + [(e, 0.3) for e in TRANSFORMS for _ in range(N_PER_EFFECT)]
+             + [("displacement_drift", 0.3)] * N_DRIFT
+             + [("friction_coefficient", mu) for mu in FRICTION_MUS for _ in range(N_PER_FRICTION)])
+    order = rng.permutation(len(items))
+    out = []
+    for j, i in enumerate(order):
+        e, mu = items[i]
+        out.append({"id": f"{stream}-{j:03d}", "effect": e, "mu": mu, "noise_factor": float(rng.uniform(0.5, 3.0)),
+                    "seed": int(rng.integers(1 << 31)), "params_rng": int(rng.integers(1 << 31))})
+    return out
+
+
+FIVE = [  # the issue's five campaigns: static + loops at 5, 10, 15 mm, noise 2e-5 m and 50 N
+    {"id": "five-none", "effect": "none", "mu": 0.3, "noise_factor": 1.0, "params": {}},
+    {"id": "five-noise3x", "effect": "none", "mu": 0.3, "noise_factor": 3.0, "params": {}},
+    {"id": "five-mu0.4", "effect": "friction_coefficient", "mu": 0.4, "noise_factor": 1.0, "params": {"mu": 0.4}},
+    {"id": "five-series15e6", "effect": "series_compliance", "mu": 0.3, "noise_factor": 1.0,
+     "params": {"stiffness": 15e6}},
+    {"id": "five-gain1.04", "effect": "force_gain", "mu": 0.3, "noise_factor": 1.0, "params": {"gain": 1.04}},
+]
+
+
+def measure_and_store_budget(rig, amplitudes):
+    from leafspring.gap.budget import measure_budget, write_budget
+
+    refs = base_records(0.3, amplitudes)
+    b = measure_budget(rig, refs, source="CalculiX 2-D plane-stress continuum, mu 0.3 (benchmarks/calculix): "
+                                         + ", ".join(c["name"] for c, _ in refs))
+    return write_budget(rig, b), b
+
+
+def visibility(pb, clean_dir, ref_dir):
+    """RMS / max z of the noise-free campaign against the noise-free effect-free reference (mu 0.3)."""
+    from leafspring.gap.campaign import read_campaign
+    from leafspring.gap.diagnose import _feats
+
+    clean, ref = read_campaign(clean_dir), read_campaign(ref_dir)
+    names = {t.name for t in ref.tests}
+    zs = []
+    for i, c in enumerate(pb.cases):
+        if c.test.name not in names:
+            continue
+        t, r = clean.test(c.test.name), ref.test(c.test.name)
+        c_meas, c.meas = c.meas, _feats(t.kind, t, c.cond)
+        zs.append(pb.z(i, _feats(r.kind, r, c.cond)))
+        c.meas = c_meas
+    z = np.concatenate(zs) if zs else np.zeros(1)
+    return float(np.sqrt(np.mean(z ** 2))), float(np.max(np.abs(z)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="results/bench_gap_independent")
+    ap.add_argument("--stream", choices=tuple(STREAMS), default="indep1")
+    ap.add_argument("--five", action="store_true", help="the issue's five campaigns instead of the stream")
+    ap.add_argument("--budget", action="store_true", help="measure and store the model-form budget, then stop")
+    ap.add_argument("--no-budget", action="store_true", help="diagnose with noise only (ignore a stored budget)")
+    ap.add_argument("--amplitudes", default=None, help="loop amplitudes [mm], comma-separated (default 2.5,5,10,15;"
+                                                       " --five: 5,10,15)")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--limit", type=int, default=None)
+    ap.add_argument("--shard", default=None, metavar="K/N")
+    ap.add_argument("--table", default=None)
+    ap.add_argument("--cache", default=None)
+    args = ap.parse_args(argv)
+
+    from leafspring.fem.spring import load_spring
+    from leafspring.gap.campaign import read_campaign
+    from leafspring.gap.diagnose import run_diagnosis
+    from leafspring.gap.model import make_rig
+    from leafspring.io import atomic_write, write_json
+
+    spring = load_spring()
+    rig = make_rig(spring, "fe", cache_dir=args.cache)
+    amps = (tuple(float(a) * 1e-3 for a in args.amplitudes.split(",")) if args.amplitudes
+            else ((0.005, 0.010, 0.015) if args.five else AMPLITUDES))
+    if args.budget:
+        path, b = measure_and_store_budget(rig, amps)
+        print(f"model-form budget -> {path}")
+        print(json.dumps(b["relative"], indent=1))
+        return 0
+    out = Path(args.out)
+    items = FIVE if args.five else plan(args.stream)[: args.limit]
+    if args.shard:
+        k, n = (int(v) for v in args.shard.split("/"))
+        items = items[k::n]
+    bases = {}
+    ref_dir = out / "clean" / "reference-mu0.3"
+    rows, t_start = [], time.monotonic()
+    for it in items:
+        res_path = out / "results" / f"{it['id']}.json"
+        if res_path.exists():
+            rows.append(json.loads(res_path.read_text()))
+            continue
+        if it["mu"] not in bases:
+            bases[it["mu"]] = base_records(it["mu"], amps)
+        if 0.3 not in bases:
+            bases[0.3] = base_records(0.3, amps)
+        recs = bases[it["mu"]]
+        if len(recs) < 2:
+            print(f"{it['id']}: CalculiX records at mu {it['mu']:g} missing ({len(recs)} test); skipped")
+            continue
+        eff = None if it["effect"] == "none" else it["effect"]
+        params = it.get("params")
+        if params is None:
+            params = ({"mu": it["mu"]} if eff == "friction_coefficient" else
+                      draw(np.random.default_rng(it["params_rng"]), eff) if eff else {})
+        noise = (NOISE_X * it["noise_factor"], NOISE_F * it["noise_factor"])
+        cdir, ldir = out / "campaigns" / it["id"], out / "labels"
+        seed = it.get("seed", 7)
+        build_campaign(cdir, recs, eff, params, noise, seed, ldir / f"{it['id']}.json", base_mu=it["mu"])
+        build_campaign(out / "clean" / it["id"], recs, eff, params, (0.0, 0.0), seed)
+        if not (ref_dir / "campaign.toml").exists():
+            build_campaign(ref_dir, bases[0.3], None, {}, (0.0, 0.0), 0)
+        t0 = time.monotonic()
+        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=args.workers, budget=None if args.no_budget else "auto")
+        dt = time.monotonic() - t0
+        best = rep["ranking"][0]
+        row = {"id": it["id"], "verdict": rep["verdict"], "gap_before": rep["gap_before"],
+               "gap_before_noise_only": rep["gap_before_noise_only"], "zmax_before": rep["zmax_before"],
+               "budget": rep["model_budget"] is not None, "plausibility": rep["plausibility"],
+               "ranking": [{k: r[k] for k in ("effect", "parameters", "gap_after_heldout", "shrink", "zmax_after",
+                                              "gap_after_heldout_noise_only", "plausibility")}
+                           for r in rep["ranking"]], "ties": rep["ties"], "elapsed_s": dt,
+               "worst_after": rep["localization"]["summary"], "tests": [c.test.name for c in rep["_problem"].cases]}
+        # --- scoring only from here on: the label is read after the diagnosis is stored ---
+        label = json.loads((ldir / f"{it['id']}.json").read_text())
+        vr, vz = visibility(rep["_problem"], out / "clean" / it["id"], ref_dir)
+        row.update({"truth": label["effect"], "truth_params": label["parameters"], "noise": label["noise_m_N"],
+                    "base": label["base"], "visible_rms": vr, "visible_zmax": vz,
+                    "visible": bool(vr >= VISIBLE_RMS or vz >= VISIBLE_ZMAX)})
+        row["shrink_of_verdict"] = best["shrink"] if best["effect"] == rep["verdict"] else None
+        row["params_ok"] = params_ok(row["truth"], row["truth_params"], best["parameters"]) \
+            if best["effect"] == row["truth"] == rep["verdict"] else None
+        write_json(res_path, row)
+        rows.append(row)
+        print(f"{it['id']}: {label['effect']} {label['parameters']} -> {rep['verdict']} "
+              f"(gap {rep['gap_before_noise_only']:.2f} beyond noise, {rep['gap_before']:.2f} beyond noise+model; "
+              f"best {best['effect']} {best['parameters']} -> {best['gap_after_heldout']:.2f}; "
+              f"visible {vr:.2f}/{vz:.1f}; {dt:.0f} s)", flush=True)
+    if args.shard:
+        return 0
+    s = summarize(rows)
+    s["elapsed_s"] = time.monotonic() - t_start
+    s["command"] = "python benchmarks/bench_gap_independent.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    write_json(out / "summary.json", s)
+    md = summary_md(s, rows)
+    for path in [out / "summary.md"] + ([Path(args.table)] if args.table else []):
+        with atomic_write(path) as fh:
+            fh.write(md)
+    print(md)
+    return 0
+
+
+def params_ok(truth, tp, fp):
+    """Fitted parameters within 10 % of the truth (mu within +-0.02; a delay within 10 % or 2e-5 s)."""
+    if truth == "friction_coefficient":
+        return abs(fp["mu"] - tp["mu"]) <= 0.02
+    ok = True
+    for k, v in tp.items():
+        if k == "delay":
+            ok &= abs(fp[k] - v) <= max(0.1 * abs(v), 2e-5)
+        elif k == "gain":
+            ok &= abs(fp[k] - v) <= 0.1 * abs(v - 1.0) + 1e-3
+        else:
+            ok &= abs(fp[k] - v) <= 0.1 * abs(v)
+    return bool(ok)
+
+
+def summarize(rows):
+    lib = [r for r in rows if r["truth"] not in ("none", "displacement_drift")]
+    vis = [r for r in lib if r["visible"]]
+    none = [r for r in rows if r["truth"] == "none"]
+    drift = [r for r in rows if r["truth"] == "displacement_drift"]
+    right = [r for r in lib if r["verdict"] == r["truth"]]
+    shr = [r["shrink_of_verdict"] for r in right if r["shrink_of_verdict"] is not None]
+    pok = [r["params_ok"] for r in right if r["params_ok"] is not None]
+    return {"n_campaigns": len(rows), "n_effect_free": len(none), "n_library": len(lib), "n_visible": len(vis),
+            "none_rate_on_effect_free": sum(r["verdict"] == "none" for r in none) / max(len(none), 1),
+            "top1_visible": sum(r["verdict"] == r["truth"] for r in vis) / max(len(vis), 1),
+            "top1_all": len(right) / max(len(lib), 1),
+            "params_within_tolerance": (sum(pok) / len(pok)) if pok else None,
+            "median_shrink_when_right": float(np.median(shr)) if shr else None,
+            "drift_verdicts": [r["verdict"] for r in drift],
+            "median_diagnosis_s": float(np.median([r["elapsed_s"] for r in rows])) if rows else None}
+
+
+def summary_md(s, rows):
+    def pct(v):
+        return "-" if v is None else f"{v:.0%}"
+
+    lines = [f"# Independent blind gap benchmark (CalculiX base records, {s['n_campaigns']} campaigns)", "",
+             f"`{s.get('command', '')}`", "",
+             f"- effect-free campaigns with verdict none: {pct(s['none_rate_on_effect_free'])} ({s['n_effect_free']})",
+             f"- top-1, library effects above the noise-and-model floor: {pct(s['top1_visible'])} ({s['n_visible']}); "
+             f"all: {pct(s['top1_all'])} ({s['n_library']})",
+             f"- parameters within tolerance when right: {pct(s['params_within_tolerance'])}",
+             f"- median held-out shrink of the gap beyond the floor when right: {pct(s['median_shrink_when_right'])}",
+             f"- displacement drift (outside the library): {s['drift_verdicts']}",
+             f"- median diagnosis time: {s['median_diagnosis_s'] or 0:.1f} s", "",
+             "| campaign | base | truth | parameters | noise x | visible (rms/max z) | gap beyond noise | "
+             "beyond noise+model | verdict | best fit | after | flags |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        b = r["ranking"][0]
+        tp = ", ".join(f"{k}={v:.4g}" for k, v in r["truth_params"].items())
+        fp = ", ".join(f"{k}={v:.4g}" for k, v in b["parameters"].items())
+        lines.append(f"| {r['id']} | {r['base']} | {r['truth']} | {tp} | {r['noise'][0] / NOISE_X:.2f} | "
+                     f"{r['visible_rms']:.2f}/{r['visible_zmax']:.1f} | {r['gap_before_noise_only']:.2f} | "
+                     f"{r['gap_before']:.2f} | {r['verdict']} | {b['effect']} {fp} | {b['gap_after_heldout']:.2f} | "
+                     f"{'; '.join(r['plausibility']) if r['plausibility'] else ''} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
