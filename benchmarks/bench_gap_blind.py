@@ -48,9 +48,13 @@ import numpy as np
 # blind6's three misses led to the rule that of a nested pair the simpler wins when it leaves no excess
 # gap, to dropping the one-noise-model tie test again, and to requiring a candidate that explains a
 # noise-level gap to bring its worst feature down by a sigma; scored on the fresh "blind7".
+# "blind8" is fresh for the FE with the liner pads in the leaf section (bonded_liners), the model-form
+# budget (FE accuracy against the CalculiX continuum, in quadrature with the noise), the plausibility
+# flags and the nested rule "the richer must beat the simpler by more than the tie margin"; designed
+# on the independent CalculiX campaigns (bench_gap_independent.py), nothing of blind8 seen before.
 STREAMS = {"blind": 0xB11D_0002_2026, "blind3": 0xB11D_0003_2026, "blind4": 0xB11D_0004_2026,
            "blind5": 0xB11D_0005_2026, "blind6": 0xB11D_0006_2026, "blind7": 0xB11D_0007_2026,
-           "tune": 0x7E57_0001}
+           "blind8": 0xB11D_0008_2026, "tune": 0x7E57_0001}
 N_NONE, N_DRIFT, N_PER_EFFECT = 10, 4, 3
 VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
 
@@ -124,6 +128,9 @@ def main(argv=None) -> int:
     ap.add_argument("--n-none", type=int, default=N_NONE)
     ap.add_argument("--n-drift", type=int, default=N_DRIFT)
     ap.add_argument("--limit", type=int, default=None, help="only the first N campaigns of the plan")
+    ap.add_argument("--only", default=None, metavar="EFFECT[,EFFECT...]",
+                    help="only the plan's campaigns with these true effects (e.g. none,friction_coefficient): "
+                         "a subset when CPU is short; the plan itself is unchanged")
     ap.add_argument("--shard", default=None, metavar="K/N",
                     help="only campaigns K, K+N, K+2N, ... (0-based), e.g. to run N processes side by side; "
                          "a final run without --shard finds their results and writes the summary")
@@ -144,7 +151,10 @@ def main(argv=None) -> int:
     spring = load_spring()
     rig = make_rig(spring, args.model, cache_dir=args.cache)
     surrogate, _ = fitted_surrogate(rig, campaign_grid(spring, args.grid))
-    items = plan(args.stream, args.n_per_effect, args.n_none, args.n_drift)[: args.limit]
+    items = plan(args.stream, args.n_per_effect, args.n_none, args.n_drift)
+    if args.only:
+        items = [it for it in items if it["effect"] in args.only.split(",")]
+    items = items[: args.limit]
     if args.shard:
         try:
             k, n = (int(v) for v in args.shard.split("/"))

@@ -125,12 +125,16 @@ FIVE = [  # the issue's five campaigns: static + loops at 5, 10, 15 mm, noise 2e
 ]
 
 
-def measure_and_store_budget(rig, amplitudes):
+def measure_and_store_budget(rig, amplitudes, mesh_size=None):
     from leafspring.gap.budget import measure_budget, write_budget
+    from leafspring.gap.model import make_rig
 
     refs = base_records(0.3, amplitudes)
-    b = measure_budget(rig, refs, source="CalculiX 2-D plane-stress continuum, mu 0.3 (benchmarks/calculix): "
-                                         + ", ".join(c["name"] for c, _ in refs))
+    mesh_rig = make_rig(rig.spring, "fe", element_size=mesh_size, cache_dir=rig.cache_dir) if mesh_size else None
+    b = measure_budget(rig, refs, mesh_rig=mesh_rig,
+                       source="CalculiX 2-D plane-stress continuum, mu 0.3 (benchmarks/calculix): "
+                              + ", ".join(c["name"] for c, _ in refs)
+                              + (f"; mesh sensitivity: FE at {mesh_size:g} m elements" if mesh_size else ""))
     return write_budget(rig, b), b
 
 
@@ -138,6 +142,7 @@ def visibility(pb, clean_dir, ref_dir):
     """RMS / max z of the noise-free campaign against the noise-free effect-free reference (mu 0.3)."""
     from leafspring.gap.campaign import read_campaign
     from leafspring.gap.diagnose import _feats
+    from leafspring.gap.features import FEATURES
 
     clean, ref = read_campaign(clean_dir), read_campaign(ref_dir)
     names = {t.name for t in ref.tests}
@@ -147,7 +152,9 @@ def visibility(pb, clean_dir, ref_dir):
             continue
         t, r = clean.test(c.test.name), ref.test(c.test.name)
         c_meas, c.meas = c.meas, _feats(t.kind, t, c.cond)
-        zs.append(pb.z(i, _feats(r.kind, r, c.cond)))
+        fr = _feats(r.kind, r, c.cond)
+        zs.append(np.array([(c.meas[k] - fr[k]) / c.sigma[k] if np.isfinite(c.meas[k] - fr[k]) else 0.0
+                            for k in FEATURES[c.test.kind]]))
         c.meas = c_meas
     z = np.concatenate(zs) if zs else np.zeros(1)
     return float(np.sqrt(np.mean(z ** 2))), float(np.max(np.abs(z)))
@@ -159,6 +166,8 @@ def main(argv=None) -> int:
     ap.add_argument("--stream", choices=tuple(STREAMS), default="indep1")
     ap.add_argument("--five", action="store_true", help="the issue's five campaigns instead of the stream")
     ap.add_argument("--budget", action="store_true", help="measure and store the model-form budget, then stop")
+    ap.add_argument("--mesh", type=float, default=None, metavar="SIZE",
+                    help="with --budget: add the FE's change on a mesh of SIZE [m] elements in quadrature")
     ap.add_argument("--no-budget", action="store_true", help="diagnose with noise only (ignore a stored budget)")
     ap.add_argument("--amplitudes", default=None, help="loop amplitudes [mm], comma-separated (default 2.5,5,10,15;"
                                                        " --five: 5,10,15)")
@@ -180,7 +189,7 @@ def main(argv=None) -> int:
     amps = (tuple(float(a) * 1e-3 for a in args.amplitudes.split(",")) if args.amplitudes
             else ((0.005, 0.010, 0.015) if args.five else AMPLITUDES))
     if args.budget:
-        path, b = measure_and_store_budget(rig, amps)
+        path, b = measure_and_store_budget(rig, amps, args.mesh)
         print(f"model-form budget -> {path}")
         print(json.dumps(b["relative"], indent=1))
         return 0

@@ -63,7 +63,7 @@ def measure_budget(rig, references, source: str = "", mesh_rig=None) -> dict:
     per_test, rel = {}, {}
     for cond, ref in references:
         kind = cond["kind"]
-        fe = _feats(kind, rig.record(cond), cond)
+        fe = _feats(kind, _resampled(rig.record(cond), ref.time.size), cond)
         fr = _feats(kind, ref, cond)
         scale = _scales(kind, dict(fe, _P=cond.get("preload")))
         d = {}
@@ -71,7 +71,7 @@ def measure_budget(rig, references, source: str = "", mesh_rig=None) -> dict:
             if scale.get(k) and np.isfinite(fe.get(k, np.nan)) and np.isfinite(fr.get(k, np.nan)):
                 d[k] = float((fe[k] - fr[k]) / scale[k])
         if mesh_rig is not None:
-            fm = _feats(kind, mesh_rig.record(cond), cond)
+            fm = _feats(kind, _resampled(mesh_rig.record(cond), ref.time.size), cond)
             for k in d:
                 if np.isfinite(fm.get(k, np.nan)):
                     d[k] = float(np.hypot(d[k], (fe[k] - fm[k]) / scale[k]))
@@ -84,6 +84,19 @@ def measure_budget(rig, references, source: str = "", mesh_rig=None) -> dict:
             "rule": "max over reference tests of |FE - reference| / feature scale"
                     + (" (in quadrature with the mesh sensitivity)" if mesh_rig is not None else ""),
             "rig": rig.describe()}
+
+
+def _resampled(rec, n):
+    """The FE record on n samples uniform in its time (linear between its own samples): the features are
+    compared at the reference's sampling, as the diagnosis compares a prediction with the data (its
+    Monte Carlo resamples the prediction onto the data's sample count). A static FE path has few
+    increments at the top reversal; its line fit of the unload stiffness on the raw samples differs
+    from the same fit on a dense record of the same curve by ~15 %."""
+    from .surrogate import Record
+
+    tt = np.linspace(rec.time[0], rec.time[-1], n)
+    return Record(rec.kind, tt, displacement=np.interp(tt, rec.time, rec.displacement),
+                  force=np.interp(tt, rec.time, rec.force))
 
 
 def write_budget(rig, budget: dict) -> Path:
