@@ -33,7 +33,7 @@ BUDGET_VERSION = 1
 
 def budget_path(rig) -> Path | None:
     """Where the budget of this rig (spring + solver settings) is stored; None for a rig without a cache."""
-    if getattr(rig, "name", "") != "fe":
+    if getattr(rig, "name", "") != "fe" or not hasattr(rig, "cache_dir") or not hasattr(rig, "settings"):
         return None
     key = hashlib.sha256(json.dumps({"v": BUDGET_VERSION, "settings": asdict(rig.settings)}, sort_keys=True,
                                     default=str).encode()).hexdigest()[:16]
