@@ -40,7 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 CCX = ROOT / "benchmarks" / "calculix" / "results"
 FREQUENCY = 2.0
 NOISE_X, NOISE_F = 2e-5, 50.0  # [m], [N] sensor noise of the campaigns
-AMPLITUDES = (0.001, 0.0025, 0.005, 0.010, 0.015)
+AMPLITUDES = (0.0005, 0.001, 0.0025, 0.005, 0.010, 0.015)
 # Seed entropies, never shared; each stream scores one version of the diagnoser once.
 STREAMS = {"indep1": 0x1DE9_0001_2026, "indep-tune": 0x1DE9_7E57}
 TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
@@ -169,7 +169,7 @@ def main(argv=None) -> int:
     ap.add_argument("--mesh", type=float, default=None, metavar="SIZE",
                     help="with --budget: add the FE's change on a mesh of SIZE [m] elements in quadrature")
     ap.add_argument("--no-budget", action="store_true", help="diagnose with noise only (ignore a stored budget)")
-    ap.add_argument("--amplitudes", default=None, help="loop amplitudes [mm], comma-separated (default 1,2.5,5,10,15;"
+    ap.add_argument("--amplitudes", default=None, help="loop amplitudes [mm], comma-separated (default 0.5,1,2.5,5,10,15;"
                                                        " --five: 5,10,15)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--limit", type=int, default=None)

@@ -6,7 +6,8 @@ measured where an independent reference exists (for the reference spring: the Ca
 plane-stress continuum of ``benchmarks/calculix/``; ``benchmarks/bench_gap_independent.py --budget``
 measures it), as a fraction of the feature's scale (the scales of ``gap.diagnose``):
 
-    b_k = max over the reference tests of |feature_FE - feature_ref| / scale_k, per test kind,
+    b_k = |feature_FE - feature_ref| / scale_k: for static tests the max over the reference's static
+    tests; for cyclic tests the larger of the two reference amplitudes bracketing the test's amplitude,
 
 in quadrature with the FE's own mesh sensitivity where measured (``mesh`` entries: element size
 halved). It is stored beside the spring's cached FE records (``<cache>/<spring hash>/model-budget-<key>.json``,
@@ -26,7 +27,7 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-__all__ = ["budget_path", "load_budget", "measure_budget", "write_budget", "BUDGET_VERSION"]
+__all__ = ["budget_path", "load_budget", "measure_budget", "write_budget", "relative_for", "BUDGET_VERSION"]
 
 BUDGET_VERSION = 1
 
@@ -60,7 +61,7 @@ def measure_budget(rig, references, source: str = "", mesh_rig=None) -> dict:
     from .diagnose import _feats, _scales
     from .features import FEATURES
 
-    per_test, rel = {}, {}
+    per_test, rel, by_amp = {}, {}, {}
     for cond, ref in references:
         kind = cond["kind"]
         fe = _feats(kind, _resampled(rig.record(cond), ref.time.size), cond)
@@ -80,8 +81,12 @@ def measure_budget(rig, references, source: str = "", mesh_rig=None) -> dict:
         for k, v in d.items():
             rel.setdefault(kind, {}).setdefault(k, 0.0)
             rel[kind][k] = max(rel[kind][k], abs(v))
-    return {"version": BUDGET_VERSION, "relative": rel, "per_test": per_test, "source": source,
-            "rule": "max over reference tests of |FE - reference| / feature scale"
+            if kind == "cyclic" and cond.get("amplitude"):
+                by_amp.setdefault(f"{cond['amplitude']:.6g}", {})[k] = abs(v)
+    return {"version": BUDGET_VERSION, "relative": rel, "cyclic_by_amplitude": by_amp, "per_test": per_test,
+            "source": source,
+            "rule": "|FE - reference| / feature scale; static: max over the reference tests; cyclic: the larger of "
+                    "the two reference amplitudes that bracket the test's (the nearest outside their range)"
                     + (" (in quadrature with the mesh sensitivity)" if mesh_rig is not None else ""),
             "rig": rig.describe()}
 
@@ -97,6 +102,29 @@ def _resampled(rec, n):
     tt = np.linspace(rec.time[0], rec.time[-1], n)
     return Record(rec.kind, tt, displacement=np.interp(tt, rec.time, rec.displacement),
                   force=np.interp(tt, rec.time, rec.force))
+
+
+def relative_for(budget, kind, cond) -> dict:
+    """The budget's relative sigma per feature for a test (``{}`` without a budget or for an uncovered kind).
+
+    Cyclic tests: the model's error depends on the amplitude (micro-slip at 0.5 mm is harder than gross
+    slip at 10 mm), so a test gets, per feature, the larger error of the two reference amplitudes that
+    bracket its amplitude (log scale), the nearest one outside their range."""
+    if not budget:
+        return {}
+    by = budget.get("cyclic_by_amplitude") or {}
+    if kind != "cyclic" or not by or not cond.get("amplitude"):
+        return dict((budget.get("relative") or {}).get(kind, {}))
+    amps = sorted(by, key=float)
+    a = float(cond["amplitude"])
+    lo = [x for x in amps if float(x) <= a * (1 + 1e-9)]
+    hi = [x for x in amps if float(x) >= a * (1 - 1e-9)]
+    pick = {(lo or hi)[-1 if lo else 0], (hi or lo)[0 if hi else -1]}
+    out = {}
+    for x in pick:
+        for k, v in by[x].items():
+            out[k] = max(out.get(k, 0.0), v)
+    return out
 
 
 def write_budget(rig, budget: dict) -> Path:

@@ -157,7 +157,7 @@ class Problem:
     """The campaign prepared for fitting: measured/predicted features, noise, surrogate baselines."""
 
     def __init__(self, campaign, rig, surrogate, n_folds=None, budget="auto"):
-        from .budget import load_budget
+        from .budget import load_budget, relative_for
 
         self.campaign, self.rig, self.surrogate = campaign, rig, surrogate
         self.mu_nom = campaign.spring.friction
@@ -182,7 +182,7 @@ class Problem:
             pred["_P"] = cond.get("preload")
             scale = _scales(t.kind, pred)
             sigma_noise, bias = self._mc_sigma(t, base, cond, sig, scale, pred)
-            rel = ((self.budget or {}).get("relative") or {}).get(t.kind, {})
+            rel = relative_for(self.budget, t.kind, cond)
             sigma = {k: float(np.hypot(v, rel.get(k, 0.0) * scale[k])) if np.isfinite(scale[k]) else v
                      for k, v in sigma_noise.items()}
             case = TestCase(t, cond, base, meas, sigma, scale, sigma_noise=sigma_noise, bias=bias)
