@@ -138,3 +138,15 @@ def test_independent_campaign_builder(tmp_path):
     assert json.loads((tmp_path / "labels" / "k1.json").read_text())["effect"] == "force_gain"
     assert np.ptp(camp.tests[0].force) == pytest.approx(1.02 * np.ptp(F), rel=0.02)
     assert len(b.plan("indep1")) >= 30
+
+
+def test_cyclic_budget_by_amplitude():
+    from leafspring.gap.budget import relative_for
+
+    b = {"relative": {"cyclic": {"E": 0.06}, "static": {"k_secant": 0.003}},
+         "cyclic_by_amplitude": {"0.0005": {"E": 0.06}, "0.005": {"E": 0.005}, "0.01": {"E": 0.004}}}
+    assert relative_for(b, "cyclic", {"amplitude": 0.007})["E"] == 0.005  # the larger of the bracketing two
+    assert relative_for(b, "cyclic", {"amplitude": 0.02})["E"] == 0.004  # the nearest outside the range
+    assert relative_for(b, "cyclic", {"amplitude": 0.001})["E"] == 0.06
+    assert relative_for(b, "static", {}) == {"k_secant": 0.003}
+    assert relative_for(None, "cyclic", {"amplitude": 0.01}) == {} and relative_for(b, "impact", {}) == {}
