@@ -41,7 +41,11 @@ CCX = ROOT / "benchmarks" / "calculix" / "results"
 FREQUENCY = 2.0
 NOISE_X, NOISE_F = 2e-5, 50.0  # [m], [N] sensor noise of the campaigns
 AMPLITUDES = (0.0005, 0.001, 0.0025, 0.005, 0.010, 0.015)
-# Seed entropies, never shared; each stream scores one version of the diagnoser once.
+# Seed entropies, never shared; each stream scores one version of the diagnoser once. "indep1": the FE with
+# the liner pads in the leaf section, the model-form budget by amplitude, plausibility flags and the nested
+# rule; designed on the five campaigns (--five) and one mu 0.2 calibration campaign, nothing of
+# indep1 seen before its run. CalculiX loops at mu 0.4 were still being computed during the run: a campaign
+# holds the loops present when it was built (its result lists its tests).
 STREAMS = {"indep1": 0x1DE9_0001_2026, "indep-tune": 0x1DE9_7E57}
 TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
               "force_gain")
