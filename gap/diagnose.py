@@ -484,10 +484,17 @@ PLAUSIBLE_KINETIC_RATIO = 0.5  # a Stribeck law whose mu_k / mu_s is below this 
 BOUND_TOL = 1e-3  # a fitted parameter within this fraction of its (log-)range of a bound is "at its bound"
 
 
-def plausibility(effect, params) -> list[str]:
+def plausibility(effect, params, mu_nom=None, fe_anchors=False) -> list[str]:
     """Flags on a fitted candidate: a parameter at its search bound, a Stribeck law whose kinetic friction
-    is a small fraction of its static one."""
+    is a small fraction of its static one, and (with FE anchors) a Coulomb mu at or beyond the outermost
+    FE anchor, where the prediction is the surrogate's extrapolation from that anchor."""
     flags = []
+    if effect == "friction_coefficient" and fe_anchors and mu_nom:
+        lo, hi = min(MU_ANCHORS) * mu_nom, max(MU_ANCHORS) * mu_nom
+        if not (lo * 1.01 < params["mu"] < hi * 0.99):
+            flags.append(f"mu = {params['mu']:.4g} is at or beyond the outermost FE friction anchor "
+                         f"({lo:.3g}..{hi:.3g}): there the prediction is the surrogate's extrapolation, and the "
+                         f"fit can stall at the anchor; check with the FE at the fitted mu")
     u = _params_to_unit(effect, params)
     for p, ui in zip(EFFECTS[effect].params, u):
         if ui <= BOUND_TOL or ui >= 1 - BOUND_TOL:
@@ -556,7 +563,8 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             if np.isfinite(b_shrink).any() else [float("nan")] * 2,
             "zmax_after": float(max(np.max(np.abs(z)) for z in z_after if z is not None)),
             "gap_after_heldout_noise_only": _rms(heldout_ss_noise.sum(), cnt.sum()),
-            "plausibility": plausibility(eff, full_params),
+            "plausibility": plausibility(eff, full_params, pb.mu_nom, len(pb.anchor_sets[
+                "friction_coefficient"]) > 1),
             "_heldout_ss": heldout_ss, "_z_after": z_after,
         })
         if progress:

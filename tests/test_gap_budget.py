@@ -95,6 +95,8 @@ def test_plausibility_flags():
     assert plausibility("stribeck_friction", {"mu_static": 0.32, "mu_kinetic": 0.3, "v_stribeck": 0.05}) == []
     assert plausibility("friction_coefficient", {"mu": 0.35}) == []
     assert plausibility("signal_delay", {"delay": 0.01})
+    assert any("anchor" in f for f in plausibility("friction_coefficient", {"mu": 0.3599}, 0.3, fe_anchors=True))
+    assert plausibility("friction_coefficient", {"mu": 0.33}, 0.3, fe_anchors=True) == []
 
 
 def test_calibration_separates_spring_and_rig(rig):
