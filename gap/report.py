@@ -140,7 +140,7 @@ def write_report(rep: dict, out, figures: bool = True) -> dict:
               f"(largest feature {rep.get('zmax_before_noise_only', rep['zmax_before']):.1f} sigma)",
               f"- gap beyond noise and model accuracy: "
               + (f"{rep['gap_before']:.2f} (largest feature {rep['zmax_before']:.1f} sigma)" if mb else
-                 "- (no model-form budget stored for this spring and solver settings: noise only)")]
+                 "not measured (no model-form budget stored for this spring and solver settings: noise only)")]
     if b0 is not None:
         lines.append(f"- after `{b0['effect']}` (held out): {b0.get('gap_after_heldout_noise_only', b0['gap_after_heldout']):.2f} "
                      f"beyond noise, {b0['gap_after_heldout']:.2f} beyond noise and model accuracy")
