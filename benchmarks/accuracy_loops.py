@@ -182,7 +182,7 @@ def plot(ref, res, sizes, path):
     axes[0][0].legend(fontsize=7)
     fig.suptitle(f"Loops about the preload: leafspring cyclic test at {FREQUENCY:g} Hz against the CalculiX continuum")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=75)
     plt.close(fig)
     print(f"plot: {path}", file=sys.stderr)
 
