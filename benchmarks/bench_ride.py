@@ -1,6 +1,6 @@
 """Real-time factor of the ride simulation, linear and nonlinear (goal: nonlinear >= 1000x on one core).
 
-    /work/venv/bin/python benchmarks/bench_ride.py [--repeats 7] [--out benchmarks/ride.md]
+    python benchmarks/bench_ride.py [--repeats 7] [--out benchmarks/results/ride.md]
 
 Per case: one warm-up (numba compile / cache load), then the median over ``--repeats`` runs of
 (a) the integration kernel alone (RK4 + in-kernel STFT tracker + surface look-ups) and
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
             med = statistics.median
             rows.append((mode, speed, dt, T, r.summary["n_steps"], med(kern), med(total), med(kcpu), med(tcpu)))
     lines = [
-        f"Ride simulation real-time factor (class 4, {args.length:g} m track, RK4, tracker: 2 s Hann "
+        f"# Ride simulation real-time factor (class 4, {args.length:g} m track, RK4, tracker: 2 s Hann "
         f"window, 0.2 s hop, 50 Hz), medians of {args.repeats} runs, one core",
         "",
         "RTF = simulated time / time; 'CPU' is this thread's CPU time (robust to other load on a shared",
@@ -69,6 +69,7 @@ def main(argv=None) -> int:
     for mode, v, dt, T, n, k, t, kc, tc in rows:
         lines.append(f"| {mode} | {v:g} | {1e3 * dt:g} | {T:.1f} | {n} | {1e3 * kc:.1f} | {T / kc:.0f}x | {T / k:.0f}x "
                      f"| {1e3 * tc:.1f} | {T / tc:.0f}x | {T / t:.0f}x |")
+    lines += ["", f"Written by `{' '.join(['python', *sys.argv])}`."]
     text = "\n".join(lines) + "\n"
     sys.stdout.write(text)
     if args.out:
