@@ -55,10 +55,34 @@ def main():
     lines = [f"# Half peak-to-peak S against first-harmonic S1 above 10 Hz (A = {a.amplitude * 1e3:g} mm)", "",
              f"| f [Hz] | S [kN/mm] | S1 [kN/mm] | force beyond {N_HARMONICS} harmonics, rms [N] | its spectral peak [Hz] "
              "| steady |", "|---|---|---|---|---|---|"]
+    rows = []
     for f in a.frequencies:
         S, S1, rms, fp, steady = ring(a.amplitude, f)
+        rows.append((f, S, S1))
         lines.append(f"| {f:g} | {S / 1e6:.4f} | {S1 / 1e6:.4f} | {rms:.0f} | {fp:.1f} | {steady} |")
     emit(lines + [""], a.out)
+    plot(rows, a.amplitude, Path(a.out).with_suffix(".png"))
+
+
+def plot(rows, amplitude, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f, S, S1 = (np.array(c) for c in zip(*rows))
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    ax.plot(f, S / 1e6, "o-", label="S = F0/x0 (half peak-to-peak, the surfaces' S)")
+    ax.plot(f, S1 / 1e6, "s-", label="S1 = |F1|/|X1| (first harmonic)")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("stiffness [kN/mm]")
+    ax.set_title(f"Cyclic test, A = {amplitude * 1e3:g} mm: S jumps between neighbouring frequencies, S1 does not",
+                 fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
