@@ -170,7 +170,8 @@ def build_mesh(spec: SpringSpec, element_size: float | None = None, *, bonded_li
     about the leaf, so it sets how much a stuck liner couples the leaves (the stuck stiffness after a
     reversal and the micro-slip loop; issue 10). The composite's centroid lies t/2 below the leaf's
     mid-line, where the nodes are; the axial-bending coupling of that offset is left out (the zone is
-    nearly rigid in bending, so it changes the stuck stiffness by well under 1 %). ``False``: the bare
+    nearly rigid in bending; against the CalculiX continuum, which has it, the stuck stiffness after a
+    reversal agrees within 1.6 %: benchmarks/results/accuracy_loops.md). ``False``: the bare
     leaf, the pad only a rigid offset of the contact points (the model before issue 10).
     """
     h = DEFAULT_ELEMENT_SIZE if element_size is None else float(element_size)
