@@ -9,7 +9,7 @@ process, so imports and loading numba's compiled kernels are counted):
    tests, 4 impacts) are written with ``leafspring make-campaign --model fe`` into a scratch cache
    (not timed);
 2. **first campaign of a spring**: ``leafspring diagnose`` of the first campaign with an *empty* FE
-   cache: every test at the nominal law and at the 8 anchor laws (153 FE runs, on ``--workers``
+   cache: every test at the nominal law and at the 12 anchor laws (221 FE runs, on ``--workers``
    processes), the surrogate fit, the 8 candidates' cross-validated fits, the report with plots;
 3. **later campaign of the same spring**: ``leafspring diagnose`` of the second campaign (another
    effect, noise and seed) with that cache: median of ``--repeats``.

@@ -57,8 +57,12 @@ FLOOR_REL = {"accelerance": 0.05, "k_unload": 0.02}
 # Friction anchors: with the FE as the model, the campaign's tests are also run at these multiples of
 # the nominal mu (once per spring, cached); a friction prediction then blends the surrogate-bridged
 # predictions from the two nearest anchors (``Problem._anchor_weights``), so the surrogate only bridges
-# |d mu| <= 10 % of mu (and, for Stribeck, part of the velocity dependence).
-MU_ANCHORS = (0.8, 0.9, 1.1, 1.2)
+# |d mu| <= 10 % of mu (and, for Stribeck, part of the velocity dependence). The anchors span 0.6..1.4 x
+# nominal at the same 0.1 spacing: a Coulomb mu from 2/3 to 4/3 of nominal (e.g. 0.2 and 0.4 on a 0.3
+# spring) is inside the anchored range with a margin beyond the plausibility flag's 1 % (with 0.8..1.2 a
+# mu 0.4 fit stalled at the outermost anchor, 0.36), and each anchor's leave-one-out bridge (the
+# erratic-part estimate of ``Problem._bridge_errors``) still spans one 10 % step.
+MU_ANCHORS = (0.6, 0.7, 0.8, 0.9, 1.1, 1.2, 1.3, 1.4)
 # Stribeck anchors (FE only, cached like the mu anchors): (mu_static / mu_nom, mu_kinetic / mu_static,
 # v_stribeck in m/s). A Stribeck prediction blends the two nearest anchors of all (Coulomb ones
 # included) in the coordinates of ``_friction_coords``, so the surrogate bridges a small step in the
