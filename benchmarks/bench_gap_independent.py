@@ -46,7 +46,11 @@ AMPLITUDES = (0.0005, 0.001, 0.0025, 0.005, 0.010, 0.015)
 # rule; designed on the five campaigns (--five) and one mu 0.2 calibration campaign, nothing of
 # indep1 seen before its run. CalculiX loops at mu 0.4 were still being computed during the run: a campaign
 # holds the loops present when it was built (its result lists its tests).
-STREAMS = {"indep1": 0x1DE9_0001_2026, "indep-tune": 0x1DE9_7E57}
+# indep1 (before): none 8/8, top-1 above the floor 13/13, parameters within tolerance 10/13 (both mu 0.4
+# fits stalled at 0.360, the outermost FE friction anchor 1.2 x nominal), median shrink 100 %, drift 2/2
+# unexplained. "indep2": the same plan (effect library, magnitudes, noise randomisation) on a fresh seed,
+# scoring the FE friction anchors widened to 0.6..1.4 x nominal; nothing of indep2 seen before its run.
+STREAMS = {"indep1": 0x1DE9_0001_2026, "indep2": 0x1DE9_0002_2026, "indep-tune": 0x1DE9_7E57}
 TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
               "force_gain")
 N_NONE, N_PER_EFFECT, N_DRIFT = 8, 3, 2
