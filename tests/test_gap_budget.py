@@ -95,8 +95,12 @@ def test_plausibility_flags():
     assert plausibility("stribeck_friction", {"mu_static": 0.32, "mu_kinetic": 0.3, "v_stribeck": 0.05}) == []
     assert plausibility("friction_coefficient", {"mu": 0.35}) == []
     assert plausibility("signal_delay", {"delay": 0.01})
-    assert any("anchor" in f for f in plausibility("friction_coefficient", {"mu": 0.3599}, 0.3, fe_anchors=True))
-    assert plausibility("friction_coefficient", {"mu": 0.33}, 0.3, fe_anchors=True) == []
+    # FE anchors 0.6..1.4 x nominal: flagged at or beyond the outermost ones, not inside (mu 0.2 and 0.4 on 0.3)
+    assert any("anchor" in f for f in plausibility("friction_coefficient", {"mu": 0.4199}, 0.3, fe_anchors=True))
+    assert any("anchor" in f for f in plausibility("friction_coefficient", {"mu": 0.45}, 0.3, fe_anchors=True))
+    assert any("anchor" in f for f in plausibility("friction_coefficient", {"mu": 0.1801}, 0.3, fe_anchors=True))
+    for mu in (0.2, 0.33, 0.3599, 0.4024):
+        assert plausibility("friction_coefficient", {"mu": mu}, 0.3, fe_anchors=True) == [], mu
 
 
 def test_calibration_separates_spring_and_rig(rig):

@@ -140,7 +140,7 @@ def test_bridged_friction_prediction_uncertainty(tmp_path):
     assert imp and rest
     rel = [pb._pred_sigma(i, "stribeck_friction", law)["accelerance"] / pb.base_feats[i]["accelerance"] for i in imp]
     # the jumps have a standard deviation 0.4 / sqrt 2 = 0.28; a prediction misses the jump at the law and
-    # the blended jumps of the anchors: sqrt(1 + sum w^2) x 0.28 in [0.28, 0.40]; a 9-anchor estimate is rough
+    # the blended jumps of the anchors: sqrt(1 + sum w^2) x 0.28 in [0.28, 0.40]; a 13-anchor estimate is rough
     assert all(0.1 < r < 0.6 for r in rel), rel
     for i in rest:
         assert max(pb._pred_sigma(i, "stribeck_friction", law).values()) < 1e-9 * max(pb.cases[i].scale.values())
