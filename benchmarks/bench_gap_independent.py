@@ -49,8 +49,12 @@ AMPLITUDES = (0.0005, 0.001, 0.0025, 0.005, 0.010, 0.015)
 # indep1 (before): none 8/8, top-1 above the floor 13/13, parameters within tolerance 10/13 (both mu 0.4
 # fits stalled at 0.360, the outermost FE friction anchor 1.2 x nominal), median shrink 100 %, drift 2/2
 # unexplained. "indep2": the same plan (effect library, magnitudes, noise randomisation) on a fresh seed,
-# scoring the FE friction anchors widened to 0.6..1.4 x nominal; nothing of indep2 seen before its run.
-STREAMS = {"indep1": 0x1DE9_0001_2026, "indep2": 0x1DE9_0002_2026, "indep-tune": 0x1DE9_7E57}
+# for the FE friction anchors widened to 0.6..1.4 x nominal: aborted after 5 campaigns, diagnosed without a
+# model-form budget (none was stored for this spring's FE records: gap beyond noise = beyond noise and
+# model); discarded, not scored, and not reused. "indep3": the same, after `--budget`; nothing of indep3
+# seen before its run.
+STREAMS = {"indep1": 0x1DE9_0001_2026, "indep2": 0x1DE9_0002_2026, "indep3": 0x1DE9_0003_2026,
+           "indep-tune": 0x1DE9_7E57}
 TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
               "force_gain")
 N_NONE, N_PER_EFFECT, N_DRIFT = 8, 3, 2
