@@ -52,9 +52,12 @@ import numpy as np
 # budget (FE accuracy against the CalculiX continuum, in quadrature with the noise), the plausibility
 # flags and the nested rule "the richer must beat the simpler by more than the tie margin"; designed
 # on the independent CalculiX campaigns (bench_gap_independent.py), nothing of blind8 seen before.
+# "blind9" is fresh for the FE friction anchors widened to 0.6..1.4 x nominal (made after the independent
+# stream indep1's mu 0.4 fits stalled at the outermost anchor 1.2), all 38 campaigns; nothing of blind9
+# seen before its run.
 STREAMS = {"blind": 0xB11D_0002_2026, "blind3": 0xB11D_0003_2026, "blind4": 0xB11D_0004_2026,
            "blind5": 0xB11D_0005_2026, "blind6": 0xB11D_0006_2026, "blind7": 0xB11D_0007_2026,
-           "blind8": 0xB11D_0008_2026, "tune": 0x7E57_0001}
+           "blind8": 0xB11D_0008_2026, "blind9": 0xB11D_0009_2026, "tune": 0x7E57_0001}
 N_NONE, N_DRIFT, N_PER_EFFECT = 10, 4, 3
 VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
 
