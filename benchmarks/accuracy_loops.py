@@ -42,16 +42,13 @@ SIZES = (0.02, 0.01)  # [m] the default mesh and one twice as fine
 def ccx_loops():
     """{(mu, A): dict(S, E, D, kst, x, F)} of the stored CalculiX loops (last cycle)."""
     from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.gap.reference import read_loop_csv
 
     out = {}
     with open(CCX / "loops_summary.csv") as fh:
         for r in csv.DictReader(fh):
             mu, A = float(r["mu"]), float(r["amplitude_m"])
-            path = CCX / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv"
-            rows = list(csv.DictReader(open(path)))
-            last = max(int(row["cycle"]) for row in rows)
-            x = np.array([float(row["displacement_m"]) for row in rows if int(row["cycle"]) == last])
-            F = np.array([float(row["force_N"]) for row in rows if int(row["cycle"]) == last])
+            x, F = read_loop_csv(CCX / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv")
             m = loop_metrics(x, F, 1.0)
             out[(mu, A)] = dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), x=x, F=F)
     return out

@@ -254,10 +254,7 @@ def is_steady(metrics_list, tol=STEADY_TOL) -> bool:
     """
     if len(metrics_list) < 2:
         return False
-    prev, last = metrics_list[-2], metrics_list[-1]
-    dS = abs(last.stiffness - prev.stiffness) / abs(last.stiffness)
-    dD = abs(last.damping - prev.damping) / max(abs(last.damping), D_FLOOR)
-    return bool(dS < tol and dD < tol)
+    return bool(cycle_scatter(metrics_list) < tol)
 
 
 def cycle_scatter(metrics_list) -> float:

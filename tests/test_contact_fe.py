@@ -545,11 +545,9 @@ CCX_LOOPS = Path(__file__).resolve().parents[1] / "benchmarks" / "calculix" / "r
 
 
 def _ccx_loop(mu, A):
-    rows = list(csv.DictReader(open(CCX_LOOPS / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv")))
-    last = max(int(r["cycle"]) for r in rows)
-    x = np.array([float(r["displacement_m"]) for r in rows if int(r["cycle"]) == last])
-    F = np.array([float(r["force_N"]) for r in rows if int(r["cycle"]) == last])
-    return x, F
+    from leafspring.gap.reference import read_loop_csv
+
+    return read_loop_csv(CCX_LOOPS / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv")
 
 
 @pytest.mark.slow

@@ -11,6 +11,8 @@ import re
 
 import numpy as np
 
+from leafspring.fem.loops import stuck_stiffness  # noqa: F401 (run.py and users call parse.stuck_stiffness)
+
 _HEAD = re.compile(r"^\s*(displacements \(vx,vy,vz\)|total force \(fx,fy,fz\)) for set (\S+) and time\s+(\S+)")
 
 
@@ -54,26 +56,3 @@ def roller_force(path, width, thickness):
     """Roller reaction (full spring, upward positive) per increment, a check on the clamp force."""
     tf, rf = read_dat(path)["RF:NROLL"]
     return rf[:, 1] * (width / thickness) * 2.0
-
-
-def stuck_stiffness(x, F, window=5e-4):
-    """Secant stiffness right after the top reversal of a loop [N/m].
-
-    ``x``, ``F``: one period (or more) of a force-displacement loop in time order. The branch starting at
-    the maximum displacement x_top and running while x decreases (wrapping around the end of the
-    arrays) is taken; F on it at x_top - window is linearly interpolated, and the result is
-    (F(x_top) - F(x_top - window)) / window.
-    """
-    x = np.asarray(x, dtype=float)
-    F = np.asarray(F, dtype=float)
-    i = int(np.argmax(x))
-    xr, Fr = np.roll(x, -i), np.roll(F, -i)
-    n = 1
-    while n < len(xr) and xr[n] <= xr[n - 1]:
-        n += 1
-    xb, Fb = xr[:n], Fr[:n]
-    target = xb[0] - window
-    if xb[-1] > target:
-        raise ValueError(f"unloading branch spans only {xb[0] - xb[-1]:.3e} m < window {window:.3e} m")
-    F_at = float(np.interp(target, xb[::-1], Fb[::-1]))
-    return (Fb[0] - F_at) / window
