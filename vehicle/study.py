@@ -92,8 +92,9 @@ def coverage_advice(rows, surfaces) -> str | None:
     head = (f"{len(bad)} of the nonlinear rides spend more than {100 * COVERAGE_WARN_FRACTION:.0f} % of their tracked "
             f"time outside the surfaces' grid (worst: class {worst['track_class']} at {worst['speed_m_per_s']:g} m/s, "
             f"{100 * worst['tracker_outside_grid_fraction']:.0f} %), held at its edge values")
-    tail = cov["advice"].split("; ", 1)[1] if cov["advice"] else ""
-    return head + ("; " + tail if tail else ".")
+    (a0, a1), (f0, f1) = cov["amplitude_range_m"], cov["frequency_range_Hz"]
+    return (head + f"; those rides tracked A {a0:.2g}-{a1:.2g} m, f {f0:.2g}-{f1:.2g} Hz (1st-99th percentile)"
+            + (f": add {', '.join(cov['add'])} to the sweep." if cov["add"] else "."))
 
 
 def run_study(classes=(1, 2, 3, 4, 5, 6), speeds=DEFAULT_SPEEDS, modes=("linear", "nonlinear"), *,

@@ -107,9 +107,7 @@ class SurfaceTable:
 
     def outside(self, amplitude, frequency) -> np.ndarray:
         """True where (A, f) lies outside the grid (the lookup clamps there)."""
-        A, f = np.asarray(amplitude), np.asarray(frequency)
-        return ((A < self.amplitudes[0]) | (A > self.amplitudes[-1]) | (f < self.frequencies[0])
-                | (f > self.frequencies[-1]))
+        return _outside(self.amplitudes, self.frequencies, amplitude, frequency)
 
 
 def constant_table(k1: float, c1: float) -> SurfaceTable:
@@ -172,6 +170,12 @@ def stft_estimates(y, settings: TrackerSettings, dt: float, alignment: str = "tr
     return amp, freq
 
 
+def _outside(amplitudes, frequencies, amplitude, frequency) -> np.ndarray:
+    """True where (A, f) lies outside the grid spanned by the axes (the lookup clamps there)."""
+    A, f = np.asarray(amplitude), np.asarray(frequency)
+    return (A < amplitudes[0]) | (A > amplitudes[-1]) | (f < frequencies[0]) | (f > frequencies[-1])
+
+
 def _round_out(v, up):
     """v rounded outward to 2 significant digits (down for a lower bound, up for an upper one)."""
     import math
@@ -196,7 +200,8 @@ def grid_coverage(amplitudes, frequencies, amp, freq) -> dict:
     dict with ``outside_fraction`` (of the tracked updates, i.e. of the tracked time), the 1st-99th
     percentile of the tracked amplitude and frequency (``amplitude_range_m``, ``frequency_range_Hz``;
     NaN without updates) and ``advice``: None, or, when more than ``COVERAGE_WARN_FRACTION`` lies outside,
-    one sentence saying which amplitudes and frequencies to add to the sweep.
+    one sentence saying which amplitudes and frequencies to add to the sweep; ``add``: those additions
+    (e.g. ``"amplitudes down to 5e-05 m"``), empty when nothing is advised.
     """
     A = np.asarray(amplitudes, float)
     f = np.asarray(frequencies, float)
@@ -206,14 +211,13 @@ def grid_coverage(amplitudes, frequencies, amp, freq) -> dict:
     a, w = a[good], w[good]
     if a.size == 0:
         return {"outside_fraction": 0.0, "amplitude_range_m": [float("nan")] * 2,
-                "frequency_range_Hz": [float("nan")] * 2, "advice": None}
-    out = (a < A[0]) | (a > A[-1]) | (w < f[0]) | (w > f[-1])
-    frac = float(np.mean(out))
+                "frequency_range_Hz": [float("nan")] * 2, "advice": None, "add": []}
+    frac = float(np.mean(_outside(A, f, a, w)))
     ar = [float(v) for v in np.percentile(a, COVERAGE_PERCENTILES)]
     fr = [float(v) for v in np.percentile(w, COVERAGE_PERCENTILES)]
     advice = None
+    add = []
     if frac > COVERAGE_WARN_FRACTION:
-        add = []
         if ar[0] < A[0] and ar[0] > 0:
             add.append(f"amplitudes down to {_round_out(ar[0], False):g} m")
         if ar[1] > A[-1]:
@@ -226,4 +230,5 @@ def grid_coverage(amplitudes, frequencies, amp, freq) -> dict:
                   f"f {f[0]:g}-{f[-1]:g} Hz) and is held at its edge values; the ride tracked A {ar[0]:.2g}-{ar[1]:.2g} m, "
                   f"f {fr[0]:.2g}-{fr[1]:.2g} Hz (1st-99th percentile)"
                   + (f": add {', '.join(add)} to the sweep" if add else "") + ".")
-    return {"outside_fraction": frac, "amplitude_range_m": ar, "frequency_range_Hz": fr, "advice": advice}
+    return {"outside_fraction": frac, "amplitude_range_m": ar, "frequency_range_Hz": fr, "advice": advice,
+            "add": add}
