@@ -19,7 +19,14 @@ shear locking (Hughes, *The Finite Element Method*, 1987, sec. 5.3):
     global forces  f = B^T p,  B = d(u_l, th1l, th2l)/d(u1x, u1y, th1, u2x, u2y, th2)
 
 Stiffness-proportional (Rayleigh beta) damping acts on the local deformation
-rates d = B v: p_d = beta * K_l d, with dissipation rate d . p_d >= 0.
+rates d = B w: p_d = beta * K_l d_f. The velocity w = v - phi v_ref is relative to a reference field
+(phi v_ref, the rig's imposed motion; phi = 0: the absolute velocity), and d_f is d itself (``beta_a`` = 1,
+classic Rayleigh beta, dissipation rate d . p_d >= 0) or d through a first-order low-pass filter,
+d_f <- d_f + beta_a (d - d_f) with beta_a = 1 - exp(-dt / tau) (the frequency-range damping of
+``leafspring.fem.damping``: the filter takes the damping off the fast modes the time step resolves).
+The damping power reported is the work rate with the absolute velocity, p_d . (B v); with the filter, whose
+force lags the rates, at the step's midpoint: (p_d(n) + p_d(n-1))/2 . B v(n-1/2), so that summed over the
+steps it is p_d(n) . B (v(n-1/2) + v(n+1/2))/2, the booking of every other force (``fem.explicit``).
 """
 from __future__ import annotations
 
@@ -71,8 +78,15 @@ def _atan2(y, x):
 
 # fast-math without 'nnan'/'ninf': NaN and inf still propagate, so the integrator's NaN check keeps working;
 # the NumPy twin still agrees to 1e-12 (tests/test_fem_core.py)
-@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+@njit(cache=True)
 def internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f, out):
+    """:func:`internal_forces_relative` with the damping on the absolute velocity and no filter (Rayleigh beta)."""
+    internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, 1.0, np.zeros(0), 0.0,
+                             np.zeros((0, 6)), f, out)
+
+
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+def internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, beta_a, phi, v_ref, d_f, f, out):
     """Internal (elastic + damping) nodal forces of all elements.
 
     Parameters
@@ -83,6 +97,11 @@ def internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f, out):
     l0 : ndarray, shape (n_elem,), [m]          initial lengths; c0, s0 the initial chord direction cosines
     EA, EI, GAs : ndarray, shape (n_elem,)      [N], [N m^2], [N]
     beta : float, [s]                           stiffness-proportional damping coefficient (0 = none)
+    beta_a : float, [-]                         low-pass weight of the damping's deformation rates (1 = no filter)
+    phi : ndarray, shape (3 n_nodes,) or (0,)   reference velocity field per unit v_ref (empty: none)
+    v_ref : float                               scale of the reference field (the clamp velocity) [m/s]
+    d_f : ndarray, shape (n_elem, 6)            IN/OUT: filtered deformation rates [:, :3] and the last damping
+                                                forces [:, 3:] (used when beta_a < 1)
     f : ndarray, shape (3 n_nodes,)             OUT: internal force vector (zeroed here)
     out : ndarray, shape (2,)                   OUT: [strain energy U [J], damping power [W]]
     """
@@ -127,12 +146,38 @@ def internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f, out):
             da = (c * (vj1 - vi1) - s * (vj0 - vi0)) / l
             dt1 = v[3 * i + 2] - da
             dt2 = v[3 * j + 2] - da
-            dN = beta * ka * dul
-            dm = beta * kb * (dt2 - dt1)
-            ds = beta * ks * (dt1 + dt2)
+            rul = dul
+            rt1 = dt1
+            rt2 = dt2
+            if phi.shape[0] > 0:
+                # rates relative to the reference field: d - B phi v_ref
+                wi0 = phi[3 * i] * v_ref
+                wi1 = phi[3 * i + 1] * v_ref
+                wj0 = phi[3 * j] * v_ref
+                wj1 = phi[3 * j + 1] * v_ref
+                wa = (c * (wj1 - wi1) - s * (wj0 - wi0)) / l
+                rul = dul - (c * (wj0 - wi0) + s * (wj1 - wi1))
+                rt1 = dt1 - (phi[3 * i + 2] * v_ref - wa)
+                rt2 = dt2 - (phi[3 * j + 2] * v_ref - wa)
+            if beta_a < 1.0:
+                d_f[e, 0] += beta_a * (rul - d_f[e, 0])
+                d_f[e, 1] += beta_a * (rt1 - d_f[e, 1])
+                d_f[e, 2] += beta_a * (rt2 - d_f[e, 2])
+                rul = d_f[e, 0]
+                rt1 = d_f[e, 1]
+                rt2 = d_f[e, 2]
+            dN = beta * ka * rul
+            dm = beta * kb * (rt2 - rt1)
+            ds = beta * ks * (rt1 + rt2)
             d1 = -dm + ds
             d2 = dm + ds
-            P += dN * dul + d1 * dt1 + d2 * dt2
+            if beta_a < 1.0:
+                P += 0.5 * ((dN + d_f[e, 3]) * dul + (d1 + d_f[e, 4]) * dt1 + (d2 + d_f[e, 5]) * dt2)
+                d_f[e, 3] = dN
+                d_f[e, 4] = d1
+                d_f[e, 5] = d2
+            else:
+                P += dN * dul + d1 * dt1 + d2 * dt2
             pN += dN
             p1 += d1
             p2 += d2

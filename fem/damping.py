@@ -5,26 +5,40 @@ the U-bolt clamp and under the liners, which stay stuck under a hammer blow) is 
 term a user sets in the spring file and identifies from an impact test::
 
     [damping]
-    ratio = 0.0048     # [-] damping ratio of a mode at `frequency`
-    frequency = 50.0   # [Hz], e.g. the spring-on-clamp mode of the impact test
+    ratio = 0.0048           # [-] damping ratio over the band
+    frequency = 50.0         # [Hz] lower end of the band (e.g. the spring-on-clamp mode of the impact test)
+    upper_frequency = 250.0  # [Hz] upper end (0: mass-proportional only, xi = ratio * frequency / f)
 
-Model: mass-proportional (Rayleigh alpha) damping, f_d = alpha M (v - v_rig), alpha = 2 ratio (2 pi frequency),
-so a mode at f has xi(f) = ratio * frequency / f. Why this and not the other explicit options:
+Model: a frequency-range damping, as explicit codes offer it (LS-DYNA *DAMPING_FREQUENCY_RANGE): the damping
+ratio of a mode at f is
 
-- Stiffness-proportional (Rayleigh beta, ``SolverSettings.stiffness_damping_ratio``) bounds the stable step by
-  dt <= 2/w_max (sqrt(1 + x^2) - x), x = beta w_max / 2: a 0.5 % ratio at 50 Hz puts x near 10 at the
-  mesh's w_max (6e5 rad/s), a 20x smaller step; its ratio also grows with frequency.
-- A frequency-range damping (LS-DYNA *DAMPING_FREQUENCY_RANGE) holds xi nearly constant over a band, at
-  the cost of a filter state per DOF and a band to choose; the ringing to be damped lies in one narrow
-  band (near 4 x 13 Hz in the cyclic test; the spring-on-clamp mode at 56-61 Hz over the preloads 2-6.5 t in
-  the impact test), so one reference frequency serves as well.
-- Mass-proportional damping with the lagged velocity leaves the step bound at (2/w_max) sqrt(1 - alpha dt/2),
-  a shrink of alpha dt / 4 ~ 2e-6 here (``fem.explicit.ExplicitSolver``), costs one multiply-add per DOF,
-  and falls off with frequency (xi ~ 1/f): it does not touch the fast leaf modes the time step resolves.
+    xi(f) = A / f + B f / (1 + (f / f_c)^2),   f_c = FILTER_CORNER_FACTOR * upper_frequency,
+
+the sum of a mass-proportional term f_d = alpha M (v - v_rig) (alpha = 4 pi A) and a stiffness-proportional
+term beta K d_f (beta = B / pi) on the element deformation rates d, first passed through a first-order
+low-pass of corner f_c (``leafspring.fem.beam``). A and B make xi equal to ``ratio`` at both ends of the band;
+between them xi dips to about 0.8 ratio (0.0039 at 112 Hz for the default 50-250 Hz), above f_c it falls off.
+Why this form:
+
+- Structural damping of bolted steel does not fall off as 1/f. Mass-proportional damping alone (this
+  module's earlier model) gave the mode near 220 Hz that rings in the high-frequency loops a ratio of 0.0011
+  (benchmarks/results/loop_ringing.md); the band gives it 0.0046.
+- Unfiltered stiffness-proportional damping (Rayleigh beta, ``SolverSettings.stiffness_damping_ratio``) bounds
+  the stable step by dt <= 2/w_max (sqrt(1 + x^2) - x), x = beta w_max / 2: it damps the mesh's fastest
+  modes most (its ratio grows as f) and cut the step several times over. Behind the low-pass, the fast
+  modes see a stiffness of at most beta / tau K (0.02 K here), which costs sqrt(1 + beta/tau) of the step
+  (1 %, ``fem.explicit.ExplicitSolver``), and a ratio that falls as 1/f.
+- The mass-proportional term with the lagged velocity leaves the step bound at (2/w_max) sqrt(1 - alpha dt/2)
+  and costs one multiply-add per DOF.
+- Both terms act on the motion relative to the rig's imposed motion (below), so the quasi-static path of
+  a loop is not damped; at 2-8 Hz the ratio is that of the mass term, which acts on the dynamic deviation
+  from that path only.
+- Free decays of a cantilever at 55 Hz and 218 Hz reproduce xi(f) within 2 % (tests/test_damping_band.py).
 
 Mass-proportional damping on the absolute velocity would also resist the rig's imposed motion (a force
 alpha m v on every node of a spring that is being cycled at 8 Hz). The damping therefore acts on the velocity
-relative to the rig's imposed motion, v_rig = phi v_clamp:
+relative to the rig's imposed motion, v_rig = phi v_clamp (and the beta term on the deformation rates
+relative to those of phi v_clamp):
 
 - displacement-driven clamp (cyclic test): phi is the quasi-static deflection shape of the preload per unit
   clamp displacement (q_pre / q_pre,clamp: 1 on the clamp, 0 at the rollers), so the quasi-static path of
@@ -50,7 +64,45 @@ import numpy as np
 
 from .spring import SpringSpec
 
-__all__ = ["rig_reference", "solver_damping"]
+__all__ = ["band", "ratio_at", "rig_reference", "solver_damping"]
+
+FILTER_CORNER_FACTOR = 2.0  # corner of the beta term's low-pass an octave above the band's top: the top mode
+# keeps 80 % of the unfiltered term, the mesh's fast modes (> 10 kHz) about 1 % of it
+
+
+def _shape(f, fc):
+    """Ratio per unit coefficient of the two terms at f [Hz]: (mass term 1/f, filtered beta term f/(1+(f/fc)^2))."""
+    f = np.asarray(f, dtype=float)
+    return 1.0 / f, f / (1.0 + (f / fc) ** 2)
+
+
+def band(ratio: float, frequency: float, upper_frequency: float) -> tuple[float, float, float]:
+    """Coefficients (alpha [1/s], beta [s], tau [s]) of a damping ratio ``ratio`` over a band of frequencies.
+
+    xi(f) = A / f + B f / (1 + (f / f_c)^2): a mass-proportional term (alpha = 4 pi A) and a stiffness-proportional
+    term (beta = B / pi) whose deformation rates pass a first-order low-pass of corner f_c = FILTER_CORNER_FACTOR x
+    ``upper_frequency`` (tau = 1 / (2 pi f_c)). A and B make xi = ``ratio`` at both ends of the band,
+    ``frequency`` and ``upper_frequency`` [Hz]; between them xi dips to about 0.8 x ratio for a 1:5 band, above
+    it falls off (fast modes are not damped, so the step is not cut). ``upper_frequency`` = 0: the
+    mass-proportional term alone (xi = ratio x frequency / f). ``ratio`` = 0: all zero.
+    """
+    if ratio <= 0.0:
+        return 0.0, 0.0, 0.0
+    if upper_frequency <= 0.0:
+        return 4.0 * np.pi * ratio * frequency, 0.0, 0.0
+    fc = FILTER_CORNER_FACTOR * upper_frequency
+    m1, k1 = _shape(frequency, fc)
+    m2, k2 = _shape(upper_frequency, fc)
+    A, B = np.linalg.solve([[m1, k1], [m2, k2]], [ratio, ratio])
+    return float(4.0 * np.pi * A), float(B / np.pi), float(1.0 / (2.0 * np.pi * fc))
+
+
+def ratio_at(spec: SpringSpec, f) -> np.ndarray:
+    """Damping ratio [-] of a mode at ``f`` [Hz] under the spring's structural damping (continuous-time value)."""
+    alpha, beta, tau = spec.damping_coefficients
+    f = np.asarray(f, dtype=float)
+    w = 2.0 * np.pi * f
+    return alpha / (2.0 * w) + 0.5 * beta * w / (1.0 + (w * tau) ** 2)
 
 
 def rig_reference(q_pre: np.ndarray, group: np.ndarray, driven: bool) -> np.ndarray:
@@ -73,15 +125,21 @@ def rig_reference(q_pre: np.ndarray, group: np.ndarray, driven: bool) -> np.ndar
     return phi
 
 
-def solver_damping(spec: SpringSpec, q_pre: np.ndarray, group: np.ndarray, driven: bool) -> dict:
+def solver_damping(spec: SpringSpec, q_pre: np.ndarray, group: np.ndarray, driven: bool, beta: float = 0.0) -> dict:
     """Keyword arguments of :class:`~leafspring.fem.explicit.ExplicitSolver` for the spring's damping.
 
-    ``alpha`` [1/s] = 2 * spec.damping_ratio * 2 pi spec.damping_frequency and the ``damping_reference``
-    of :func:`rig_reference`; ``{}`` when the ratio is 0 (the undamped kernel path).
+    ``alpha`` [1/s], ``beta`` [s], ``beta_tau`` [s] of :func:`band` and the ``damping_reference`` of
+    :func:`rig_reference`; ``beta`` is a solver setting's unfiltered Rayleigh beta
+    (``SolverSettings.stiffness_damping_ratio``), which only a spring without structural damping may add.
+    Without damping: ``{"beta": beta}`` (0: the undamped kernel path).
     """
     if spec.damping_ratio <= 0.0:
-        return {}
-    return {"alpha": spec.damping_alpha, "damping_reference": rig_reference(q_pre, group, driven)}
+        return {"beta": beta}
+    if beta > 0.0:
+        raise ValueError("SolverSettings.stiffness_damping_ratio adds Rayleigh beta damping to a spring that has "
+                         "structural damping ([damping] ratio > 0); set one of the two to 0")
+    alpha, b, tau = spec.damping_coefficients
+    return {"alpha": alpha, "beta": b, "beta_tau": tau, "damping_reference": rig_reference(q_pre, group, driven)}
 
 
 IMPACT_COLUMNS = ("time_s", "acceleration_m_per_s2")  # the campaign format's impact record (and `leafspring impact`'s)

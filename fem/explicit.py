@@ -33,7 +33,7 @@ from numba import njit
 from leafspring.contact.kernels import contact_forces
 from leafspring.contact.model import FrictionLaw
 
-from .beam import element_frames, internal_forces, local_stiffness
+from .beam import element_frames, internal_forces_relative, local_stiffness
 
 log = logging.getLogger(__name__)
 
@@ -167,7 +167,7 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
          out_a, t0, dr_tol, kinetic_damping,
          sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off, chain_ptr, mu_s, mu_k, v_s,
          sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, qs_friction, q_conv, T_conv, e_conv, v_rel, cn_zero,
-         damp_ref):
+         damp_ref, beta_a, d_f):
     """Advance ``n_steps`` central-difference steps in place (see module docstring).
 
     mode 0: clamp group displacement-driven, ``drive[k]`` = group displacement (uy) at step k+1;
@@ -176,7 +176,9 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
     alpha: mass-proportional damping [1/s], acting on the velocity relative to the reference field
     ``damp_ref[i] * v_clamp`` (``damp_ref`` (3n,) the rig's imposed motion per unit clamp velocity; zeros:
     relative to the ground; the clamp's rigid ``group_mass`` is damped with ``1 - damp_ref`` of the first
-    group DOF); dr_tol > 0 switches on the dynamic-relaxation
+    group DOF); the stiffness-proportional damping ``beta`` acts on the deformation rates relative to the same
+    reference field, low-pass filtered with weight ``beta_a`` (1 = unfiltered; ``d_f`` (n_elem, 3) the
+    filter state and last damping forces, see ``leafspring.fem.beam``); dr_tol > 0 switches on the dynamic-relaxation
     convergence test (max |residual| at free DOFs below dr_tol stops the loop).
     Outputs per sample (averaged over the sample's steps): time, group displacement, actuator
     force on the group (y), group acceleration. Returns (status, steps done, n_samples).
@@ -204,7 +206,9 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
     for k in range(n_steps):
         t = t0 + k * dt
         # --- forces at step n (damping with the lagged velocity v(n-1/2))
-        internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f_int, eint)
+        v_ref = v[group[0]] if ng > 0 else 0.0  # lagged clamp velocity v(n-1/2): the reference field's scale
+        internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, beta_a, damp_ref, v_ref, d_f,
+                                 f_int, eint)
         if sp_node.shape[0] > 0 and qs_friction:
             for i in range(sp_T.shape[0]):
                 sp_T[i] = T_conv[i]
@@ -225,7 +229,6 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
         gsum = 0.0
         rmax = 0.0
         pm = 0.0
-        v_ref = v[group[0]] if ng > 0 else 0.0  # lagged clamp velocity v(n-1/2): the reference field's scale
         if alpha > 0.0:
             for i in range(ndof):
                 r = f_ext_pat[i] * lk - f_int[i]
@@ -390,8 +393,10 @@ class ExplicitSolver:
         estimate is refused unless ``allow_unstable`` (tests only), and then caught when it blows up.
     beta : float [s]    stiffness-proportional damping; alpha : float [1/s] mass-proportional damping.
     damping_reference : (3n,) array or None
-        the rig's imposed velocity field per unit clamp velocity; the mass-proportional damping acts on
-        v - damping_reference * v_clamp (None: on the absolute velocity). See :mod:`leafspring.fem.damping`.
+        the rig's imposed velocity field per unit clamp velocity; both damping terms act on the motion
+        relative to damping_reference * v_clamp (None: on the absolute velocity). See :mod:`leafspring.fem.damping`.
+    beta_tau : float [s]  time constant of the first-order low-pass filter on the beta damping's deformation
+        rates (0: no filter, classic Rayleigh beta, which bounds the stable step; see below).
 
     Mass-proportional damping with the lagged velocity v(n-1/2) keeps central difference explicit; its
     stable step is dt <= (2/w_max) sqrt(1 - alpha dt / 2) (from the characteristic polynomial
@@ -402,19 +407,24 @@ class ExplicitSolver:
     CHUNK = 20000  # steps per kernel call between Python-side checks (NaN, energy blow-up)
 
     def __init__(self, model: Model, dt=None, beta=0.0, alpha=0.0, allow_unstable=False, contact_omega2=None,
-                 damping_reference=None):
+                 damping_reference=None, beta_tau=0.0):
         self.model = model
         self.dt_crit = critical_time_step(model, contact_omega2)
         if alpha > 0:
             # lagged mass-proportional damping: (2/w) sqrt(1 - alpha dt/2) with dt ~ 2/w
             self.dt_crit *= math.sqrt(max(1.0 - alpha * self.dt_crit / 2.0, 0.0))
+        if beta > 0 and beta_tau > 0:
+            # low-passed stiffness-proportional damping: far above the filter corner 1/tau its force is
+            # beta/tau K times the (lagged) displacement increment, at most a stiffness beta/tau K on the fastest
+            # mode, which raises w_max by sqrt(1 + beta/tau) at most
+            self.dt_crit /= math.sqrt(1.0 + beta / beta_tau)
         if dt is None:
             dt = SAFETY * self.dt_crit
         elif dt > self.dt_crit and not allow_unstable:
             raise SimulationError(f"time step dt = {dt:.3e} s is above the stability limit {self.dt_crit:.3e} s "
                                   f"(element-eigenvalue estimate); use dt <= {SAFETY * self.dt_crit:.3e} s or "
                                   f"leave dt unset")
-        if beta > 0:
+        if beta > 0 and beta_tau <= 0:
             # stiffness-proportional damping lowers the stable step: dt <= 2/w (sqrt(1+xi^2) - xi), xi = beta w/2
             w = 2.0 / self.dt_crit
             xi = 0.5 * beta * w
@@ -423,7 +433,9 @@ class ExplicitSolver:
                 dt = SAFETY * limit
         self.dt = float(dt)
         self.beta = float(beta)
+        self.beta_tau = float(beta_tau)
         self.alpha = float(alpha)
+        self._d_f = np.zeros((model.conn.shape[0], 6))  # filter state of the low-passed beta damping
         n = model.n_dof
         self.damping_reference = (np.zeros(n) if damping_reference is None
                                   else np.ascontiguousarray(damping_reference, dtype=float))
@@ -496,7 +508,8 @@ class ExplicitSolver:
                                      state.q, state.v, self._f_int, self._f_net, self._eint, state.energy,
                                      sample_every, *views, state.t, dr_tol, kinetic_damping,
                                      *self._contact_args(state), self._f_c, self._e_c(state),
-                                     *self._qs_args(state, dr_tol > 0.0), self.damping_reference)
+                                     *self._qs_args(state, dr_tol > 0.0), self.damping_reference,
+                                     self._beta_weight(dt), self._d_f)
             n_out += ns
             done += steps
             state.t += steps * dt
@@ -513,6 +526,10 @@ class ExplicitSolver:
                 break
         return Record(*(o[:n_out].copy() for o in out), dt=dt, n_steps=done,
                       energy_balance_error=state.energy_balance_error()), status
+
+    def _beta_weight(self, dt):
+        """Low-pass weight 1 - exp(-dt / tau) of the beta damping's deformation rates (1: no filter)."""
+        return 1.0 if self.beta_tau <= 0.0 else -math.expm1(-dt / self.beta_tau)
 
     def _likely_cause(self, dt):
         if dt > self.dt_crit:

@@ -10,6 +10,7 @@ name (``as_dict`` key)             definition                                  s
 =================================  ==========================================  ===========================
 ``amplitude_m``         x0         half the peak-to-peak of x over the period  paper Fig. 8 / Berg 1998
 ``force_amplitude_N``   F0         half the peak-to-peak of F over the period  paper Fig. 8 / Berg 1998
+                                   (rig tests: of F low-passed at FORCE_CUTOFF)
 ``loop_energy_J``       E          closed-loop integral of F dx (loop area)    Berg 1998
 ``stiffness_N_per_m``   S          F0 / x0                                     paper eq. 2
 ``damping_D``           D          E / (F0 x0)                                 paper eq. 3, Berg 1998
@@ -36,8 +37,24 @@ into the spring per cycle, i.e. the energy dissipated. A dissipative spring run
 forward in time always gives E >= 0; the same samples in reverse order give -E
 (and D, loss factor, c_eq, xi change sign with it); |E| is the loop area either way.
 
+Force channel filter (rig tests)
+--------------------------------
+The clamp force of a cyclic test carries, besides the loop, the ring of the spring's own modes (near
+220 Hz for the reference spring) that each stick/slip transition of the liners excites. The peak-to-peak F0
+then depends on where in its ring the force peak falls, which changes from one drive frequency to the next
+(benchmarks/results/loop_ringing.md: S jumps by up to 6 % between drive frequencies 0.25 Hz apart above
+10 Hz, while the first harmonic is smooth). A rig's force channel is low-pass filtered before a loop is
+evaluated; the rig protocols (``fem.rig.cyclic_test``) do the same with ``force_cutoff = FORCE_CUTOFF``:
+a phaseless 4-pole Butterworth response, G(f) = 1 / (1 + (f / f_d)^4) with G(FORCE_CUTOFF) = -3 dB, the
+magnitude of a 2-pole Butterworth run forwards and backwards, as the CFC 60 channel class of SAE J211 /
+ISO 6487 (-3 dB at 100 Hz). It is applied to the harmonics of the steady period (the period is periodic, so
+the filter has no start or end transient). It leaves the ride band (0.5-20 Hz) and E (only the first
+harmonic of F does work on a sinusoidal x; G(15 Hz) = 0.9998) as they are. ``loop_metrics`` without
+``force_cutoff`` (e.g. quasi-static loops) evaluates the samples as given.
+
 References
 ----------
+* SAE J211-1 (2014), Instrumentation for impact test, channel frequency classes; ISO 6487:2015.
 * Source paper (/work/shared/source-paper.txt), eqs. 1, 2, 3 and 9, Fig. 8.
 * M. Berg, "A non-linear rubber spring model for rail vehicle dynamics analysis",
   Vehicle System Dynamics 30 (1998) 197-212.
@@ -50,11 +67,12 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["LoopMetrics", "loop_metrics", "loop_energy", "split_cycles", "cycle_metrics", "is_steady", "cycle_scatter",
-           "stuck_stiffness", "STEADY_TOL", "D_FLOOR", "STUCK_WINDOW"]
+           "stuck_stiffness", "low_pass_periodic", "FORCE_CUTOFF", "STEADY_TOL", "D_FLOOR", "STUCK_WINDOW"]
 
 STEADY_TOL = 0.01  # cycle-to-cycle relative change of S and D below 1 % counts as steady (issue 4)
 D_FLOOR = 0.1  # D changes are judged relative to max(|D|, D_FLOOR): a near-lossless loop (D ~ 0) is not held
 #                unsteady by round-off-sized changes of a tiny D
+FORCE_CUTOFF = 100.0  # [Hz] -3 dB point of the rig tests' force channel filter (CFC 60 class; see above)
 STUCK_WINDOW = 5e-4  # [m] stuck stiffness after the top reversal: secant over the first 0.5 mm (issue 10)
 _SPAN_TOL = 1e-9  # relative tolerance on the period when assigning boundary samples to cycles
 
@@ -132,7 +150,20 @@ def loop_energy(x, F) -> float:
     return float(0.5 * np.sum((F + F_next) * (x_next - x)))
 
 
-def loop_metrics(x, F, frequency, mass=None) -> LoopMetrics:
+def low_pass_periodic(y, frequency, cutoff) -> np.ndarray:
+    """Phaseless low-pass of one period of a periodic signal, shape (n,).
+
+    ``y`` holds n samples evenly spaced over exactly one period 1/``frequency`` [Hz]; its harmonic k (at
+    k x frequency) is scaled by G = 1 / (1 + (f / f_d)^4), f_d = ``cutoff`` / (sqrt(2) - 1)^(1/4), so that
+    G(cutoff) = 1/sqrt(2) (-3 dB; see the module docstring). The mean passes unchanged.
+    """
+    y = np.asarray(y, dtype=float)
+    fd = float(cutoff) / (math.sqrt(2.0) - 1.0) ** 0.25
+    fk = float(frequency) * np.arange(y.size // 2 + 1)
+    return np.fft.irfft(np.fft.rfft(y) / (1.0 + (fk / fd) ** 4), y.size)
+
+
+def loop_metrics(x, F, frequency, mass=None, force_cutoff=None) -> LoopMetrics:
     """Metrics of one period of a force-displacement loop.
 
     Parameters
@@ -147,6 +178,9 @@ def loop_metrics(x, F, frequency, mass=None) -> LoopMetrics:
     mass : float, optional, [kg]
         m of paper eq. 9 (the rig's caller passes preload / g); without it
         ``damping_ratio`` is NaN.
+    force_cutoff : float, optional, [Hz]
+        Low-pass F first (:func:`low_pass_periodic`, the rig's force channel filter); the samples must then be
+        evenly spaced over exactly one period. None: F as given.
 
     Returns
     -------
@@ -169,6 +203,10 @@ def loop_metrics(x, F, frequency, mass=None) -> LoopMetrics:
         raise ValueError(f"frequency {frequency!r} Hz must be > 0")
     if mass is not None and not (float(mass) > 0):
         raise ValueError(f"mass {mass!r} kg must be > 0")
+    if force_cutoff is not None:
+        if not float(force_cutoff) > 0:
+            raise ValueError(f"force_cutoff {force_cutoff!r} Hz must be > 0")
+        F = low_pass_periodic(F, frequency, force_cutoff)
     x = x - x.mean()
     F = F - F.mean()
     x0 = 0.5 * float(np.ptp(x))

@@ -279,7 +279,7 @@ def _dynamic_start(asm, qs, W_pre):
 
 def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload: float | None = None,
                 max_cycles: int = 6, min_cycles: int = 3, settings: SolverSettings | None = None,
-                progress=None, frames=None) -> CyclicResult:
+                progress=None, frames=None, force_cutoff: float | None = None) -> CyclicResult:
     """Preload quasi-statically, then x(t) = x_pre + A sin(2 pi f t) (paper eq. 1) until the loop is steady.
 
     The first period is a run-in: the amplitude rises smoothly from 0 (see ``drive``); it counts as a cycle.
@@ -291,8 +291,13 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     ``steady``, ``cycle_scatter`` (``fem.loops.cycle_scatter`` of the last two cycles), the preload
     displacement and the time step.
     ``frames`` (optional callable(t, q)) receives the state about 50 times per cycle (VTK export).
+    The loop metrics are taken on the force low-passed at ``force_cutoff`` [Hz] (default
+    ``fem.loops.FORCE_CUTOFF``, the rig's force channel filter; see ``fem.loops``); the summary also gives the
+    unfiltered ``stiffness_unfiltered_N_per_m`` of the last cycle. The records hold the unfiltered force.
     """
     from . import loops
+
+    force_cutoff = loops.FORCE_CUTOFF if force_cutoff is None else float(force_cutoff)
 
     if not (amplitude > 0 and math.isfinite(amplitude)):
         raise ValueError(f"amplitude = {amplitude!r} m must be a positive length (e.g. 0.010)")
@@ -312,8 +317,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     st = _dynamic_start(asm, qs, W_pre)
     from .damping import solver_damping
 
-    solver = ExplicitSolver(asm.model, beta=settings.beta, contact_omega2=asm.contact_omega2,
-                            **solver_damping(spec, st.q, asm.model.group, driven=True))
+    solver = ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, st.q, asm.model.group, driven=True, beta=settings.beta))
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -336,6 +341,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
 
     def result():
         summary = metrics[-1].as_dict()
+        raw = loops.loop_metrics(xs[-1], Fs[-1], frequency)
+        summary["stiffness_unfiltered_N_per_m"] = raw.stiffness
+        summary["force_cutoff_Hz"] = force_cutoff
         summary.update({
             "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
             "preload_displacement_m": float(d_pre), "energy_balance_error": balance,
@@ -344,6 +352,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
             "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": friction,
             "structural_damping_ratio": float(spec.damping_ratio),
             "structural_damping_frequency_Hz": float(spec.damping_frequency),
+            "structural_damping_upper_frequency_Hz": float(spec.damping_upper_frequency),
         })
         return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
                             [m.as_dict() for m in metrics])
@@ -361,7 +370,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         x = -rec.group_u
         F = -2.0 * rec.group_force
         ts.append(rec.time), xs.append(x), Fs.append(F)
-        metrics.append(loops.loop_metrics(x, F, frequency, mass=m_ref))
+        metrics.append(loops.loop_metrics(x, F, frequency, mass=m_ref, force_cutoff=force_cutoff))
         balance, friction = float(st.energy_balance_error()), 2.0 * float(st.energy[E_FRICTION])
         if progress:
             progress(c + 1, max_cycles)
@@ -454,8 +463,8 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
     st = _dynamic_start(asm, qs, W_pre)
     from .damping import solver_damping
 
-    solver = ExplicitSolver(model, beta=settings.beta, contact_omega2=asm.contact_omega2,
-                            **solver_damping(spec, st.q, model.group, driven=False))
+    solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, st.q, model.group, driven=False, beta=settings.beta))
     dt = solver.dt
     n = int(math.ceil(duration / dt))
     sample_every = max(1, int(round(2e-5 / dt)))  # 50 kHz record

@@ -59,6 +59,7 @@ class SpringSpec:
     preload: float  # [N]
     damping_ratio: float = None  # [-] structural damping ratio at damping_frequency ([damping] ratio)
     damping_frequency: float = None  # [Hz] frequency at which damping_ratio holds ([damping] frequency)
+    damping_upper_frequency: float = None  # [Hz] upper end of the band of the damping ratio (0: mass-proportional)
     source: str = field(default="<memory>", compare=False)
 
     def __post_init__(self):
@@ -66,20 +67,32 @@ class SpringSpec:
             object.__setattr__(self, "damping_ratio", DEFAULT_DAMPING_RATIO)
         if self.damping_frequency is None:
             object.__setattr__(self, "damping_frequency", DEFAULT_DAMPING_FREQUENCY)
+        if self.damping_upper_frequency is None:
+            object.__setattr__(self, "damping_upper_frequency", DEFAULT_DAMPING_UPPER_FREQUENCY)
 
     @property
     def damping_alpha(self) -> float:
-        """Mass-proportional coefficient alpha = 2 xi omega_ref [1/s] of the structural damping.
+        """Mass-proportional coefficient alpha [1/s] of the structural damping (``leafspring.fem.damping``)."""
+        return self.damping_coefficients[0]
 
-        A mode at frequency f then has the ratio xi(f) = damping_ratio * damping_frequency / f
-        (``leafspring.fem.damping``).
-        """
-        return 2.0 * self.damping_ratio * 2.0 * math.pi * self.damping_frequency
+    @property
+    def damping_coefficients(self) -> tuple[float, float, float]:
+        """(alpha [1/s], beta [s], tau [s]) of the frequency-range structural damping (``fem.damping.band``)."""
+        from .damping import band
+
+        return band(self.damping_ratio, self.damping_frequency, self.damping_upper_frequency)
 
     def with_damping(self, ratio: float, frequency: float | None = None) -> "SpringSpec":
-        """The spring with the structural damping ``ratio`` [-] at ``frequency`` [Hz] (default: unchanged)."""
-        return replace(self, damping_ratio=float(ratio),
-                       damping_frequency=float(self.damping_frequency if frequency is None else frequency))
+        """The spring with the structural damping ``ratio`` [-] at ``frequency`` [Hz] (default: unchanged).
+
+        ``frequency`` is the band's lower end; the upper end stays unless the new lower end reaches it, when the
+        band keeps its width ratio (upper / lower).
+        """
+        f1 = float(self.damping_frequency if frequency is None else frequency)
+        f2 = self.damping_upper_frequency
+        if f2 > 0 and f1 >= f2:
+            f2 = f1 * f2 / self.damping_frequency
+        return replace(self, damping_ratio=float(ratio), damping_frequency=f1, damping_upper_frequency=float(f2))
 
     @property
     def n_leaves(self) -> int:
@@ -125,6 +138,7 @@ class SpringSpec:
                 lines.append(f"liner_length = {lf.liner_length!r}")
         lines += ["", "[contact]", f"friction = {self.friction!r}", "", "[damping]",
                   f"ratio = {self.damping_ratio!r}", f"frequency = {self.damping_frequency!r}",
+                  f"upper_frequency = {self.damping_upper_frequency!r}",
                   "", "[test]", f"preload = {self.preload!r}", ""]
         return "\n".join(lines)
 
@@ -140,6 +154,11 @@ class SpringSpec:
 # figure for leaf springs alone was found; it is at the low (conservative) end of bolted-steel values.
 DEFAULT_DAMPING_RATIO = 0.0048
 DEFAULT_DAMPING_FREQUENCY = 50.0  # [Hz]
+# The ratio holds from DEFAULT_DAMPING_FREQUENCY up to this frequency (``fem.damping``): the band of the modes
+# that the friction force's harmonics excite in a 2-15 Hz cyclic test, the spring-on-clamp mode at 56-61 Hz
+# (impact test) up to the mode near 220 Hz that rings in the high-frequency loops (benchmarks/results/
+# loop_ringing.md). Structural damping of bolted steel does not fall off as 1/f over that band.
+DEFAULT_DAMPING_UPPER_FREQUENCY = 250.0  # [Hz]
 DAMPING_RATIO_MAX = 0.2  # [-] above this the spring would not ring at all: not structural damping
 DAMPING_FREQUENCY_MAX = 1000.0  # [Hz]
 
@@ -149,7 +168,7 @@ _SCHEMA = {
     "contact": {"friction"},
     "test": {"preload"},
 }
-_OPTIONAL_SECTIONS = {"damping": {"ratio", "frequency"}}
+_OPTIONAL_SECTIONS = {"damping": {"ratio", "frequency", "upper_frequency"}}
 _LEAF_KEYS = {"length", "center_thickness", "tip_thickness"}
 _LEAF_OPTIONAL = {"liner_length"}
 
@@ -250,6 +269,11 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
           else DEFAULT_DAMPING_RATIO)
     f_xi = (number(damp, "damping", "frequency", hi=DAMPING_FREQUENCY_MAX) if "frequency" in damp
             else DEFAULT_DAMPING_FREQUENCY)
+    f_up = (number(damp, "damping", "upper_frequency", positive=False, lo=0.0, hi=DAMPING_FREQUENCY_MAX)
+            if "upper_frequency" in damp else DEFAULT_DAMPING_UPPER_FREQUENCY)
+    if 0.0 < f_up <= f_xi:
+        fail("damping.upper_frequency", f"value {f_up!r} is not above damping.frequency {f_xi!r}; give the "
+                                        f"band's upper end above its lower end, or 0 for mass-proportional damping")
 
     raw_leaves = data.get("leaf")
     if raw_leaves is None:
@@ -292,4 +316,4 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         if camber >= limit:
             fail("geometry.camber", f"value {camber!r} is too large for leaf 1's length "
                                     f"{leaves[0].length!r}; a circular arc of that length needs camber < {limit:.4g}")
-    return SpringSpec(E, nu, rho, width, clamp, camber, tuple(leaves), mu, preload, xi, f_xi, source=source)
+    return SpringSpec(E, nu, rho, width, clamp, camber, tuple(leaves), mu, preload, xi, f_xi, f_up, source=source)

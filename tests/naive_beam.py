@@ -127,3 +127,28 @@ def assembled_linear_stiffness(X0, conn, EA, EI, GAs, l0=None):
     for e in range(len(conn)):
         K[np.ix_(dofs[e], dofs[e])] += Ke[e]
     return K
+
+
+def naive_internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, beta_a, phi, v_ref, d_f, f, out):
+    """Same contract as ``leafspring.fem.beam.internal_forces_relative``: the damping acts on B (v - phi v_ref),
+    low-passed (d_f <- d_f + beta_a (d - d_f)) when beta_a < 1; its power is reported with the absolute B v."""
+    naive_internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, 0.0, f, out)  # the elastic part
+    if beta <= 0.0:
+        return f
+    B, _, _ = element_B(X0, q, conn, c0, s0)
+    dofs = np.column_stack([3 * conn[:, 0], 3 * conn[:, 0] + 1, 3 * conn[:, 0] + 2,
+                            3 * conn[:, 1], 3 * conn[:, 1] + 1, 3 * conn[:, 1] + 2])
+    w = v - (phi * v_ref if phi.size else 0.0)
+    rate = np.einsum("eai,ei->ea", B, w[dofs])
+    if beta_a < 1.0:
+        d_f[:, :3] += beta_a * (rate - d_f[:, :3])
+        rate = d_f[:, :3]
+    pd = beta * np.einsum("eab,eb->ea", element_Kl(l0, EA, EI, GAs), rate)
+    np.add.at(f, dofs, np.einsum("eai,ea->ei", B, pd))
+    absolute = np.einsum("eai,ei->ea", B, v[dofs])
+    if beta_a < 1.0:  # midpoint booking of the lagging filtered force
+        out[1] = np.einsum("ea,ea->", absolute, 0.5 * (pd + d_f[:, 3:]))
+        d_f[:, 3:] = pd
+    else:
+        out[1] = np.einsum("ea,ea->", absolute, pd)
+    return f

@@ -57,7 +57,19 @@ def test_cyclic_summary_agrees_with_its_own_record(cyclic_runs):
     last = r.time >= r.cycle_start[-1] - 1e-12
     x, F = r.displacement[last], r.force[last]
     x0 = 0.5 * (x.max() - x.min())
+    # the rig's force channel filter (fem.loops docstring: -3 dB at FORCE_CUTOFF, a 2-pole Butterworth run
+    # forwards and backwards), here with scipy on three copies of the periodic cycle, keeping the middle one
+    from scipy.signal import butter, sosfiltfilt
+
+    from leafspring.fem.loops import FORCE_CUTOFF
+
+    fs = 1.0 / np.median(np.diff(r.time[last]))
+    sos = butter(2, FORCE_CUTOFF / (np.sqrt(2.0) - 1.0) ** 0.25, fs=fs, output="sos")
+    F_raw = F
+    F = sosfiltfilt(sos, np.tile(F, 3))[F.size:2 * F.size]
     F0 = 0.5 * (F.max() - F.min())
+    assert s["force_cutoff_Hz"] == FORCE_CUTOFF
+    assert s["stiffness_unfiltered_N_per_m"] == pytest.approx(0.5 * np.ptp(F_raw) / x0, rel=1e-9)
     xc, Fc = np.append(x, x[0]), np.append(F, F[0])  # closed from the last sample back to the first
     E = abs(np.sum(0.5 * (Fc[1:] + Fc[:-1]) * np.diff(xc)))  # trapezoid around the last cycle
     assert s["amplitude_m"] == pytest.approx(0.010, rel=0.01)  # measured x0 follows the command
@@ -206,9 +218,10 @@ def test_impact_on_a_record_too_short_reports_no_frequency():
 
 
 def test_identify_cli_recovers_the_fe_damping_of_a_synthetic_record(tmp_path):
-    # an FE impact record with a known structural damping: ratio 0.02 at 60 Hz, mass-proportional, so the
-    # spring-on-clamp mode at f_n has xi = 0.02 * 60 / f_n (the liners stay stuck: friction adds ~0.0006);
-    # `impact --identify` reads the record and writes a spring file with the identified damping
+    # an FE impact record with a known structural damping: ratio 0.02 over the band 60-250 Hz, so the
+    # spring-on-clamp mode at f_n has the closed-form xi = fem.damping.ratio_at(f_n) (the liners stay stuck:
+    # friction adds ~0.0006); `impact --identify` reads the record and writes a spring file with the
+    # identified damping
     spring = tmp_path / "damped.toml"
     spring.write_text(SPEC.with_damping(0.02, 60.0).to_toml())
     out = tmp_path / "fe"
@@ -221,7 +234,9 @@ def test_identify_cli_recovers_the_fe_damping_of_a_synthetic_record(tmp_path):
     ident = json.loads((tmp_path / "id" / "identify.json").read_text())
     s = load_spring(written)
     assert s.damping_frequency == pytest.approx(fn, rel=1e-4) and s.damping_frequency == ident["natural_frequency_Hz"]
-    assert s.damping_ratio == pytest.approx(0.02 * 60.0 / fn, rel=0.05)  # measured 1.3 % off (the brief: 10 %)
+    from leafspring.fem.damping import ratio_at
+
+    assert s.damping_ratio == pytest.approx(float(ratio_at(SPEC.with_damping(0.02, 60.0), fn)), rel=0.05)  # the brief: 10 %
     assert s.leaves == SPEC.leaves and s.preload == SPEC.preload  # the rest of the spring is kept
 
 

@@ -95,7 +95,14 @@ def test_damping_table_defaults_validates_and_roundtrips():
     old = GOOD.split("[damping]")[0] + "[test]" + GOOD.split("[test]")[1]
     s = loads_spring(old)
     assert (s.damping_ratio, s.damping_frequency) == (DEFAULT_DAMPING_RATIO, DEFAULT_DAMPING_FREQUENCY)
-    assert s.damping_alpha == pytest.approx(2 * DEFAULT_DAMPING_RATIO * 2 * np.pi * DEFAULT_DAMPING_FREQUENCY)
+    from dataclasses import replace
+
+    from leafspring.fem.spring import DEFAULT_DAMPING_UPPER_FREQUENCY
+
+    assert s.damping_upper_frequency == DEFAULT_DAMPING_UPPER_FREQUENCY
+    mass_only = replace(s, damping_upper_frequency=0.0)  # upper_frequency = 0: the mass-proportional term alone
+    assert mass_only.damping_alpha == pytest.approx(2 * DEFAULT_DAMPING_RATIO * 2 * np.pi * DEFAULT_DAMPING_FREQUENCY)
+    assert mass_only.damping_coefficients[1:] == (0.0, 0.0)
     d = s.with_damping(0.013, 47.5)
     d2 = loads_spring(d.to_toml())
     assert d2 == d and (d2.damping_ratio, d2.damping_frequency) == (0.013, 47.5)

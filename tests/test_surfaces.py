@@ -325,15 +325,18 @@ def test_unsteady_points_reported_with_their_scatter(tmp_path):
 
 
 def test_cycle_limit_rings_the_slowest_mode_down():
-    # mass-proportional damping: every mode decays as exp(-alpha t / 2); 1 % after t = 2 ln(100) / alpha
+    # the mass-proportional term decays every mode at least as exp(-alpha t / 2) (the beta term only adds):
+    # 1 % after t = 2 ln(100) / alpha
     import math
 
     from leafspring.fem.damping import MAX_CYCLE_LIMIT, MIN_CYCLE_LIMIT, cycle_limit
     from leafspring.fem.spring import load_spring
 
-    s = load_spring().with_damping(0.02, 50.0)  # alpha = 2 * 0.02 * 2 pi 50 = 12.566 1/s
-    t = 2 * math.log(100) / (2 * 0.02 * 2 * math.pi * 50)
-    assert cycle_limit(s, 10.0) == 1 + math.ceil(10.0 * t) == 9
+    s = load_spring().with_damping(0.02, 50.0)
+    # band 50-250 Hz, f_c = 500 Hz: A/50 + B 50/1.01 = A/250 + B 250/1.25 = 0.02 gives A = 0.02 x 50 x 19/24
+    assert s.damping_alpha == pytest.approx(4 * math.pi * 0.02 * 50 * 19 / 24, rel=1e-3)
+    t = 2 * math.log(100) / s.damping_alpha
+    assert cycle_limit(s, 10.0) == 1 + math.ceil(10.0 * t) == 11
     assert cycle_limit(s, 0.5) == MIN_CYCLE_LIMIT
     assert cycle_limit(s.with_damping(0.0), 5.0) == MAX_CYCLE_LIMIT
     assert cycle_limit(load_spring(), 13.0) == MAX_CYCLE_LIMIT  # the default damping: 40 cycles, clipped
