@@ -4,12 +4,13 @@ Run from the repository root (not a test)::
     python benchmarks/damping.py [--repeats 5] [--out benchmarks/results/damping.md]
 
 Measured in one run, reference spring, default mesh, damping off (ratio 0) against the spring's default
-(``fem.spring.DEFAULT_DAMPING_RATIO`` at ``DEFAULT_DAMPING_FREQUENCY``; mass-proportional, relative to the
-rig's imposed motion, ``fem.damping``):
+(``fem.spring.DEFAULT_DAMPING_RATIO`` over ``DEFAULT_DAMPING_FREQUENCY``-``DEFAULT_DAMPING_UPPER_FREQUENCY``;
+mass-proportional plus low-passed stiffness-proportional, relative to the rig's imposed motion, ``fem.damping``);
+S and D are those of the surfaces (force low-passed at ``fem.loops.FORCE_CUTOFF``):
 
 * the 2-8 Hz part of the surface: S and D at A = 5, 10 mm and f = 2, 5, 8 Hz (cyclic test as in a sweep,
   at most 6 cycles, stops when steady); goal: S and D move by < 1 %;
-* the 13 Hz spike: S at A = 7.5, 10 mm for 12, 13, 14 Hz, off, default and 2 % at 50 Hz, with the cycles run,
+* the 13 Hz spike: S at A = 7.5, 10 mm for 12, 13, 14 Hz, off, default and 2 % over the band, with the cycles run,
   steadiness and the last cycle-to-cycle change of S;
 * steadiness of four sweep points at the large-amplitude / high-frequency corner: off with the former
   6-cycle limit, on with the damping-dependent limit (``fem.damping.cycle_limit``);
@@ -31,7 +32,7 @@ import time
 
 import numpy as np
 
-from leafspring.fem.damping import cycle_limit
+from leafspring.fem.damping import cycle_limit, ratio_at
 from leafspring.fem.rig import cyclic_point, cyclic_test, impact_test
 from leafspring.fem.spring import load_spring
 from _table import emit
@@ -54,7 +55,7 @@ def _cyc(spec, A, f, **kw):
     c = r.cycles
     scatter = abs(c[-1]["stiffness_N_per_m"] / c[-2]["stiffness_N_per_m"] - 1.0) if len(c) > 1 else float("nan")
     return dict(S=s["stiffness_N_per_m"], D=s["damping_D"], E=s["loop_energy_J"], S1=first_harmonic_stiffness(r, f),
-                n=s["cycles"], steady=s["steady"], scatter=scatter)
+                Su=s["stiffness_unfiltered_N_per_m"], n=s["cycles"], steady=s["steady"], scatter=scatter)
 
 
 def _spike(S3):
@@ -68,29 +69,31 @@ def main():
     args = ap.parse_args()
     on = load_spring()
     off = on.with_damping(0.0)
-    strong = on.with_damping(0.02, 50.0)
+    strong = on.with_damping(0.02)
     cmd = "python " + " ".join(shlex.quote(a) for a in sys.argv)
     lines = ["# Structural damping: surfaces, 13 Hz spike, impact, speed", "",
              f"`{cmd}`; {datetime.date.today()}, {platform.processor() or platform.machine()}, "
              f"{os.cpu_count()} cores. Reference spring, default mesh; off = ratio 0, on = the default "
-             f"[damping] ratio = {on.damping_ratio} at {on.damping_frequency} Hz (mass-proportional, relative to "
-             f"the rig's imposed motion: a mode at f has ratio x {on.damping_frequency:g} Hz / f).", "",
+             f"[damping] ratio = {on.damping_ratio} over {on.damping_frequency:g}-{on.damping_upper_frequency:g} Hz "
+             f"(mass-proportional plus low-passed stiffness-proportional, relative to the rig's imposed motion; "
+             f"`fem.damping`).", "",
              "## 2-8 Hz surface (goal: moves < 1 %)", "",
-             "S = F0/x0 (half peak-to-peak, the surfaces' S), S1 = |F1|/|X1| (first harmonic of the last cycle), "
+             "S = F0/x0 (half peak-to-peak of the force low-passed at 100 Hz, the surfaces' S), Su the same on the "
+             "unfiltered force (the former rule), S1 = |F1|/|X1| (first harmonic of the last cycle), "
              "E = loop energy, D = E/(F0 x0); d = on/off - 1.", "",
-             "| A [mm] | f [Hz] | S off [kN/mm] | dS | S1 off [kN/mm] | dS1 | E off [J] | dE | D off | dD |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    worst = {"S": 0.0, "S1": 0.0, "E": 0.0, "D": 0.0}
+             "| A [mm] | f [Hz] | S off [kN/mm] | dS | dSu | S1 off [kN/mm] | dS1 | E off [J] | dE | D off | dD |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    worst = {"S": 0.0, "Su": 0.0, "S1": 0.0, "E": 0.0, "D": 0.0}
     for A in (0.005, 0.010):
         for f in (2.0, 5.0, 8.0):
             a, b = _cyc(off, A, f), _cyc(on, A, f)
             d = {k: b[k] / a[k] - 1 for k in worst}
             worst = {k: max(worst[k], abs(d[k])) for k in worst}
-            lines.append(f"| {A * 1e3:g} | {f:g} | {a['S'] / 1e6:.4f} | {d['S']:+.2%} | {a['S1'] / 1e6:.4f} | "
+            lines.append(f"| {A * 1e3:g} | {f:g} | {a['S'] / 1e6:.4f} | {d['S']:+.2%} | {d['Su']:+.2%} | {a['S1'] / 1e6:.4f} | "
                          f"{d['S1']:+.2%} | {a['E']:.2f} | {d['E']:+.2%} | {a['D']:.4f} | {d['D']:+.2%} |")
     lines += ["", "Largest change over these points: " + ", ".join(f"{k} {v:.2%}" for k, v in worst.items()) + ".", "",
               "## The 13 Hz spike: S [kN/mm] (cycles run, steady, last cycle-to-cycle change of S)", "",
-              "| A [mm] | f [Hz] | off | on (default) | on (0.02 at 50 Hz) | S1 off / on / 0.02 |",
+              "| A [mm] | f [Hz] | off | on (default) | on (0.02 over the band) | S1 off / on / 0.02 |",
               "|---|---|---|---|---|---|"]
     bumps = {}
     for A in (0.0075, 0.010):
@@ -117,12 +120,12 @@ def main():
         lines.append(f"| {A * 1e3:g} | {f:g} | {a['cycles']}, {a['steady']}, {a['cycle_scatter']:.2%} | "
                      f"{cycle_limit(on, f)} | {b['cycles']}, {b['steady']}, {b['cycle_scatter']:.2%} |")
     lines += ["", "## Impact test: f_n [Hz] and damping ratio per preload", "",
-              "| preload [N] | f_n off | xi off | f_n on | xi on | expected on: xi off + ratio x f_ref / f_n |",
+              "| preload [N] | f_n off | xi off | f_n on | xi on | expected on: xi off + xi_band(f_n) |",
               "|---|---|---|---|---|---|"]
     for P in PRELOADS:
         a = impact_test(off, P).summary
         b = impact_test(on, P).summary
-        exp = a["damping_ratio"] + on.damping_ratio * on.damping_frequency / b["natural_frequency_Hz"]
+        exp = a["damping_ratio"] + float(ratio_at(on, b["natural_frequency_Hz"]))
         lines.append(f"| {P:.0f} | {a['natural_frequency_Hz']:.2f} | {a['damping_ratio']:.5f} | "
                      f"{b['natural_frequency_Hz']:.2f} | {b['damping_ratio']:.5f} | {exp:.5f} |")
     lines += ["", "## Wall time of one cyclic point (3 cycles, 5 Hz, A = 10 mm, one core; goal < 5 s)", "",
