@@ -23,7 +23,9 @@ records, so every later diagnosis of that spring and solver settings adds it to 
 
 "Above the floor" (scored separately): the noise-free campaign against the noise-free CalculiX campaign
 at mu 0.3 without the effect (same tests), in units of the diagnoser's feature sigma (noise and model
-budget): visible when RMS z >= 2 or a single feature >= 5.
+budget): visible when the diagnoser's own ``none`` rule (``gap.diagnose.within_floor``: RMS z <= 1.5 and
+no feature beyond 5.5) would not call it none. Streams up to indep3 used RMS z >= 2 or a single feature
+>= 5 (a second floor beside the verdict's); the summary also counts that one, for comparison.
 """
 from __future__ import annotations
 
@@ -53,14 +55,19 @@ AMPLITUDES = (0.0005, 0.001, 0.0025, 0.005, 0.010, 0.015)
 # model-form budget (none was stored for this spring's FE records: gap beyond noise = beyond noise and
 # model); discarded, not scored, and not reused. "indep3": the same, after `--budget`; nothing of indep3
 # seen before its run.
+# indep3 (after): none 8/8, top-1 above the floor 11/12, parameters 10/12 (a Kelvin damping 35 % off, a
+# 0.19 ms delay 23 % off), shrink 100 %. "indep4": the same plan on a fresh seed for the model-form budget
+# with the FE's mesh and contact-penalty sensitivity (version 2), the parameter intervals, and the floor
+# of the scoring made the verdict's none rule (gap.diagnose.within_floor); designed on indep3's two parameter
+# misses (re-diagnosed for the cause), nothing of indep4 seen before its run.
 STREAMS = {"indep1": 0x1DE9_0001_2026, "indep2": 0x1DE9_0002_2026, "indep3": 0x1DE9_0003_2026,
-           "indep-tune": 0x1DE9_7E57}
+           "indep4": 0x1DE9_0004_2026, "indep-tune": 0x1DE9_7E57}
 TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
               "force_gain")
 N_NONE, N_PER_EFFECT, N_DRIFT = 8, 3, 2
 FRICTION_MUS = (0.2, 0.4)
 N_PER_FRICTION = 2
-VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
+VISIBLE_RMS_FORMER, VISIBLE_ZMAX_FORMER = 2.0, 5.0  # the floor up to indep3 (for comparison only)
 
 
 def base_records(mu, amplitudes=AMPLITUDES, folder=CCX):
@@ -137,17 +144,55 @@ FIVE = [  # the issue's five campaigns: static + loops at 5, 10, 15 mm, noise 2e
 ]
 
 
-def measure_and_store_budget(rig, amplitudes, mesh_size=None):
-    from leafspring.gap.budget import measure_budget, write_budget
-    from leafspring.gap.model import make_rig
+def measure_and_store_budget(rig, amplitudes, mesh_size=None, penalty_factors=None, sensitivity=True):
+    """The model-form budget of ``rig`` against the CalculiX records at mu 0.3, with the FE's mesh
+    sensitivity (element size halved, or ``mesh_size``) and contact-penalty sensitivity (x
+    ``penalty_factors``, default 2 and 0.5) unless ``sensitivity`` is False; stored with the rig's records."""
+    from dataclasses import replace
+
+    from leafspring.gap.budget import PENALTY_FACTORS, measure_budget, sensitivity_settings, write_budget
+    from leafspring.gap.model import FERig
 
     refs = base_records(0.3, amplitudes)
-    mesh_rig = make_rig(rig.spring, "fe", element_size=mesh_size, cache_dir=rig.cache_dir) if mesh_size else None
-    b = measure_budget(rig, refs, mesh_rig=mesh_rig,
+    mesh_rig, pen_rigs, note = None, [], ""
+    if sensitivity:
+        factors = tuple(penalty_factors or PENALTY_FACTORS)
+        st = sensitivity_settings(rig.settings, factors)
+        mesh_settings = replace(rig.settings, element_size=mesh_size) if mesh_size else st["mesh"]
+        mesh_rig = FERig(rig.spring, settings=mesh_settings, cache_dir=rig.cache_dir)
+        pen_rigs = [FERig(rig.spring, settings=s, cache_dir=rig.cache_dir) for s in st["penalty"]]
+        for r in [mesh_rig, *pen_rigs]:
+            r.prefetch([(c, None) for c, _ in refs], workers=2)
+        note = (f"; mesh sensitivity: FE at {mesh_settings.element_size:g} m elements; penalty sensitivity: contact "
+                f"penalty x {', '.join(f'{f:g}' for f in factors)}")
+    b = measure_budget(rig, refs, mesh_rig=mesh_rig, penalty_rigs=pen_rigs,
                        source="CalculiX 2-D plane-stress continuum, mu 0.3 (benchmarks/calculix): "
-                              + ", ".join(c["name"] for c, _ in refs)
-                              + (f"; mesh sensitivity: FE at {mesh_size:g} m elements" if mesh_size else ""))
+                              + ", ".join(c["name"] for c, _ in refs) + note)
     return write_budget(rig, b), b
+
+
+def budget_md(b, command):
+    """The stored budget as tables: per test, the combined budget and its parts (percent of the feature scale)."""
+    from leafspring.gap.features import FEATURES
+
+    lines = ["# Model-form budget of the reference spring's FE (stored with its cached FE records)", "",
+             f"`{command}`", "", f"Source: {b['source']}", "", f"Rule: {b['rule']}.", ""]
+    for kind in ("static", "cyclic"):
+        tests = [(n, t) for n, t in b["per_test"].items() if t["kind"] == kind]
+        if not tests:
+            continue
+        feats = [k for k in FEATURES[kind] if any(k in t["relative_error"] for _, t in tests)]
+        lines += [f"## {kind}: combined budget (FE - CalculiX signed, then mesh / penalty parts), % of the feature scale",
+                  "", "| test | " + " | ".join(feats) + " |", "| --- |" + " --- |" * len(feats)]
+        for n, t in tests:
+            cells = []
+            for k in feats:
+                c = t.get("components", {})
+                cells.append(f"**{100 * t['relative_error'].get(k, 0):.2f}** ({100 * t['reference_signed'].get(k, 0):+.2f}"
+                             + "".join(f" / {100 * c[p].get(k, 0):.2f}" for p in ("mesh", "penalty") if p in c) + ")")
+            lines.append(f"| {n} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
 
 
 def visibility(pb, clean_dir, ref_dir):
@@ -179,7 +224,12 @@ def main(argv=None) -> int:
     ap.add_argument("--five", action="store_true", help="the issue's five campaigns instead of the stream")
     ap.add_argument("--budget", action="store_true", help="measure and store the model-form budget, then stop")
     ap.add_argument("--mesh", type=float, default=None, metavar="SIZE",
-                    help="with --budget: add the FE's change on a mesh of SIZE [m] elements in quadrature")
+                    help="with --budget: the finer mesh of the mesh sensitivity, SIZE [m] elements (default: half the "
+                         "FE's element size)")
+    ap.add_argument("--penalty", default=None, metavar="F[,F...]",
+                    help="with --budget: contact-penalty factors of the penalty sensitivity (default 2,0.5)")
+    ap.add_argument("--no-sensitivity", action="store_true",
+                    help="with --budget: the CalculiX difference alone (no mesh / penalty sensitivity)")
     ap.add_argument("--no-budget", action="store_true", help="diagnose with noise only (ignore a stored budget)")
     ap.add_argument("--amplitudes", default=None, help="loop amplitudes [mm], comma-separated (default 0.5,1,2.5,5,10,15;"
                                                        " --five: 5,10,15)")
@@ -192,7 +242,7 @@ def main(argv=None) -> int:
 
     from leafspring.fem.spring import load_spring
     from leafspring.gap.campaign import read_campaign
-    from leafspring.gap.diagnose import run_diagnosis
+    from leafspring.gap.diagnose import run_diagnosis, within_floor
     from leafspring.gap.model import make_rig
     from leafspring.io import atomic_write, write_json
 
@@ -201,9 +251,14 @@ def main(argv=None) -> int:
     amps = (tuple(float(a) * 1e-3 for a in args.amplitudes.split(",")) if args.amplitudes
             else ((0.005, 0.010, 0.015) if args.five else AMPLITUDES))
     if args.budget:
-        path, b = measure_and_store_budget(rig, amps, args.mesh)
+        pen = tuple(float(v) for v in args.penalty.split(",")) if args.penalty else None
+        path, b = measure_and_store_budget(rig, amps, args.mesh, pen, sensitivity=not args.no_sensitivity)
         print(f"model-form budget -> {path}")
-        print(json.dumps(b["relative"], indent=1))
+        md = budget_md(b, "python benchmarks/bench_gap_independent.py " + " ".join(sys.argv[1:] if argv is None else argv))
+        if args.table:
+            with atomic_write(Path(args.table)) as fh:
+                fh.write(md)
+        print(md)
         return 0
     out = Path(args.out)
     items = FIVE if args.five else plan(args.stream)[: args.limit]
@@ -246,7 +301,7 @@ def main(argv=None) -> int:
                "gap_before_noise_only": rep["gap_before_noise_only"], "zmax_before": rep["zmax_before"],
                "budget": rep["model_budget"] is not None, "plausibility": rep["plausibility"],
                "ranking": [{k: r[k] for k in ("effect", "parameters", "gap_after_heldout", "shrink", "zmax_after",
-                                              "gap_after_heldout_noise_only", "plausibility")}
+                                              "gap_after_heldout_noise_only", "plausibility", "parameter_uncertainty")}
                            for r in rep["ranking"]], "ties": rep["ties"], "elapsed_s": dt,
                "worst_after": rep["localization"]["summary"], "tests": [c.test.name for c in rep["_problem"].cases]}
         # --- scoring only from here on: the label is read after the diagnosis is stored ---
@@ -254,10 +309,16 @@ def main(argv=None) -> int:
         vr, vz = visibility(rep["_problem"], out / "clean" / it["id"], ref_dir)
         row.update({"truth": label["effect"], "truth_params": label["parameters"], "noise": label["noise_m_N"],
                     "base": label["base"], "visible_rms": vr, "visible_zmax": vz,
-                    "visible": bool(vr >= VISIBLE_RMS or vz >= VISIBLE_ZMAX)})
+                    "visible": not within_floor(vr, vz),
+                    "visible_former": bool(vr >= VISIBLE_RMS_FORMER or vz >= VISIBLE_ZMAX_FORMER)})
         row["shrink_of_verdict"] = best["shrink"] if best["effect"] == rep["verdict"] else None
         row["params_ok"] = params_ok(row["truth"], row["truth_params"], best["parameters"]) \
             if best["effect"] == row["truth"] == rep["verdict"] else None
+        pu = best.get("parameter_uncertainty") or {}
+        row["params_in_interval"] = (all(pu[k]["interval"][0] <= v <= pu[k]["interval"][1]
+                                         for k, v in row["truth_params"].items() if k in pu) if pu else None) \
+            if row["params_ok"] is not None else None
+        row["params_weak"] = any(u["weakly_identified"] for u in pu.values()) if row["params_ok"] is not None else None
         write_json(res_path, row)
         rows.append(row)
         print(f"{it['id']}: {label['effect']} {label['parameters']} -> {rep['verdict']} "
@@ -296,14 +357,24 @@ def params_ok(truth, tp, fp):
 def summarize(rows):
     lib = [r for r in rows if r["truth"] not in ("none", "displacement_drift")]
     vis = [r for r in lib if r["visible"]]
+    vis_former = [r for r in lib if r.get("visible_former", r["visible"])]
     none = [r for r in rows if r["truth"] == "none"]
     drift = [r for r in rows if r["truth"] == "displacement_drift"]
     right = [r for r in lib if r["verdict"] == r["truth"]]
     shr = [r["shrink_of_verdict"] for r in right if r["shrink_of_verdict"] is not None]
     pok = [r["params_ok"] for r in right if r["params_ok"] is not None]
+    pin = [r["params_in_interval"] for r in right if r.get("params_in_interval") is not None]
+    miss = [r for r in right if r["params_ok"] is False]
     return {"n_campaigns": len(rows), "n_effect_free": len(none), "n_library": len(lib), "n_visible": len(vis),
             "none_rate_on_effect_free": sum(r["verdict"] == "none" for r in none) / max(len(none), 1),
             "top1_visible": sum(r["verdict"] == r["truth"] for r in vis) / max(len(vis), 1),
+            "n_right_visible": sum(r["verdict"] == r["truth"] for r in vis),
+            "n_visible_former": len(vis_former),
+            "n_right_visible_former": sum(r["verdict"] == r["truth"] for r in vis_former),
+            "n_params": len(pok), "n_params_ok": int(sum(pok)),
+            "params_in_interval": (sum(pin) / len(pin)) if pin else None, "n_params_in_interval": int(sum(pin)),
+            "n_params_interval": len(pin),
+            "misses_params_weak_flagged": sum(bool(r.get("params_weak")) for r in miss), "n_params_misses": len(miss),
             "top1_all": len(right) / max(len(lib), 1),
             "params_within_tolerance": (sum(pok) / len(pok)) if pok else None,
             "median_shrink_when_right": float(np.median(shr)) if shr else None,
@@ -318,22 +389,30 @@ def summary_md(s, rows):
     lines = [f"# Independent blind gap benchmark (CalculiX base records, {s['n_campaigns']} campaigns)", "",
              f"`{s.get('command', '')}`", "",
              f"- effect-free campaigns with verdict none: {pct(s['none_rate_on_effect_free'])} ({s['n_effect_free']})",
-             f"- top-1, library effects above the noise-and-model floor: {pct(s['top1_visible'])} ({s['n_visible']}); "
+             f"- top-1, library effects above the noise-and-model floor (the verdict's none rule on the noise-free "
+             f"campaign): {pct(s['top1_visible'])} ({s.get('n_right_visible', '?')}/{s['n_visible']}); "
              f"all: {pct(s['top1_all'])} ({s['n_library']})",
-             f"- parameters within tolerance when right: {pct(s['params_within_tolerance'])}",
+             f"- the same under the former floor (RMS z >= 2 or a feature >= 5): "
+             f"{s.get('n_right_visible_former', '?')}/{s.get('n_visible_former', '?')}",
+             f"- parameters within tolerance when right: {pct(s['params_within_tolerance'])} "
+             f"({s.get('n_params_ok', '?')}/{s.get('n_params', '?')}); truth inside the reported interval: "
+             f"{s.get('n_params_in_interval', '?')}/{s.get('n_params_interval', '?')}; misses flagged weakly identified: "
+             f"{s.get('misses_params_weak_flagged', '?')}/{s.get('n_params_misses', '?')}",
              f"- median held-out shrink of the gap beyond the floor when right: {pct(s['median_shrink_when_right'])}",
              f"- displacement drift (outside the library): {s['drift_verdicts']}",
              f"- median diagnosis time: {s['median_diagnosis_s'] or 0:.1f} s", "",
              "| campaign | base | truth | parameters | noise x | visible (rms/max z) | gap beyond noise | "
-             "beyond noise+model | verdict | best fit | after | flags |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "beyond noise+model | verdict | best fit | interval (2 noise sd + model-form bound) | after | flags |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         b = r["ranking"][0]
         tp = ", ".join(f"{k}={v:.4g}" for k, v in r["truth_params"].items())
         fp = ", ".join(f"{k}={v:.4g}" for k, v in b["parameters"].items())
+        iv = ", ".join(f"{k} {u['interval'][0]:.4g}..{u['interval'][1]:.4g}" + (" (weak)" if u["weakly_identified"] else "")
+                       for k, u in (b.get("parameter_uncertainty") or {}).items())
         lines.append(f"| {r['id']} | {r['base']} | {r['truth']} | {tp} | {r['noise'][0] / NOISE_X:.2f} | "
                      f"{r['visible_rms']:.2f}/{r['visible_zmax']:.1f} | {r['gap_before_noise_only']:.2f} | "
-                     f"{r['gap_before']:.2f} | {r['verdict']} | {b['effect']} {fp} | {b['gap_after_heldout']:.2f} | "
+                     f"{r['gap_before']:.2f} | {r['verdict']} | {b['effect']} {fp} | {iv} | {b['gap_after_heldout']:.2f} | "
                      f"{'; '.join(r['plausibility']) if r['plausibility'] else ''} |")
     return "\n".join(lines) + "\n"
 

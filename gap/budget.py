@@ -1,19 +1,37 @@
 """The model-form budget: how accurate the FE is per feature, measured against an independent reference.
 
 Noise is not the only reason a model and rig data differ: the FE itself has a known form error (a
-beam model of a continuum, a penalty contact, a mesh). The budget is that error per feature,
-measured where an independent reference exists (for the reference spring: the CalculiX 2-D
-plane-stress continuum of ``benchmarks/calculix/``; ``benchmarks/bench_gap_independent.py --budget``
-measures it), as a fraction of the feature's scale (the scales of ``gap.diagnose``):
+beam model of a continuum, a penalty contact, a mesh). The budget is that error per feature, as a
+fraction of the feature's scale (the scales of ``gap.diagnose``), from three measured parts:
 
-    b_k = |feature_FE - feature_ref| / scale_k: for static tests the max over the reference's static
-    tests; for cyclic tests the larger of the two reference amplitudes bracketing the test's amplitude,
+* ``reference``: ``|feature_FE - feature_ref|`` where an independent reference exists (for the
+  reference spring: the CalculiX 2-D plane-stress continuum of ``benchmarks/calculix/``);
+* ``mesh``: the FE's own change when its element size is halved, ``|feature_FE(h/2) - feature_FE(h)|``;
+* ``penalty``: the FE's change when the contact penalty (normal and stick springs) is made twice as
+  stiff and half as stiff, the larger of the two magnitudes;
 
-in quadrature with the FE's own mesh sensitivity where measured (``mesh`` entries: element size
-halved). It is stored beside the spring's cached FE records (``<cache>/<spring hash>/model-budget-<key>.json``,
-keyed by the solver settings like the records), and the diagnosis adds ``b_k x scale_k`` to each
-feature's noise sigma in quadrature: a gap "beyond noise and model accuracy". Test kinds the
-reference does not cover (impacts) carry no budget, and the report says so.
+combined per test and feature as the root sum of squares, b = sqrt(reference^2 + mesh^2 + penalty^2).
+Why a root sum of squares: the three parts are different sources (the form of a beam against a
+continuum; the discretisation; the penalty regularisation of contact), none of them with a known sign
+on another spring or test, and the budget enters the diagnosis as a standard deviation added in
+quadrature to the noise; independent errors add in variance. The reference comparison already contains
+the FE's mesh and penalty error at its default settings, so adding them again errs on the wide side:
+the reference difference can be small at a measured point by a cancellation that the settings would
+undo, and the sensitivities say how much of the agreement hangs on the settings (``benchmarks/
+bench_gap_independent.py --budget`` measures all three). Per test kind:
+
+    static tests: the max over the reference's static tests; cyclic tests: the larger of the two
+    reference amplitudes bracketing the test's amplitude (the nearest outside their range).
+
+It is stored beside the spring's cached FE records (``<cache>/<spring hash>/model-budget-<key>.json``,
+keyed by the budget version and the solver settings like the records), and the diagnosis adds
+``b_k x scale_k`` to each feature's noise sigma in quadrature: a gap "beyond noise and model accuracy".
+Test kinds the reference does not cover (impacts) carry no budget, and the report says so.
+
+Versions: 1 held the reference part alone (optionally with a mesh part); 2 holds the three parts and
+their components per test. A version-1 budget found without a version-2 one is still used (it is what
+the diagnoser was scored with), with a warning and ``"stale"`` in the report naming what it lacks and
+how to re-measure it: never silently.
 """
 from __future__ import annotations
 
@@ -27,68 +45,118 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-__all__ = ["budget_path", "load_budget", "measure_budget", "write_budget", "relative_for", "BUDGET_VERSION"]
+__all__ = ["budget_path", "load_budget", "measure_budget", "write_budget", "relative_for", "BUDGET_VERSION",
+           "sensitivity_settings", "penalty_shrink", "COMPONENTS"]
 
-BUDGET_VERSION = 1
+BUDGET_VERSION = 2
+COMPONENTS = ("reference", "mesh", "penalty")
+PENALTY_FACTORS = (2.0, 0.5)  # contact penalty x2 (stiffer) and x0.5 (softer) for the penalty part
 
 
-def budget_path(rig) -> Path | None:
+def _key(settings, version) -> str:
+    return hashlib.sha256(json.dumps({"v": version, "settings": asdict(settings)}, sort_keys=True,
+                                     default=str).encode()).hexdigest()[:16]
+
+
+def budget_path(rig, version: int = BUDGET_VERSION) -> Path | None:
     """Where the budget of this rig (spring + solver settings) is stored; None for a rig without a cache."""
     if getattr(rig, "name", "") != "fe" or not hasattr(rig, "cache_dir") or not hasattr(rig, "settings"):
         return None
-    key = hashlib.sha256(json.dumps({"v": BUDGET_VERSION, "settings": asdict(rig.settings)}, sort_keys=True,
-                                    default=str).encode()).hexdigest()[:16]
-    return rig.cache_dir / rig.spring.content_hash() / f"model-budget-{key}.json"
+    return rig.cache_dir / rig.spring.content_hash() / f"model-budget-{_key(rig.settings, version)}.json"
 
 
 def load_budget(rig) -> dict | None:
-    """The stored budget of a rig, or None (no reference measured for this spring and settings)."""
-    p = budget_path(rig)
-    if p is None or not p.exists():
-        return None
-    try:
-        d = json.loads(p.read_text())
-        return d if isinstance(d.get("relative"), dict) else None
-    except (OSError, ValueError):
-        log.warning("model budget %s unreadable; ignored", p)
-        return None
+    """The stored budget of a rig, or None (no reference measured for this spring and settings).
+
+    The current version's file first; failing that a version-1 file (reference part only), returned with
+    ``"stale"`` saying what it lacks, and a warning."""
+    for version in (BUDGET_VERSION, 1):
+        p = budget_path(rig, version)
+        if p is None or not p.exists():
+            continue
+        try:
+            d = json.loads(p.read_text())
+        except (OSError, ValueError):
+            log.warning("model budget %s unreadable; ignored", p)
+            continue
+        if not isinstance(d.get("relative"), dict):
+            continue
+        if version != BUDGET_VERSION:
+            d["stale"] = (f"model-form budget version {version} ({p.name}): the reference part only, without the "
+                          f"FE's mesh and contact-penalty sensitivity; re-measure it "
+                          f"(python benchmarks/bench_gap_independent.py --budget)")
+            log.warning("%s", d["stale"])
+        return d
+    return None
 
 
-def measure_budget(rig, references, source: str = "", mesh_rig=None) -> dict:
+def penalty_shrink(factor: float, shrink: float) -> float:
+    """The ``contact_dt_shrink`` that scales the contact penalty by ``factor``: the penalty is
+    k_n = omega_max^2 (1/shrink^2 - 1) / (1/m_s + 1/m_m) (``contact.model.penalty_stiffness``)."""
+    return float(1.0 / np.sqrt(1.0 + factor * (1.0 / shrink ** 2 - 1.0)))
+
+
+def sensitivity_settings(settings, penalty_factors=PENALTY_FACTORS) -> dict:
+    """The solver settings of the sensitivity runs: {"mesh": element size halved, "penalty": [penalty x
+    each factor]} (``dataclasses.replace`` of the rig's settings; nothing else changes)."""
+    from dataclasses import replace
+
+    return {"mesh": replace(settings, element_size=0.5 * settings.element_size),
+            "penalty": [replace(settings, contact_dt_shrink=penalty_shrink(f, settings.contact_dt_shrink))
+                        for f in penalty_factors]}
+
+
+def measure_budget(rig, references, source: str = "", mesh_rig=None, penalty_rigs=()) -> dict:
     """Measure the budget: ``references`` is a list of (conditions, Record) of the independent reference
-    at the rig's spring (nominal friction). ``mesh_rig`` (optional): the same FE on a finer mesh; its
-    differences from ``rig`` add in quadrature. Returns the budget dict (see module docstring)."""
+    at the rig's spring (nominal friction). ``mesh_rig`` (optional): the same FE on a finer mesh;
+    ``penalty_rigs`` (optional): the same FE with other contact penalties. Each part is per test and
+    feature |difference| / scale; they combine as a root sum of squares (module docstring). Returns the
+    budget dict."""
     from .diagnose import _feats, _scales
     from .features import FEATURES
 
     per_test, rel, by_amp = {}, {}, {}
+    comp_max = {c: {} for c in COMPONENTS}
     for cond, ref in references:
         kind = cond["kind"]
-        fe = _feats(kind, _resampled(rig.record(cond), ref.time.size), cond)
+        n = ref.time.size
+        fe = _feats(kind, _resampled(rig.record(cond), n), cond)
         fr = _feats(kind, ref, cond)
         scale = _scales(kind, dict(fe, _P=cond.get("preload")))
-        d = {}
+        signed, parts = {}, {c: {} for c in COMPONENTS}
         for k in FEATURES[kind]:
             if scale.get(k) and np.isfinite(fe.get(k, np.nan)) and np.isfinite(fr.get(k, np.nan)):
-                d[k] = float((fe[k] - fr[k]) / scale[k])
-        if mesh_rig is not None:
-            fm = _feats(kind, _resampled(mesh_rig.record(cond), ref.time.size), cond)
-            for k in d:
-                if np.isfinite(fm.get(k, np.nan)):
-                    d[k] = float(np.hypot(d[k], (fe[k] - fm[k]) / scale[k]))
-        per_test[cond.get("name", kind)] = {"kind": kind, "relative_error": d,
+                signed[k] = float((fe[k] - fr[k]) / scale[k])
+                parts["reference"][k] = abs(signed[k])
+        others = ([("mesh", mesh_rig)] if mesh_rig is not None else []) + [("penalty", r) for r in penalty_rigs]
+        for comp, other in others:
+            fo = _feats(kind, _resampled(other.record(cond), n), cond)
+            for k in signed:
+                if np.isfinite(fo.get(k, np.nan)):
+                    parts[comp][k] = max(parts[comp].get(k, 0.0), abs(float((fo[k] - fe[k]) / scale[k])))
+        d = {k: float(np.sqrt(sum(parts[c].get(k, 0.0) ** 2 for c in COMPONENTS))) for k in signed}
+        per_test[cond.get("name", kind)] = {"kind": kind, "relative_error": d, "reference_signed": signed,
+                                            "components": {c: parts[c] for c in COMPONENTS if parts[c]},
                                             **{k: cond[k] for k in ("amplitude", "frequency") if k in cond}}
         for k, v in d.items():
             rel.setdefault(kind, {}).setdefault(k, 0.0)
             rel[kind][k] = max(rel[kind][k], abs(v))
             if kind == "cyclic" and cond.get("amplitude"):
                 by_amp.setdefault(f"{cond['amplitude']:.6g}", {})[k] = abs(v)
+        for c in COMPONENTS:
+            for k, v in parts[c].items():
+                comp_max[c].setdefault(kind, {})
+                comp_max[c][kind][k] = max(comp_max[c][kind].get(k, 0.0), v)
+    measured = ["reference"] + (["mesh"] if mesh_rig is not None else []) + (["penalty"] if penalty_rigs else [])
     return {"version": BUDGET_VERSION, "relative": rel, "cyclic_by_amplitude": by_amp, "per_test": per_test,
+            "components_max": {c: comp_max[c] for c in measured}, "components": measured,
             "source": source,
-            "rule": "|FE - reference| / feature scale; static: max over the reference tests; cyclic: the larger of "
-                    "the two reference amplitudes that bracket the test's (the nearest outside their range)"
-                    + (" (in quadrature with the mesh sensitivity)" if mesh_rig is not None else ""),
-            "rig": rig.describe()}
+            "rule": "per test and feature, root sum of squares of the measured parts (" + ", ".join(measured)
+                    + ") of |difference| / feature scale; static: max over the reference tests; cyclic: the larger "
+                      "of the two reference amplitudes that bracket the test's (the nearest outside their range)",
+            "rig": rig.describe(),
+            "sensitivity_rigs": {"mesh": mesh_rig.describe() if mesh_rig is not None else None,
+                                 "penalty": [r.describe() for r in penalty_rigs]}}
 
 
 def _resampled(rec, n):
