@@ -40,7 +40,8 @@ from .surrogate import Record
 
 log = logging.getLogger(__name__)
 
-__all__ = ["diagnose", "run_diagnosis", "Problem", "DEFAULTS", "anchor_laws", "campaign_jobs"]
+__all__ = ["diagnose", "run_diagnosis", "Problem", "DEFAULTS", "anchor_laws", "campaign_jobs", "within_floor",
+           "parameter_uncertainty"]
 
 N_MC = 20  # Monte-Carlo replicates for the feature noise: +-16 % on sigma, enough for z-scores
 FLOOR = 0.002  # modelling floor on each feature, x its scale: surrogate-delta and sampling effects
@@ -458,6 +459,14 @@ class Problem:
         return _unit_to_params(effect, u, self.mu_nom), cost
 
 
+def within_floor(gap, zmax, opt=None) -> bool:
+    """The noise-and-model floor: a gap (RMS z) and a worst feature (max |z|) that the verdict calls
+    ``none`` (``none_rms``, ``none_zmax`` of :data:`DEFAULTS`). The one definition of the floor: the verdict
+    uses it on the data, the blind benchmarks on the noise-free campaign to score what lies above it."""
+    opt = DEFAULTS if opt is None else opt
+    return gap <= opt["none_rms"] and zmax <= opt["none_zmax"]
+
+
 def _explains(r, gap_before, zmax_before, opt) -> bool:
     """Does a candidate explain the held-out data (see DEFAULTS)?
 
@@ -482,6 +491,85 @@ def _shrink(before, after):
     """Noise-corrected shrink: fraction of the gap in excess of the noise (E z^2 = 1) removed."""
     eb, ea = max(before ** 2 - 1.0, 0.0), max(after ** 2 - 1.0, 0.0)
     return float(1.0 - np.sqrt(ea / eb)) if eb > 0 else float("nan")
+
+
+UNCERTAINTY_STEP = 1e-3  # finite-difference step of the parameter Jacobian, in the unit cube of the search range
+PARAM_TOLERANCE = 0.1  # a parameter is "weakly identified" when its interval's half-width exceeds this share of
+PARAM_TOLERANCE_MU = 0.02  # its distance from the no-effect value (of the value for a stiffness; mu: this absolute)
+
+
+def parameter_uncertainty(pb, effect, params, idx) -> dict:
+    """How well the tests ``idx`` pin down an effect's fitted parameters, linearised at the fit.
+
+    With r(u) the z-scores of the fit (noise and model-form budget in quadrature), J = dr/du its
+    Jacobian in the unit cube of the search range and G = (J^T J)^+ J^T the map from a change of the
+    residuals to a change of the parameters:
+
+    * ``noise_sd``: the parameter's standard deviation from the data's noise alone,
+      sqrt(diag(G diag((sigma_noise / sigma)^2) G^T));
+    * ``model_form_bound``: the largest shift a model error of the size of the budget can cause, with
+      its sign unknown per test and feature: sum_i |G_ji| b_i / sigma_i (b_i the budget's sigma). The
+      budget is a systematic error (e.g. the FE's loop energy a fraction of a percent low at every
+      amplitude), not noise: it does not average out over tests, and a fit absorbs it into any
+      parameter whose signature looks alike at the tested conditions (a signal delay or a Kelvin
+      damping, at loops of one frequency, and that loop-energy error); this bound is what it can do.
+
+    The ``interval`` is the value +- (2 noise_sd + model_form_bound) (multiplicatively for a
+    log-scaled parameter); ``weakly_identified`` when its half-width exceeds ``PARAM_TOLERANCE`` of the
+    parameter's distance from its no-effect value (its value, for a stiffness; mu: ``PARAM_TOLERANCE_MU``).
+    """
+    defs = EFFECTS[effect].params
+    u0 = _params_to_unit(effect, params)
+    d = len(defs)
+    r0 = pb.residuals(idx, effect, params)
+    J = np.zeros((r0.size, d))
+    for j in range(d):
+        lo, hi = max(u0[j] - UNCERTAINTY_STEP, 0.0), min(u0[j] + UNCERTAINTY_STEP, 1.0)
+        up, um = u0.copy(), u0.copy()
+        up[j], um[j] = hi, lo
+        J[:, j] = (pb.residuals(idx, effect, _unit_to_params(effect, up, pb.mu_nom))
+                   - pb.residuals(idx, effect, _unit_to_params(effect, um, pb.mu_nom))) / max(hi - lo, 1e-12)
+    # per residual: the share of its sigma that is noise, and the budget's sigma in its units
+    noise_frac, budget_frac = [], []
+    for i in idx:
+        c = pb.cases[i]
+        ps = pb._pred_sigma(i, effect, params)
+        for k in FEATURES[c.test.kind]:
+            st = float(np.hypot(c.sigma[k], ps.get(k, 0.0)))
+            sn = float(np.hypot(c.sigma_noise.get(k, c.sigma[k]), ps.get(k, 0.0)))
+            sb = float(np.sqrt(max(c.sigma[k] ** 2 - c.sigma_noise.get(k, c.sigma[k]) ** 2, 0.0)))
+            noise_frac.append(sn / st if st > 0 else 0.0)
+            budget_frac.append(sb / st if st > 0 else 0.0)
+    noise_frac, budget_frac = np.array(noise_frac), np.array(budget_frac)
+    G = np.linalg.pinv(J.T @ J) @ J.T
+    sd_u = np.sqrt(np.maximum(np.einsum("ji,i,ji->j", G, noise_frac ** 2, G), 0.0))
+    mf_u = np.abs(G) @ budget_frac
+    out = {}
+    for j, p in enumerate(defs):
+        v = params[p.name]
+        if p.log:
+            span = float(np.log(p.hi / p.lo))
+            s_ln, m_ln = float(sd_u[j] * span), float(mf_u[j] * span)
+            half = min(2 * s_ln + m_ln, 50.0)  # an unidentified parameter: an interval over the whole range
+            sd, mf = v * s_ln, v * m_ln
+            interval = [v * float(np.exp(-half)), v * float(np.exp(half))]
+            rel_half = float(np.expm1(half))
+        else:
+            span = p.hi - p.lo
+            sd, mf = float(sd_u[j] * span), float(mf_u[j] * span)
+            interval = [v - 2 * sd - mf, v + 2 * sd + mf]
+            rel_half = None
+        half_abs = 0.5 * (interval[1] - interval[0])
+        if p.name in ("mu", "mu_static", "mu_kinetic"):
+            weak = half_abs > PARAM_TOLERANCE_MU
+        elif p.neutral is not None and np.isfinite(p.neutral):
+            weak = (half_abs > PARAM_TOLERANCE * abs(v - p.neutral)) if rel_half is None else \
+                (rel_half > PARAM_TOLERANCE if p.neutral == 0.0 else half_abs > PARAM_TOLERANCE * abs(v - p.neutral))
+        else:
+            weak = (rel_half if rel_half is not None else half_abs / max(abs(v), 1e-300)) > PARAM_TOLERANCE
+        out[p.name] = {"value": float(v), "noise_sd": float(sd), "model_form_bound": float(mf),
+                       "interval": [float(interval[0]), float(interval[1])], "weakly_identified": bool(weak)}
+    return out
 
 
 PLAUSIBLE_KINETIC_RATIO = 0.5  # a Stribeck law whose mu_k / mu_s is below this is flagged
@@ -569,6 +657,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             "gap_after_heldout_noise_only": _rms(heldout_ss_noise.sum(), cnt.sum()),
             "plausibility": plausibility(eff, full_params, pb.mu_nom, len(pb.anchor_sets[
                 "friction_coefficient"]) > 1),
+            "parameter_uncertainty": parameter_uncertainty(pb, eff, full_params, all_idx),
             "_heldout_ss": heldout_ss, "_z_after": z_after,
         })
         if progress:
@@ -609,7 +698,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     ties = [r["effect"] for r in pool if r is not best and NESTED.get(best["effect"]) != r["effect"]
             and NESTED.get(r["effect"]) != best["effect"]]
 
-    if gap_before <= opt["none_rms"] and zmax_before <= opt["none_zmax"]:
+    if within_floor(gap_before, zmax_before, opt):
         verdict = "none"
     elif _explains(best, gap_before, zmax_before, opt):
         verdict = best["effect"]
@@ -633,7 +722,9 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
         "gap_before_noise_only": _rms(ss_noise.sum(), cnt.sum()),
         "zmax_before_noise_only": float(max(np.max(np.abs(z)) for z in z_noise_before)),
         "model_budget": ({"relative": pb.budget.get("relative"), "source": pb.budget.get("source"),
-                          "rule": pb.budget.get("rule")} if pb.budget else None),
+                          "rule": pb.budget.get("rule"), "version": pb.budget.get("version"),
+                          "components": pb.budget.get("components", ["reference"]),
+                          **({"stale": pb.budget["stale"]} if pb.budget.get("stale") else {})} if pb.budget else None),
         "plausibility": best["plausibility"] if verdict not in ("none", "unexplained") else [],
         "zmax_before": zmax_before,
         "ties": ties if verdict not in ("none", "unexplained") else [],

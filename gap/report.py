@@ -174,6 +174,14 @@ def write_report(rep: dict, out, figures: bool = True) -> dict:
                      f"{b['gap_after_heldout']:.2f} (90 % CI {_fmt(b['gap_after_ci90'][0])}..{_fmt(b['gap_after_ci90'][1])}), "
                      f"shrink of the excess over noise {_fmt(b['shrink'])} (90 % CI {_fmt(b['shrink_ci90'][0])}.."
                      f"{_fmt(b['shrink_ci90'][1])}).")
+        pu = b.get("parameter_uncertainty") or {}
+        if pu:
+            lines += ["", "Parameter uncertainty (linearised at the fit; interval = value +- (2 noise sd + model-form "
+                          "bound)): " + "; ".join(
+                f"{k} {_fmt(u['interval'][0], 4)}..{_fmt(u['interval'][1], 4)} (noise sd {_fmt(u['noise_sd'], 3)}, "
+                f"model-form bound {_fmt(u['model_form_bound'], 3)}"
+                + (", **weakly identified**: the interval allows more than 10 %" if u["weakly_identified"] else "") + ")"
+                for k, u in pu.items()) + "."]
         for fl in rep.get("plausibility") or []:
             lines += ["", f"**Plausibility:** {fl}."]
         if rep.get("ties"):
@@ -217,6 +225,8 @@ def write_report(rep: dict, out, figures: bool = True) -> dict:
                   f"source: {mb.get('source') or '-'}), added to the noise in quadrature; kinds not listed carry none:", ""]
         for kind, d in (mb.get("relative") or {}).items():
             lines.append(f"- {kind}: " + ", ".join(f"{k} {v:.2%}" for k, v in d.items()))
+        if mb.get("stale"):
+            lines += ["", f"**Stale budget:** {mb['stale']}."]
     if rep.get("calibration"):
         cal = rep["calibration"]
         lines += ["", "## Calibration", "", f"Calibrated spring: `{cal.get('spring_file')}` "
