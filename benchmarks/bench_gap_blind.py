@@ -17,8 +17,12 @@ documented ranges (``RANGES``): the ranges define the task, the seeds the instan
 
 "Above the noise floor" (scored separately): an oracle measure computed from the label side —
 the same campaign generated without noise, compared with the model in units of the
-feature noise the diagnoser estimates from the noisy data; visible when that RMS z >= 2
-or any single feature moves by >= 5 sigma.
+feature noise the diagnoser estimates from the noisy data (and the model-form budget, as the
+diagnoser's sigma); visible when the diagnoser's own ``none`` rule (``gap.diagnose.within_floor``:
+RMS z <= 1.5 and no feature beyond 5.5 sigma) would not call the noise-free campaign none. Up to
+blind9 the floor was RMS z >= 2 or a single feature >= 5 sigma, a second definition beside the
+verdict's (an effect at max z 5.1 counted as visible although the verdict calls anything within 5.5
+none); the summary also counts that one, for comparison.
 
 Reports: confusion matrix, top-1 accuracy (all / above floor), median held-out shrink when the
 verdict is right, false-alarm rate on effect-free campaigns, verdicts on the drift campaigns.
@@ -55,11 +59,18 @@ import numpy as np
 # "blind9" is fresh for the FE friction anchors widened to 0.6..1.4 x nominal (made after the independent
 # stream indep1's mu 0.4 fits stalled at the outermost anchor 1.2), all 38 campaigns; nothing of blind9
 # seen before its run.
+# blind9 (before): top-1 above the floor 16/18 (a 40 us delay and a 0.96 kg mass, noise-free max z 5.1 and
+# 5.2, called none: inside the verdict's none rule, max z <= 5.5, yet counted above the former floor, max
+# z >= 5), none 10/10, drift 3/3 above the floor unexplained. "blind10" is fresh for the model-form budget
+# with the FE's mesh and contact-penalty sensitivity, the parameter intervals, and the scoring floor made the
+# verdict's none rule (gap.diagnose.within_floor) instead of a second definition; nothing of blind10 seen
+# before its run.
 STREAMS = {"blind": 0xB11D_0002_2026, "blind3": 0xB11D_0003_2026, "blind4": 0xB11D_0004_2026,
            "blind5": 0xB11D_0005_2026, "blind6": 0xB11D_0006_2026, "blind7": 0xB11D_0007_2026,
-           "blind8": 0xB11D_0008_2026, "blind9": 0xB11D_0009_2026, "tune": 0x7E57_0001}
+           "blind8": 0xB11D_0008_2026, "blind9": 0xB11D_0009_2026, "blind10": 0xB11D_0010_2026,
+           "tune": 0x7E57_0001}
 N_NONE, N_DRIFT, N_PER_EFFECT = 10, 4, 3
-VISIBLE_RMS, VISIBLE_ZMAX = 2.0, 5.0
+VISIBLE_RMS_FORMER, VISIBLE_ZMAX_FORMER = 2.0, 5.0  # the floor up to blind9 (for comparison only)
 
 
 def _logu(rng, lo, hi):
@@ -143,7 +154,7 @@ def main(argv=None) -> int:
 
     from leafspring.fem.spring import load_spring
     from leafspring.gap.campaign import read_campaign
-    from leafspring.gap.diagnose import run_diagnosis
+    from leafspring.gap.diagnose import run_diagnosis, within_floor
     from leafspring.gap.effects import LIBRARY
     from leafspring.gap.model import fitted_surrogate, make_rig
     from leafspring.gap.synth import campaign_grid, make_campaign
@@ -186,14 +197,16 @@ def main(argv=None) -> int:
         dt = time.monotonic() - t0
         row = {"id": it["id"], "verdict": rep["verdict"], "gap_before": rep["gap_before"],
                "zmax_before": rep["zmax_before"],
-               "ranking": [{k: r[k] for k in ("effect", "parameters", "gap_after_heldout", "shrink", "zmax_after")}
+               "ranking": [{k: r[k] for k in ("effect", "parameters", "gap_after_heldout", "shrink", "zmax_after",
+                                              "parameter_uncertainty")}
                            for r in rep["ranking"]], "ties": rep["ties"], "elapsed_s": dt}
         # --- scoring only from here on: the label is read after the diagnosis is stored ---
         label = json.loads((ldir / f"{it['id']}.json").read_text())
         vis_rms, vis_zmax = oracle_visibility(cdir, out / "clean" / it["id"], rig, surrogate)
         row.update({"truth": label["effect"], "truth_params": label["parameters"], "noise": label["noise"],
                     "visible_rms": vis_rms, "visible_zmax": vis_zmax,
-                    "visible": bool(vis_rms >= VISIBLE_RMS or vis_zmax >= VISIBLE_ZMAX)})
+                    "visible": not within_floor(vis_rms, vis_zmax),
+                    "visible_former": bool(vis_rms >= VISIBLE_RMS_FORMER or vis_zmax >= VISIBLE_ZMAX_FORMER)})
         best = rep["ranking"][0]
         row["shrink_of_verdict"] = best["shrink"] if best["effect"] == rep["verdict"] else None
         write_json(res_path, row)
@@ -224,6 +237,7 @@ def summarize(rows, library):
         M[r["truth"]][r["verdict"]] += 1
     lib = [r for r in rows if r["truth"] in library]
     vis = [r for r in lib if r["visible"]]
+    vis_former = [r for r in lib if r.get("visible_former", r["visible"])]
     right = [r for r in lib if r["verdict"] == r["truth"]]
     none = [r for r in rows if r["truth"] == "none"]
     drift = [r for r in rows if r["truth"] == "displacement_drift"]
@@ -234,12 +248,15 @@ def summarize(rows, library):
         "top1_all": len(right) / max(len(lib), 1),
         "top1_visible": sum(r["verdict"] == r["truth"] for r in vis) / max(len(vis), 1),
         "n_visible": len(vis), "n_library": len(lib),
+        "n_right_visible": sum(r["verdict"] == r["truth"] for r in vis),
+        "n_visible_former": len(vis_former), "n_right_visible_former": sum(r["verdict"] == r["truth"] for r in vis_former),
         "median_shrink_when_right": float(np.median(shr)) if shr else None,
         "none_rate_on_effect_free": sum(r["verdict"] == "none" for r in none) / max(len(none), 1),
         "false_alarm_rate": sum(r["verdict"] != "none" for r in none) / max(len(none), 1),
         "drift_verdicts": [r["verdict"] for r in drift],
         "drift_unexplained_rate": sum(r["verdict"] == "unexplained" for r in drift) / max(len(drift), 1),
-        "misses": [{k: r[k] for k in ("id", "truth", "verdict", "truth_params", "visible_rms", "noise")}
+        "misses": [{k: r.get(k) for k in ("id", "truth", "verdict", "truth_params", "visible_rms", "visible_zmax",
+                                          "visible", "noise")}
                    for r in rows if r["verdict"] != r["truth"] and not (r["truth"] == "displacement_drift"
                                                                       and r["verdict"] == "unexplained")],
         "median_diagnosis_s": float(np.median([r["elapsed_s"] for r in rows])) if rows else None,
@@ -251,8 +268,11 @@ def summary_md(s):
     lines = [f"# Blind gap benchmark ({s['stream']} stream, {s['model']} model, {s['grid']} grid, "
              f"{s['n_campaigns']} campaigns)", "",
              *([f"`{s['command']}`", ""] if s.get("command") else []),
-             f"- top-1 accuracy, library effects above the noise floor: {s['top1_visible']:.1%} "
-             f"({s['n_visible']} campaigns); all library effects: {s['top1_all']:.1%} ({s['n_library']})",
+             f"- top-1 accuracy, library effects above the noise floor (the verdict's none rule on the noise-free "
+             f"campaign): {s['top1_visible']:.1%} ({s.get('n_right_visible', '?')}/{s['n_visible']} campaigns); "
+             f"all library effects: {s['top1_all']:.1%} ({s['n_library']})",
+             f"- the same under the former floor (RMS z >= 2 or a feature >= 5): "
+             f"{s.get('n_right_visible_former', '?')}/{s.get('n_visible_former', '?')}",
              f"- median held-out shrink when the verdict is right: "
              f"{s['median_shrink_when_right'] if s['median_shrink_when_right'] is None else format(s['median_shrink_when_right'], '.1%')}",
              f"- effect-free campaigns with verdict none: {s['none_rate_on_effect_free']:.1%} "
@@ -267,7 +287,10 @@ def summary_md(s):
             lines.append(f"| {t} | " + " | ".join(str(row[v]) if row[v] else "." for v in verdicts) + " |")
     if s["misses"]:
         lines += ["", "Misses:", ""] + [f"- {m['id']}: {m['truth']} {m['truth_params']} -> {m['verdict']} "
-                                       f"(visibility {m['visible_rms']:.2f}, noise {m['noise']:.4f})"
+                                       f"(visibility {m['visible_rms']:.2f}"
+                                       + (f"/{m['visible_zmax']:.1f}, {'above' if m['visible'] else 'below'} the floor"
+                                          if m.get('visible_zmax') is not None else "")
+                                       + f", noise {m['noise']:.4f})"
                                        for m in s["misses"]]
     return "\n".join(lines) + "\n"
 
