@@ -156,3 +156,113 @@ def test_cyclic_budget_by_amplitude():
     assert relative_for(b, "cyclic", {"amplitude": 0.001})["E"] == 0.06
     assert relative_for(b, "static", {}) == {"k_secant": 0.003}
     assert relative_for(None, "cyclic", {"amplitude": 0.01}) == {} and relative_for(b, "impact", {}) == {}
+
+
+class _ScaledFE(_FakeFE):
+    """A fake FE whose force is the surrogate's times ``gain`` (a stand-in for a finer mesh or another penalty)."""
+
+    def __init__(self, spring, cache_dir, gain, **settings):
+        super().__init__(spring, cache_dir)
+        from dataclasses import replace
+
+        self.gain = gain
+        self.settings = replace(self.settings, **settings)
+
+    def record(self, cond, friction=None, fixture_mass=0.0):
+        r = super().record(cond, friction, fixture_mass)
+        return type(r)(r.kind, r.time, displacement=r.displacement, force=r.force * self.gain)
+
+
+def test_budget_parts_add_as_root_sum_of_squares(tmp_path, rig):
+    fe = _FakeFE(rig.spring, tmp_path / "cache")
+    cond = {"name": "cyclic_A5_f2", "kind": "cyclic", "preload": rig.spring.preload, "amplitude": 0.005,
+            "frequency": 2.0}
+    r = rig.record(cond)
+    ref = type(r)("cyclic", r.time, displacement=r.displacement, force=r.force * 1.01)
+    mesh = _ScaledFE(rig.spring, tmp_path / "cache", 1.004, element_size=0.01)
+    pens = [_ScaledFE(rig.spring, tmp_path / "cache", g) for g in (0.997, 1.002)]
+    b0 = measure_budget(fe, [(cond, ref)])
+    b = measure_budget(fe, [(cond, ref)], mesh_rig=mesh, penalty_rigs=pens)
+    parts = b["per_test"]["cyclic_A5_f2"]["components"]
+    assert set(parts) == {"reference", "mesh", "penalty"} and b["components"] == ["reference", "mesh", "penalty"]
+    assert parts["mesh"]["S"] == pytest.approx(0.004, rel=0.02)
+    assert parts["penalty"]["S"] == pytest.approx(0.003, rel=0.02)  # the larger of the two penalty changes
+    want = np.sqrt(parts["reference"]["S"] ** 2 + 0.004 ** 2 + 0.003 ** 2)
+    assert b["relative"]["cyclic"]["S"] == pytest.approx(want, rel=0.02)
+    assert b["relative"]["cyclic"]["S"] > b0["relative"]["cyclic"]["S"] == pytest.approx(parts["reference"]["S"])
+    assert b0["components"] == ["reference"] and b["version"] == 2
+    assert b["per_test"]["cyclic_A5_f2"]["reference_signed"]["S"] < 0  # FE - reference: the reference is 1 % higher
+
+
+def test_penalty_and_mesh_settings_of_the_sensitivity():
+    from dataclasses import asdict
+
+    from leafspring.fem.assemble import SolverSettings
+    from leafspring.gap.budget import penalty_shrink, sensitivity_settings
+
+    s0 = SolverSettings()
+    for f in (2.0, 0.5):
+        s = penalty_shrink(f, s0.contact_dt_shrink)  # k_n ~ 1/shrink^2 - 1 (contact.model.penalty_stiffness)
+        assert (1 / s ** 2 - 1) / (1 / s0.contact_dt_shrink ** 2 - 1) == pytest.approx(f)
+    assert penalty_shrink(1.0, 0.9) == pytest.approx(0.9)
+    st = sensitivity_settings(s0)
+    assert st["mesh"].element_size == pytest.approx(0.5 * s0.element_size)
+    assert st["penalty"][0].contact_dt_shrink < s0.contact_dt_shrink < st["penalty"][1].contact_dt_shrink
+    for s in [st["mesh"], *st["penalty"]]:  # nothing else changes
+        diff = {k for k, v in asdict(s).items() if asdict(s0)[k] != v}
+        assert diff <= {"element_size", "contact_dt_shrink"} and len(diff) == 1
+
+
+def test_stale_budget_is_used_with_a_note_and_replaced_by_a_current_one(tmp_path, rig, caplog):
+    from leafspring.gap.budget import BUDGET_VERSION
+    from leafspring.io import write_json
+
+    fe = _FakeFE(rig.spring, tmp_path / "cache")
+    assert budget_path(fe, 1) != budget_path(fe) and BUDGET_VERSION == 2
+    old = {"version": 1, "relative": {"cyclic": {"S": 0.01}}, "cyclic_by_amplitude": {}}
+    budget_path(fe, 1).parent.mkdir(parents=True)
+    write_json(budget_path(fe, 1), old)
+    got = load_budget(fe)
+    assert got["relative"] == old["relative"] and "mesh" in got["stale"] and "--budget" in got["stale"]
+    assert "version 1" in caplog.text
+    cond = {"name": "cyclic_A5_f2", "kind": "cyclic", "preload": rig.spring.preload, "amplitude": 0.005,
+            "frequency": 2.0}
+    write_budget(fe, measure_budget(fe, [(cond, rig.record(cond))]))
+    got = load_budget(fe)
+    assert got["version"] == 2 and "stale" not in got
+
+
+def test_floor_is_the_verdict_rule():
+    from leafspring.gap.diagnose import DEFAULTS, within_floor
+
+    assert within_floor(DEFAULTS["none_rms"], DEFAULTS["none_zmax"])
+    assert not within_floor(DEFAULTS["none_rms"] + 0.01, 1.0)
+    assert not within_floor(1.0, DEFAULTS["none_zmax"] + 0.01)
+    assert within_floor(3.0, 9.0, dict(DEFAULTS, none_rms=4.0, none_zmax=10.0))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import bench_gap_blind
+    import bench_gap_independent
+
+    for m in (bench_gap_blind, bench_gap_independent):  # no second floor left to score with
+        assert not hasattr(m, "VISIBLE_RMS") and not hasattr(m, "VISIBLE_ZMAX")
+
+
+def test_parameter_interval_covers_the_truth_and_grows_with_the_budget(tmp_path, rig):
+    from leafspring.gap.diagnose import Problem, parameter_uncertainty
+
+    out = tmp_path / "c"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect="signal_delay", params={"delay": 4e-4}, noise=0.0005,
+                  seed=4, grid="small")
+    camp = read_campaign(out)
+    res = {}
+    for name, b in (("none", None), ("budget", {"relative": {"cyclic": {"E": 0.01, "phase": 0.02, "D": 0.01}}})):
+        pb = Problem(camp, rig, rig.surrogate, budget=b)
+        idx = list(range(len(pb.cases)))
+        p, _ = pb.fit("signal_delay", idx)
+        res[name] = parameter_uncertainty(pb, "signal_delay", p, idx)["delay"]
+    assert res["none"]["model_form_bound"] == 0.0 and res["budget"]["model_form_bound"] > 0
+    assert res["none"]["noise_sd"] > 0
+    for u in res.values():
+        assert u["interval"][0] <= 4e-4 <= u["interval"][1]
+    assert np.ptp(res["budget"]["interval"]) > np.ptp(res["none"]["interval"])
+    assert not res["none"]["weakly_identified"]
