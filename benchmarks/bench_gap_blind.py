@@ -254,6 +254,8 @@ def summarize(rows, library):
         "none_rate_on_effect_free": sum(r["verdict"] == "none" for r in none) / max(len(none), 1),
         "false_alarm_rate": sum(r["verdict"] != "none" for r in none) / max(len(none), 1),
         "drift_verdicts": [r["verdict"] for r in drift],
+        "below_floor_verdicts": {v: sum(r["verdict"] == v for r in lib if not r["visible"])
+                                 for v in sorted({r["verdict"] for r in lib if not r["visible"]})},
         "drift_unexplained_rate": sum(r["verdict"] == "unexplained" for r in drift) / max(len(drift), 1),
         "misses": [{k: r.get(k) for k in ("id", "truth", "verdict", "truth_params", "visible_rms", "visible_zmax",
                                           "visible", "noise")}
@@ -278,6 +280,7 @@ def summary_md(s):
              f"- effect-free campaigns with verdict none: {s['none_rate_on_effect_free']:.1%} "
              f"(false-alarm rate {s['false_alarm_rate']:.1%})",
              f"- displacement drift (outside the library): {s['drift_verdicts']}",
+             f"- library effects below the floor, verdicts: {s.get('below_floor_verdicts', '?')}",
              f"- median diagnosis time: {s['median_diagnosis_s']:.1f} s", "",
              "Confusion matrix (rows: truth, columns: verdict):", "",
              "| truth \\ verdict | " + " | ".join(v[:12] for v in verdicts) + " |",

@@ -379,6 +379,8 @@ def summarize(rows):
             "params_within_tolerance": (sum(pok) / len(pok)) if pok else None,
             "median_shrink_when_right": float(np.median(shr)) if shr else None,
             "drift_verdicts": [r["verdict"] for r in drift],
+            "below_floor_verdicts": {v: sum(r["verdict"] == v for r in lib if not r["visible"])
+                                     for v in sorted({r["verdict"] for r in lib if not r["visible"]})},
             "median_diagnosis_s": float(np.median([r["elapsed_s"] for r in rows])) if rows else None}
 
 
@@ -400,6 +402,7 @@ def summary_md(s, rows):
              f"{s.get('misses_params_weak_flagged', '?')}/{s.get('n_params_misses', '?')}",
              f"- median held-out shrink of the gap beyond the floor when right: {pct(s['median_shrink_when_right'])}",
              f"- displacement drift (outside the library): {s['drift_verdicts']}",
+             f"- library effects below the floor, verdicts: {s.get('below_floor_verdicts', '?')}",
              f"- median diagnosis time: {s['median_diagnosis_s'] or 0:.1f} s", "",
              "| campaign | base | truth | parameters | noise x | visible (rms/max z) | gap beyond noise | "
              "beyond noise+model | verdict | best fit | interval (2 noise sd + model-form bound) | after | flags |",
