@@ -45,6 +45,7 @@ def ring(amplitude, frequency):
     spec = np.abs(np.fft.rfft(rest * np.hanning(t.size)))
     f_peak = np.fft.rfftfreq(t.size, t[1] - t[0])[int(np.argmax(spec))]
     s = r.summary
+    ring.last_D = s["damping_D"]  # D of the surfaces (filtered force) for the table
     return s["stiffness_N_per_m"], s["stiffness_unfiltered_N_per_m"], S1, float(np.std(rest)), float(f_peak), s["steady"]
 
 
@@ -60,13 +61,14 @@ def main():
     a = ap.parse_args()
     lines = [f"# Filtered and unfiltered half peak-to-peak S against first-harmonic S1 (A = {a.amplitude * 1e3:g} mm)",
              "", "S: force low-passed at 100 Hz (the surfaces' S); S unfiltered: the former rule.", "",
-             f"| f [Hz] | S [kN/mm] | S unfiltered [kN/mm] | S1 [kN/mm] | force beyond {N_HARMONICS} harmonics, rms [N] "
-             "| its spectral peak [Hz] | steady |", "|---|---|---|---|---|---|---|"]
+             f"| f [Hz] | S [kN/mm] | S unfiltered [kN/mm] | S1 [kN/mm] | D | force beyond {N_HARMONICS} harmonics, "
+             "rms [N] | its spectral peak [Hz] | steady |", "|---|---|---|---|---|---|---|---|"]
     rows = []
     for f in a.frequencies:
         S, S_raw, S1, rms, fp, steady = ring(a.amplitude, f)
         rows.append((f, S, S_raw, S1))
-        lines.append(f"| {f:g} | {S / 1e6:.4f} | {S_raw / 1e6:.4f} | {S1 / 1e6:.4f} | {rms:.0f} | {fp:.1f} | {steady} |")
+        lines.append(f"| {f:g} | {S / 1e6:.4f} | {S_raw / 1e6:.4f} | {S1 / 1e6:.4f} | {ring.last_D:.4f} | {rms:.0f} | "
+                     f"{fp:.1f} | {steady} |")
     f, S, S_raw, S1 = (np.array(c) for c in zip(*rows))
     if len(f) > 1:
         lines += ["", f"Largest step between neighbouring frequencies: S {np.max(np.abs(np.diff(S) / S[:-1])):.1%}, "
