@@ -1,5 +1,8 @@
 """From a spring and solver settings to the time stepper's :class:`~leafspring.fem.explicit.Model`.
 
+This module builds the symmetric half model of the reference idealisation; a whole spring (asymmetric,
+own cambers, eyes, pins, shackles, rebound leaves, polymer liners) is built by ``fem.assemble_full``.
+
 Boundary conditions of the rig (spring file): the centre clamp is rigid and holds every leaf over
 ``clamp_length`` (clamp-edge nodes: no rotation, no horizontal motion, one common vertical motion);
 leaf 1's tip sits on a roller (vertical displacement fixed). Contact: the top surface of leaf k
@@ -73,6 +76,11 @@ class Assembly:
     contact_omega2: np.ndarray  # per slave point, k (1/m_eff) bound [1/s^2]
     dt_beam: float  # stable step without contact [s]
     kn: float  # smallest normal penalty stiffness [N/m]
+    chains_per_interface: int = 1  # master chains of one leaf-on-leaf interface (2 for a whole spring)
+
+    @property
+    def n_interfaces(self) -> int:
+        return self.spec.n_leaves - 1
 
 
 def _rot(th):
@@ -112,8 +120,16 @@ def _slave_offsets(mesh: LeafMesh, spec: SpringSpec, k_upper: int, normals):
 
 
 def assemble(spec: SpringSpec, settings: SolverSettings | None = None, *, contact: bool = True) -> Assembly:
-    """Mesh ``spec`` and build the rig model (clamp group, roller, contact between all adjacent leaves)."""
+    """Mesh ``spec`` and build the rig model (clamp group, roller, contact between all adjacent leaves).
+
+    A spring that leaves the reference idealisation (``SpringSpec.needs_full_model``) is meshed whole with
+    its own supports (``fem.assemble_full``); every other spring keeps the symmetric half model.
+    """
     settings = settings or SolverSettings()
+    if spec.needs_full_model:
+        from .assemble_full import assemble_full
+
+        return assemble_full(spec, settings, contact)
     mesh = build_mesh(spec, settings.element_size, bonded_liners=settings.bonded_liners)
     mass = lumped_mass(mesh.X0, mesh.conn, mesh.rhoA, mesh.rhoI, settings.rotary_scaling)
     cl = mesh.clamp_nodes

@@ -50,6 +50,8 @@ class LeafMesh:
     roller_nodes : int array                   leaf 1's tip node (uy fixed)
     leaf_nodes : tuple of int arrays           nodes of each leaf, clamp edge to tip
     clamp_mass : float [kg]                    mass of the half-spring inside the clamp (moves with it)
+    symmetry_factor : float                    2 (half model: forces doubled) or 1 (whole spring)
+    full : FullMeshInfo or None                whole-spring data (``fem.fullmesh``), None for the half model
     """
 
     X0: np.ndarray
@@ -71,6 +73,8 @@ class LeafMesh:
     element_size: float
     radii: tuple = field(default=())
     arc_centre_y: float = 0.0
+    symmetry_factor: float = 2.0  # full-spring force / model force: 2 for this half model, 1 for a whole spring
+    full: object = None  # fem.fullmesh.FullMeshInfo of a whole-spring mesh (None: the half model)
 
     @property
     def n_nodes(self) -> int:
@@ -235,6 +239,8 @@ def build_mesh(spec: SpringSpec, element_size: float | None = None, *, bonded_li
 
 def node_normals(mesh: LeafMesh) -> np.ndarray:
     """Unit normals (upward, radial for cambered leaves) at the nodes in the free state, shape (n, 2)."""
+    if mesh.full is not None:
+        return mesh.full.normals.copy()
     N = np.zeros_like(mesh.X0)
     if mesh.radii:
         d = mesh.X0 - np.array([0.0, mesh.arc_centre_y])
@@ -289,10 +295,18 @@ def write_xdmf_atomic(path, write):
 
 
 def _full_geometry(mesh: LeafMesh, q=None):
-    """Mirror the half model about x = 0: points (2n, 2), line cells, thickness, leaf id."""
+    """Mirror the half model about x = 0: points (2n, 2), line cells, thickness, leaf id.
+
+    A whole-spring mesh is written as it is, with each leaf's two clamp-edge nodes joined."""
     X = mesh.X0.copy()
     if q is not None:
         X = X + np.asarray(q).reshape(-1, 3)[:, :2]
+    if mesh.full is not None:
+        cl = mesh.clamp_nodes.reshape(-1, 2)
+        cells = np.vstack([mesh.conn, cl])
+        thick = np.concatenate([mesh.thickness, mesh.node_thickness[cl[:, 0]]])
+        leaf = np.concatenate([mesh.leaf_of_elem, mesh.leaf_of_node[cl[:, 0]]]) + 1
+        return X, cells, thick, leaf
     mirror = X * np.array([-1.0, 1.0])
     pts = np.vstack([X, mirror])
     n = len(X)

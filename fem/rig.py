@@ -1,8 +1,9 @@
 """Rig test protocols on the FE model: static load/unload, preloaded cyclic, impact.
 
 Conventions of the spring file: displacement = downward motion of the centre clamp
-from the free state [m]; force = actuator force on the clamp, positive pushing
-down [N]. The half model's forces are doubled (symmetry about x = 0). Gravity is
+from the (assembled) free state [m]; force = actuator force on the clamp, positive pushing
+down [N]. The half model's forces are doubled (symmetry about x = 0); a whole spring
+(``fem.fullmesh``) is first bolted together (``fem.bolting``), and every test starts there. Gravity is
 left out: the spring's weight (about 30 kg) is 0.5 % of the 6.5 t preload.
 """
 from __future__ import annotations
@@ -43,15 +44,49 @@ class QuasiStatic:
         self.tol = asm.settings.dr_tol * asm.spec.preload
         self.iterations = 0
         self.max_penetration = 0.0  # largest penetration / local thickness along the path
+        self.factor = asm.mesh.symmetry_factor  # full-spring / model forces (2: half model)
+        # the assembly step (a whole spring: the bolt closes the leaves, fem.bolting); the half model's
+        # free state is its bolted state (concentric leaves, zero-gap liners: no nip)
+        self.bolted = None
+        self.u_ref = 0.0  # clamp uy of the assembled free state: the zero of the rig displacement
+        self._e0 = self._f0 = 0.0
+        if asm.mesh.full is not None:
+            from .bolting import bolt
+
+            self.bolted = bolt(asm, self.solver, self.state, self.tol, self._contact_k)
+            self.iterations += self.bolted.iterations
+            self.u_ref = self.bolted.u_ref
+            self._e0, self._f0 = self.bolted.stored_energy, self.bolted.friction_dissipation
+
+    @property
+    def interleaf_preload(self) -> list:
+        """Contact normal force of the assembled spring per interface (leaf k on the one below) [N]."""
+        if self.bolted is None:
+            return [0.0] * (self.asm.spec.n_leaves - 1)
+        return list(self.bolted.interleaf_preload_N)
+
+    @property
+    def q_assembled(self):
+        """Displacements of the assembled free state (3n,) [m, rad] (zeros for the half model)."""
+        return np.zeros(self.asm.model.n_dof) if self.bolted is None else self.bolted.q
+
+    def clamp_uy(self, d):
+        """Clamp uy [m] at rig displacement ``d`` (down positive) from the assembled free state."""
+        return -d if self.u_ref == 0.0 else self.u_ref - d
+
+    def rig_displacement(self, uy):
+        """Rig displacement (down positive) [m] of clamp uy values ``uy`` [m]."""
+        return -uy if self.u_ref == 0.0 else self.u_ref - uy
 
     def displacement(self) -> float:
-        return -float(self.state.q[self.asm.model.group[0]])
+        return float(self.rig_displacement(self.state.q[self.asm.model.group[0]]))
 
     def move_to(self, d: float) -> float:
         """Relax at clamp displacement ``d`` (down positive) [m]; returns the rig force [N]."""
         # masses refreshed from the current geometry at every increment (the leaves turn as they bend)
         mass = dr_masses(self.asm.model, self._contact_k, q=self.state.q)
-        self.iterations += relax(self.solver, self.state, mode=0, drive_value=-d, tol=self.tol, mass=mass)
+        self.iterations += relax(self.solver, self.state, mode=0, drive_value=self.clamp_uy(d), tol=self.tol,
+                                 mass=mass)
         if self.asm.model.contact is not None:
             self.max_penetration = max(self.max_penetration, _penetration(self.asm, self.state))
         return self.force()
@@ -60,15 +95,16 @@ class QuasiStatic:
         """Actuator force of the relaxed state (full spring, down positive) [N]."""
         # at convergence the solver's last net force (elastic + contact, no damping) at the clamp DOFs is
         # the structure's push on the clamp; the actuator balances it (x2 for the half model)
-        return 2.0 * float(np.sum(self.solver.last_net_force[self.asm.model.group]))
+        return self.factor * float(np.sum(self.solver.last_net_force[self.asm.model.group]))
 
     def stored_energy(self) -> float:
-        """Strain + stored contact energy of the full spring [J]."""
+        """Strain + stored contact energy of the full spring [J], from the assembled free state."""
         e = self.state.energy
-        return 2.0 * float(e[E_STRAIN] + e[E_CONTACT_N] + e[E_CONTACT_T])
+        return self.factor * float(e[E_STRAIN] + e[E_CONTACT_N] + e[E_CONTACT_T]) - self._e0
 
     def friction_dissipation(self) -> float:
-        return 2.0 * float(self.state.energy[E_FRICTION])
+        """Friction dissipation of the full spring since the assembled free state [J]."""
+        return self.factor * float(self.state.energy[E_FRICTION]) - self._f0
 
 
 @dataclass(frozen=True)
@@ -83,6 +119,7 @@ class StaticResult:
     spring_hash: str
     stored_energy: np.ndarray = field(repr=False, default=None)
     friction_dissipation: np.ndarray = field(repr=False, default=None)
+    assembly: dict = field(repr=False, default=None, compare=False)  # fem.plots.plot_assembly's input
 
 
 def _branch_to(qs: QuasiStatic, target_force, d_step, sign, xs, fs, bs, es, ds, name, d_limit):
@@ -155,10 +192,17 @@ def static_test(spec: SpringSpec, settings: SolverSettings | None = None, *, ste
         "n_elements": int(asm.mesh.n_elem),
         "element_size_m": float(asm.mesh.element_size),
         "preload_N": float(P),
+        "interleaf_preload_N": qs.interleaf_preload,
     })
     if asm.model.contact is not None:
         summary["max_penetration_fraction"] = qs.max_penetration  # the largest along the whole path
-    return StaticResult(x, F, br, summary, settings, spec.content_hash(), np.array(es), np.array(ds))
+    return StaticResult(x, F, br, summary, settings, spec.content_hash(), np.array(es), np.array(ds),
+                        assembly=_assembly_view(asm, qs))
+
+
+def _assembly_view(asm, qs):
+    """What the assembly plot needs: the mesh, the assembled displacements, the interface forces."""
+    return {"mesh": asm.mesh, "q": qs.q_assembled, "interleaf_preload_N": qs.interleaf_preload}
 
 
 def _penetration(asm, state) -> float:
@@ -264,6 +308,7 @@ class CyclicResult:
     cycle_start: np.ndarray  # [s] start time of each recorded cycle
     summary: dict
     cycles: list
+    assembly: dict = field(repr=False, default=None, compare=False)  # fem.plots.plot_assembly's input
 
 
 def _dynamic_start(asm, qs, W_pre):
@@ -312,8 +357,10 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     st = _dynamic_start(asm, qs, W_pre)
     from .damping import solver_damping
 
+    # the rig's imposed motion is measured from the assembled free state
+    q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
     solver = ExplicitSolver(asm.model, beta=settings.beta, contact_omega2=asm.contact_omega2,
-                            **solver_damping(spec, st.q, asm.model.group, driven=True))
+                            **solver_damping(spec, q_rig, asm.model.group, driven=True))
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -327,7 +374,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         over the first period (e = (1 - cos(pi t / T)) / 2), so the clamp starts from rest instead of with a
         velocity jump A w that would ring the leaves' bending modes."""
         e = np.where(t < period, 0.5 * (1.0 - np.cos(np.pi * t / period)), 1.0)
-        return -(d_pre + amplitude * e * np.sin(w * t))
+        return qs.clamp_uy(d_pre + amplitude * e * np.sin(w * t))
 
     m_ref = P / G_STANDARD
     ts, xs, Fs, starts, metrics = [], [], [], [], []
@@ -344,9 +391,10 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
             "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": friction,
             "structural_damping_ratio": float(spec.damping_ratio),
             "structural_damping_frequency_Hz": float(spec.damping_frequency),
+            "interleaf_preload_N": qs.interleaf_preload,
         })
         return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
-                            [m.as_dict() for m in metrics])
+                            [m.as_dict() for m in metrics], assembly=_assembly_view(asm, qs))
 
     for c in range(max_cycles):
         try:
@@ -358,11 +406,11 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
                 raise
             raise CyclicRunError(f"cycle {c + 1}: {exc}", result()) from exc
         starts.append(t_start)
-        x = -rec.group_u
-        F = -2.0 * rec.group_force
+        x = qs.rig_displacement(rec.group_u)
+        F = -qs.factor * rec.group_force
         ts.append(rec.time), xs.append(x), Fs.append(F)
         metrics.append(loops.loop_metrics(x, F, frequency, mass=m_ref))
-        balance, friction = float(st.energy_balance_error()), 2.0 * float(st.energy[E_FRICTION])
+        balance, friction = float(st.energy_balance_error()), qs.factor * float(st.energy[E_FRICTION])
         if progress:
             progress(c + 1, max_cycles)
         if c + 1 >= min_cycles and loops.is_steady(metrics):
@@ -431,6 +479,7 @@ class ImpactResult:
     acceleration: np.ndarray  # clamp acceleration, positive down [m/s^2]
     hammer_force: np.ndarray  # [N]
     summary: dict
+    assembly: dict = field(repr=False, default=None, compare=False)  # fem.plots.plot_assembly's input
 
 
 def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: SolverSettings | None = None,
@@ -450,7 +499,8 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
     asm = assemble(spec, settings)
     qs = QuasiStatic(asm)
     d_pre, F_pre, W_pre = _preload(qs, P)
-    model = dc_replace(asm.model, group_mass=asm.model.group_mass + 0.5 * fixture_mass)
+    per_model = 0.5 if qs.factor == 2.0 else 1.0 / qs.factor  # the model's share of a full-spring quantity
+    model = dc_replace(asm.model, group_mass=asm.model.group_mass + per_model * fixture_mass)
     st = _dynamic_start(asm, qs, W_pre)
     from .damping import solver_damping
 
@@ -465,7 +515,7 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
         return np.where((t >= 0) & (t <= hammer_duration), hammer_peak * np.sin(np.pi * t / hammer_duration), 0.0)
 
     # applied group force (half model, y): the held force F_pre (exactly the relaxed state's) plus the blow
-    drive = lambda t: -0.5 * (F_pre + hammer(t))
+    drive = lambda t: -per_model * (F_pre + hammer(t))
     # always in the same pieces, with or without frames: identical arithmetic, identical results
     recs = []
     done, piece = 0, max(sample_every, n // 200 // sample_every * sample_every)
@@ -487,8 +537,9 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
                "natural_frequency_Hz": fn, "damping_ratio": xi,
                "structural_damping_ratio": float(spec.damping_ratio),
                "structural_damping_frequency_Hz": float(spec.damping_frequency),
-               "energy_balance_error": float(st.energy_balance_error()), "time_step_s": float(dt)}
-    return ImpactResult(t, acc, hammer(t), summary)
+               "energy_balance_error": float(st.energy_balance_error()), "time_step_s": float(dt),
+               "interleaf_preload_N": qs.interleaf_preload}
+    return ImpactResult(t, acc, hammer(t), summary, assembly=_assembly_view(asm, qs))
 
 
 IDENT_SKIP_PEAKS = 2  # the filter's response to the blow distorts the first peaks

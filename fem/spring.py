@@ -31,12 +31,44 @@ class SpringFileError(ValueError):
 
 @dataclass(frozen=True)
 class Leaf:
-    """One leaf. Lengths along the arc, tip to tip [m]; thicknesses [m]."""
+    """One leaf. Lengths along the arc, tip to tip [m]; thicknesses [m].
+
+    The optional fields (issue 16; ``None`` / 0 = the reference idealisation) are those of the spring file:
+    ``kind`` ("main", "graduated", "rebound", "helper"), ``front_length`` / ``rear_length`` [m] (arc length
+    from the spring centre to the front tip, x < 0, and to the rear tip), ``profile`` (``(s, thickness,
+    width)`` tuples [m], piecewise linear, s from the spring centre, front tip first; ``width`` may be None),
+    ``free_camber`` [m], ``eye_diameter`` [m] (main leaf), ``liner_thickness`` [m], ``liner_modulus`` [Pa],
+    ``liner_friction`` [-]. For a profile leaf ``center_thickness`` and ``tip_thickness`` are the table's
+    values at s = 0 and its thinner end.
+    """
 
     length: float
     center_thickness: float
     tip_thickness: float
     liner_length: float = 0.0  # [m] liner pad under each tip (leaves 2..); 0 = no liner
+    kind: str = "graduated"
+    front_length: float | None = None
+    rear_length: float | None = None
+    profile: tuple | None = None
+    free_camber: float | None = None
+    eye_diameter: float = 0.0
+    liner_thickness: float | None = None
+    liner_modulus: float | None = None
+    liner_friction: float | None = None
+
+    @property
+    def half_lengths(self) -> tuple[float, float]:
+        """(front, rear) arc lengths from the spring centre to the tips [m]."""
+        if self.front_length is None:
+            return 0.5 * self.length, 0.5 * self.length
+        return self.front_length, self.rear_length
+
+    @property
+    def uses_new_keys(self) -> bool:
+        """True when the leaf leaves the reference idealisation (symmetric, parabolic, concentric, bonded liner)."""
+        return (self.kind in ("rebound", "helper") or self.front_length is not None or self.profile is not None
+                or self.free_camber is not None or self.eye_diameter > 0 or self.liner_thickness is not None
+                or self.liner_modulus is not None or self.liner_friction is not None)
 
 
 @dataclass(frozen=True)
@@ -60,6 +92,10 @@ class SpringSpec:
     damping_ratio: float = None  # [-] structural damping ratio at damping_frequency ([damping] ratio)
     damping_frequency: float = None  # [Hz] frequency at which damping_ratio holds ([damping] frequency)
     source: str = field(default="<memory>", compare=False)
+    support_front: str = "roller"  # [supports] front: "roller", "pin" or "shackle"
+    support_rear: str = "roller"  # [supports] rear
+    shackle_length: float | None = None  # [m] pin-to-pin length of a shackle link
+    shackle_angle: float = 0.0  # [deg] free-state angle of a shackle from the vertical, top pin outboard
 
     def __post_init__(self):
         if self.damping_ratio is None:
@@ -84,6 +120,42 @@ class SpringSpec:
     @property
     def n_leaves(self) -> int:
         return len(self.leaves)
+
+    @property
+    def needs_full_model(self) -> bool:
+        """True when the spring breaks the symmetric half model (asymmetry, own cambers, eyes, pins, shackles,
+        profile tables, rebound leaves, polymer liners): it is then meshed whole (``fem.fullmesh``)."""
+        return (any(lf.uses_new_keys for lf in self.leaves)
+                or (self.support_front, self.support_rear) != ("roller", "roller"))
+
+    def leaf_thickness(self, k: int, s):
+        """Thickness [m] of leaf k at signed arc position ``s`` from the spring centre (front x < 0).
+
+        Parabolic law per half, h = max(h0 sqrt(s_tip / l), h_tip) with that half's l = half length -
+        clamp_length / 2 and h0 inside the clamp; a profile table is interpolated piecewise linearly.
+        """
+        import numpy as np
+
+        lf = self.leaves[k]
+        s = np.asarray(s, dtype=float)
+        if lf.profile is not None:
+            return np.interp(s, lf.profile[0], lf.profile[1])
+        front, rear = lf.half_lengths
+        half = np.where(s < 0.0, front, rear)
+        l = half - 0.5 * self.clamp_length
+        s_tip = half - np.abs(s)
+        h = np.maximum(lf.center_thickness * np.sqrt(np.clip(s_tip, 0.0, None) / l), lf.tip_thickness)
+        return np.where(s_tip >= l, lf.center_thickness, h)
+
+    def leaf_width(self, k: int, s):
+        """Width [m] of leaf k at signed arc position ``s`` (profile ``width`` or ``[geometry] width``)."""
+        import numpy as np
+
+        lf = self.leaves[k]
+        s = np.asarray(s, dtype=float)
+        if lf.profile is not None and lf.profile[2] is not None:
+            return np.interp(s, lf.profile[0], lf.profile[2])
+        return np.full_like(s, self.width)
 
     def half_free_length(self, k: int) -> float:
         """l of the thickness law for leaf k (0-based): (length - clamp_length) / 2 [m]."""
@@ -119,10 +191,19 @@ class SpringSpec:
             f"camber = {self.camber!r}",
         ]
         for lf in self.leaves:
-            lines += ["", "[[leaf]]", f"length = {lf.length!r}", f"center_thickness = {lf.center_thickness!r}",
-                      f"tip_thickness = {lf.tip_thickness!r}"]
-            if lf.liner_length > 0:
-                lines.append(f"liner_length = {lf.liner_length!r}")
+            if not lf.uses_new_keys:  # the reference keys only: the text (and the content hash) of old files
+                lines += ["", "[[leaf]]", f"length = {lf.length!r}", f"center_thickness = {lf.center_thickness!r}",
+                          f"tip_thickness = {lf.tip_thickness!r}"]
+                if lf.liner_length > 0:
+                    lines.append(f"liner_length = {lf.liner_length!r}")
+            else:
+                from .spring_schema import leaf_toml
+
+                lines += ["", *leaf_toml(lf)]
+        if self.needs_full_model:
+            from .spring_schema import supports_toml
+
+            lines += ["", *supports_toml(self)]
         lines += ["", "[contact]", f"friction = {self.friction!r}", "", "[damping]",
                   f"ratio = {self.damping_ratio!r}", f"frequency = {self.damping_frequency!r}",
                   "", "[test]", f"preload = {self.preload!r}", ""]
@@ -149,9 +230,8 @@ _SCHEMA = {
     "contact": {"friction"},
     "test": {"preload"},
 }
-_OPTIONAL_SECTIONS = {"damping": {"ratio", "frequency"}}
-_LEAF_KEYS = {"length", "center_thickness", "tip_thickness"}
-_LEAF_OPTIONAL = {"liner_length"}
+_OPTIONAL_SECTIONS = {"damping": {"ratio", "frequency"},
+                      "supports": {"front", "rear", "shackle_length", "shackle_angle"}}
 
 
 def default_spring_path() -> Path:
@@ -258,38 +338,9 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         fail("[[leaf]]", "must be an array of tables ([[leaf]] ... [[leaf]])")
     if not raw_leaves:
         fail("[[leaf]]", "no leaves; add at least one [[leaf]] table (leaf 1 = main leaf, lowest)")
-    leaves = []
-    for i, t in enumerate(raw_leaves):
-        sect = f"leaf[{i + 1}]"
-        for key in t:
-            if key not in _LEAF_KEYS | _LEAF_OPTIONAL:
-                warnings.warn(f"{source}: unknown key '{sect}.{key}' ignored (known: "
-                              f"{', '.join(sorted(_LEAF_KEYS | _LEAF_OPTIONAL))})", stacklevel=2)
-        L = number(t, sect, "length")
-        h0 = number(t, sect, "center_thickness")
-        ht = number(t, sect, "tip_thickness")
-        liner = number(t, sect, "liner_length", positive=False, lo=0.0) if "liner_length" in t else 0.0
-        if ht > h0:
-            fail(f"{sect}.tip_thickness", f"value {ht!r} is above center_thickness {h0!r}; "
-                                          f"a parabolic leaf tapers, so it must be <= {h0!r}")
-        if L <= clamp:
-            fail(f"{sect}.length", f"value {L!r} must exceed geometry.clamp_length {clamp!r}")
-        half_free = 0.5 * (L - clamp)
-        if liner > half_free:
-            fail(f"{sect}.liner_length", f"value {liner!r} is longer than the half-leaf outside the clamp "
-                                         f"({half_free!r} m); allowed range 0 <= liner_length <= {half_free!r}")
-        if i == 0 and liner > 0:
-            warnings.warn(f"{source}: leaf[1].liner_length ignored: leaf 1 is the lowest leaf, liners sit "
-                          f"under the tips of the leaves above it", stacklevel=2)
-            liner = 0.0
-        if i > 0 and L >= leaves[-1].length:
-            fail(f"{sect}.length", f"value {L!r} is not shorter than the leaf below it "
-                                   f"(leaf[{i}].length = {leaves[-1].length!r}); leaves must get shorter upward")
-        leaves.append(Leaf(L, h0, ht, liner))
+    from .spring_schema import parse_leaves, parse_supports
 
-    if camber > 0:
-        limit = leaves[0].length / math.pi  # a half circle: the largest rise an arc of that length can have
-        if camber >= limit:
-            fail("geometry.camber", f"value {camber!r} is too large for leaf 1's length "
-                                    f"{leaves[0].length!r}; a circular arc of that length needs camber < {limit:.4g}")
-    return SpringSpec(E, nu, rho, width, clamp, camber, tuple(leaves), mu, preload, xi, f_xi, source=source)
+    leaves = parse_leaves(raw_leaves, clamp, camber, width, number, fail, source)
+    supports = parse_supports(data.get("supports"), number, fail, source)
+    return SpringSpec(E, nu, rho, width, clamp, camber, tuple(leaves), mu, preload, xi, f_xi, source=source,
+                      **supports)

@@ -1,0 +1,103 @@
+"""The rig model of a whole spring (``fem.fullmesh``): clamp group, supports, contact, polymer liners.
+
+Boundary conditions: every leaf's two clamp-edge nodes are held by the rigid clamp (no rotation, no
+horizontal motion, one common vertical motion; the bolting step first moves them to the bolted stack,
+``fem.bolting``); the supports are those of the spring file (``fem.fullmesh``). Contact: for every
+interface (a leaf on the one below it, ``fem.fullmesh.interfaces``) the top surface of the lower leaf in
+two master chains (front piece, rear piece) against the bottom surface and liner faces of the upper one.
+
+Liners: a steel pad (no ``liner_modulus``) is bonded into the section and touches through the steel
+penalty, as in the half model. A polymer pad (``liner_modulus`` E_l) is a compliant layer instead: the
+contact springs of the points under it are its normal and shear stiffness over each point's tributary pad
+area A = width x tributary length, k_n = E_l A / t and k_t = G_l A / t with G_l = E_l / (2 (1 + nu_l)),
+nu_l = ``fem.fullmesh.POLYMER_POISSON``; the stable step then takes them into account.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from leafspring.contact.model import ContactSet, penalty_stiffness
+
+from .explicit import Model, element_max_frequency, lumped_mass
+from .fullmesh import POLYMER_POISSON, build_full_mesh
+from .spring import SpringSpec
+
+
+def assemble_full(spec: SpringSpec, settings, contact: bool = True):
+    """Mesh ``spec`` whole and build its rig model; returns an :class:`~leafspring.fem.assemble.Assembly`."""
+    from .assemble import Assembly
+
+    mesh = build_full_mesh(spec, settings.element_size, bonded_liners=settings.bonded_liners)
+    info = mesh.full
+    mass = lumped_mass(mesh.X0, mesh.conn, mesh.rhoA, mesh.rhoI, settings.rotary_scaling)
+    cl = mesh.clamp_nodes
+    fixed = np.unique(np.concatenate([3 * cl, 3 * cl + 2, info.support_fixed])).astype(np.int64)
+    group = (3 * cl + 1).astype(np.int64)
+    with_contact = contact and spec.n_leaves > 1
+    normals = info.normals
+    m_t = mass[0::3]
+    J = mass[2::3]
+    slaves = []
+    if with_contact:
+        for lower, upper in info.interfaces:
+            for side in (0, 1):
+                nodes = info.halves[upper][side]
+                nodes = nodes[:-1] if side == 0 else nodes[1:]  # the clamp-edge node moves with the clamp
+                depth = 0.5 * mesh.node_thickness[nodes] + info.pad[nodes]
+                offs = -depth[:, None] * normals[nodes]
+                slaves.append((lower, upper, side, nodes, offs))
+        # selective rotary mass scaling at contact nodes, as in the half model (fem.assemble)
+        for _, _, _, nodes, offs in slaves:
+            np.maximum.at(J, nodes, m_t[nodes] * np.einsum("ij,ij->i", offs, offs))
+        lowers = {lo for lo, _ in info.interfaces}
+        is_master = np.isin(mesh.leaf_of_node, list(lowers))
+        r_all = 0.5 * mesh.node_thickness
+        J[:] = np.maximum(J, np.where(is_master, m_t * r_all**2, 0.0))
+    base = Model(mesh.X0, mesh.conn, mesh.EA, mesh.EI, mesh.GAs, mass, fixed, group, mesh.clamp_mass)
+    w_max = float(np.max(element_max_frequency(base)))
+    dt_beam = 2.0 / w_max
+    if not with_contact:
+        return Assembly(spec, settings, mesh, base, np.zeros(0), dt_beam, 0.0, chains_per_interface=2)
+    sp_node, sp_off, sp_chain, kn_all, kt_all, w2 = [], [], [], [], [], []
+    mp_node, mp_off, chain_ptr = [], [], [0]
+    for c, (lower, upper, side, nodes, offs) in enumerate(slaves):
+        chain = info.halves[lower][side]
+        mp_node.extend(chain.tolist())
+        mp_off.extend((0.5 * mesh.node_thickness[chain][:, None] * normals[chain]).tolist())
+        chain_ptr.append(len(mp_node))
+        r_m = 0.5 * mesh.node_thickness[chain]
+        inv_m_master = float(np.max(1.0 / m_t[chain] + r_m**2 / J[chain]))
+        lf = spec.leaves[upper]
+        trib = _tributary(mesh, info.halves[upper][side], nodes)
+        for i, off, L in zip(nodes, offs, trib):
+            inv_m_slave = 1.0 / m_t[i] + float(off @ off) / J[i]
+            if lf.liner_modulus is not None and info.pad[i] > 0:
+                area = float(spec.leaf_width(upper, info.s_node[i])) * L
+                kn = lf.liner_modulus * area / info.pad[i]
+                kt = kn / (2.0 * (1.0 + POLYMER_POISSON))
+            else:
+                kn = 0.5 * penalty_stiffness(1.0 / inv_m_slave, 1.0 / inv_m_master, w_max, settings.contact_dt_shrink)
+                kt = kn
+            sp_node.append(i), sp_off.append(off), sp_chain.append(c)
+            kn_all.append(kn), kt_all.append(kt)
+            w2.append((kn + kt) * (inv_m_slave + inv_m_master))
+    kn_all = np.array(kn_all)
+    inv_mass_slave = np.array([1.0 / m_t[i] for i in sp_node])
+    cn = settings.contact_damping_ratio * 2.0 * np.sqrt(kn_all / inv_mass_slave)
+    cs = ContactSet(sp_node=np.array(sp_node), sp_off=np.array(sp_off), sp_chain=np.array(sp_chain),
+                    sp_kn=kn_all, sp_kt=np.array(kt_all), sp_cn=cn, mp_node=np.array(mp_node),
+                    mp_off=np.array(mp_off), chain_ptr=np.array(chain_ptr))
+    model = Model(mesh.X0, mesh.conn, mesh.EA, mesh.EI, mesh.GAs, mass, fixed, group, mesh.clamp_mass,
+                  contact=cs, friction=settings.friction_law(spec))
+    return Assembly(spec, settings, mesh, model, np.array(w2), dt_beam, float(kn_all.min()), chains_per_interface=2)
+
+
+def _tributary(mesh, piece, nodes):
+    """Tributary length [m] of each of ``nodes`` along its leaf piece (half of each adjacent element)."""
+    X = mesh.X0[piece]
+    seg = np.hypot(*np.diff(X, axis=0).T)
+    t = np.zeros(len(piece))
+    t[:-1] += 0.5 * seg
+    t[1:] += 0.5 * seg
+    where = {int(n): j for j, n in enumerate(piece)}
+    return np.array([t[where[int(n)]] for n in nodes])
