@@ -96,13 +96,16 @@ def _settings(args):
 
 
 def _mesh(args):
-    from .mesh import build_mesh, write_mesh
+    from .assemble import SolverSettings, assemble
+    from .mesh import write_mesh
 
     spec = _load(args)
-    m = build_mesh(spec, args.element_size)
+    m = assemble(spec, SolverSettings() if args.element_size is None else
+                 SolverSettings(element_size=args.element_size), contact=False).mesh
     out = Path(args.out)
     path = write_mesh(m, out / f"mesh.{args.format}")
-    print(f"{path}: {m.n_elem} elements, {m.n_nodes} nodes (half model, written mirrored)")
+    what = "whole spring" if m.full is not None else "half model, written mirrored"
+    print(f"{path}: {m.n_elem} elements, {m.n_nodes} nodes ({what})")
     return 0
 
 
@@ -113,7 +116,7 @@ def _static(args):
     from .explicit import SimulationError
     from leafspring.progress import LazyProgress
 
-    from .plots import plot_static
+    from .plots import plot_assembly, plot_static
     from .rig import static_test
 
     spec = _load(args)
@@ -129,6 +132,7 @@ def _static(args):
     write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
                                       "settings": r.settings.as_dict(), **r.summary})
     plot_static(r, out / "static.png")
+    plot_assembly(r.assembly, out / "assembly.png")
     s = r.summary
     print(f"secant stiffness {s['secant_stiffness_N_per_m'] / 1e6:.4f} kN/mm, deflection at preload "
           f"{s['deflection_at_preload_m'] * 1e3:.2f} mm, hysteresis width {s['hysteresis_width_N']:.0f} N, "
@@ -162,7 +166,7 @@ class _Frames:
                 w.write_points_cells(pts3, [("line", cells)])
                 for t, q in zip(self.times, self.qs):
                     u = q.reshape(-1, 3)[:, :2]
-                    disp = np.vstack([u, u * np.array([-1.0, 1.0])])
+                    disp = u if mesh.full is not None else np.vstack([u, u * np.array([-1.0, 1.0])])
                     w.write_data(t, point_data={"displacement": np.column_stack([disp, np.zeros(len(disp))])},
                                  cell_data={"thickness": [thick], "leaf": [leaf.astype(float)]})
 
@@ -174,7 +178,7 @@ def _cyclic(args):
     from leafspring.progress import LazyProgress
 
     from .assemble import assemble
-    from .plots import plot_loop
+    from .plots import plot_assembly, plot_loop
     from .rig import CyclicRunError, cyclic_test
 
     from leafspring.cli import RunError, UserError
@@ -205,6 +209,8 @@ def _cyclic(args):
     write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
                                       **r.summary, "per_cycle": r.cycles})
     plot_loop(r, out / "loop.png")
+    if r.assembly is not None:
+        plot_assembly(r.assembly, out / "assembly.png")
     if frames is not None:
         frames.write(assemble(spec, _settings(args)).mesh, out / "cyclic.xdmf")
     if failure is not None:
@@ -221,7 +227,7 @@ def _impact(args):
     from leafspring.progress import LazyProgress
 
     from .assemble import assemble
-    from .plots import plot_impact
+    from .plots import plot_assembly, plot_impact
     from .rig import impact_test
 
     from leafspring.cli import RunError
@@ -260,6 +266,7 @@ def _impact(args):
         write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
                                           "tests": [r.summary for r in results]})
         plot_impact(results, out / "impact.png")
+        plot_assembly(results[0].assembly, out / "assembly.png")
     if failure is not None:
         P, exc = failure
         done = ", ".join(f"{r.summary['preload_N']:.0f}" for r in results)

@@ -110,3 +110,74 @@ def test_damping_table_defaults_validates_and_roundtrips():
         warnings.simplefilter("always")
         loads_spring(t.replace("[damping]", "[damping]\nmodel = 1"), source="x.toml")
     assert any("damping.model" in str(x.message) for x in w)
+
+
+# --- the issue-16 keys (profile tables, halves, supports): bad values are named with file, key and fix
+ASYM = default_spring_path().with_name("asymmetric-spring.toml").read_text()
+NIP = default_spring_path().with_name("wagon-spring-nip-shackle.toml").read_text()
+
+
+def test_profile_not_strictly_increasing():
+    msg = _bad(ASYM.replace("s         = [-0.460, -0.300, -0.150", "s         = [-0.460, -0.300, -0.300"),
+               "leaf[3].profile.s", "strictly increasing", "entry 3", "front tip")
+    assert "-0.3" in msg
+
+
+def test_profile_negative_thickness():
+    _bad(ASYM.replace("thickness = [ 0.010,  0.0157", "thickness = [ -0.010,  0.0157"),
+         "leaf[3].profile.thickness", "entry 1", "-0.01", "> 0")
+
+
+def test_profile_with_length_keys():
+    _bad(ASYM.replace('kind = "graduated"\nliner_length = 0.040', 'kind = "graduated"\nlength = 1.0\nliner_length = 0.040'),
+         "leaf[3].length", "[leaf.profile]", "remove length")
+
+
+def test_profile_must_pass_the_clamp():
+    _bad(ASYM.replace("s         = [-0.460", "s         = [-0.040").replace("-0.300, -0.150, -0.060, 0.060",
+                                                                           "-0.030, -0.020, -0.010, 0.060"),
+         "leaf[3].profile.s", "clamp edges")
+
+
+def test_shackle_without_length():
+    _bad(NIP.replace("shackle_length = 0.100", ""), "supports.shackle_length", "missing",
+         'supports.rear = "shackle"', "add shackle_length")
+
+
+def test_unknown_support_type():
+    _bad(NIP.replace('front = "pin"', 'front = "hinge"'), "supports.front", "'hinge'", "roller, pin, shackle")
+
+
+def test_length_mixed_with_front_length():
+    _bad(ASYM.replace("front_length = 0.560", "length = 1.2\nfront_length = 0.560"), "leaf[1].length",
+         "front_length", "not both", "remove length")
+
+
+def test_front_without_rear_length():
+    _bad(ASYM.replace("rear_length = 0.640", ""), "leaf[1].rear_length", "missing")
+
+
+def test_unknown_leaf_kind_and_order():
+    _bad(NIP.replace('kind = "graduated"', 'kind = "spare"', 1), "leaf[2].kind", "'spare'", "rebound")
+    _bad(NIP.replace('kind = "main"', 'kind = "graduated"'), "leaf[1].kind", "main leaf")
+
+
+def test_eye_only_on_the_main_leaf():
+    _bad(NIP.replace("free_camber = 0.0290", "free_camber = 0.0290\neye_diameter = 0.03"), "leaf[2].eye_diameter",
+         "only the main leaf")
+
+
+def test_liner_keys_need_a_liner():
+    _bad(NIP.replace("eye_diameter = 0.040", "eye_diameter = 0.040\nliner_modulus = 3e9"),
+         "leaf[1].liner_modulus", "without a liner")
+
+
+def test_free_camber_too_large():
+    _bad(NIP.replace("free_camber = 0.0290", "free_camber = 0.5"), "leaf[2].free_camber", "too large")
+
+
+def test_issue16_keys_roundtrip_and_hash():
+    for text in (ASYM, NIP):
+        s = loads_spring(text)
+        assert loads_spring(s.to_toml()) == s
+        assert s.content_hash() != load_spring().content_hash()

@@ -1,0 +1,140 @@
+"""The spring a user actually has (issue 16): whole-spring meshes against closed forms.
+
+Analytic pairs: an asymmetric constant-section leaf on rollers, loaded through a clamp that does not
+rotate (each half a cantilever of its own length), and two constant-section leaves of different free
+camber bolted at the centre (the tip force of two cantilevers closing a gap). Plus the geometry of the
+free arcs, the example files, and that reference-key files keep the half model.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from leafspring.fem.assemble import SolverSettings, assemble
+from leafspring.fem.rig import QuasiStatic
+from leafspring.fem.shapes import arc_curvature, free_arcs, stack_arcs
+from leafspring.fem.spring import default_spring_path, load_spring, loads_spring
+
+E, WIDTH, CLAMP = 206e9, 0.08, 0.10
+FINE = SolverSettings(element_size=0.01)
+
+
+def _spring(leaves, camber=0.0, supports=""):
+    text = (f"[material]\nyoungs_modulus = {E}\npoisson_ratio = 0.3\ndensity = 7850.0\n"
+            f"[geometry]\nwidth = {WIDTH}\nclamp_length = {CLAMP}\ncamber = {camber}\n")
+    for lf in leaves:
+        text += "[[leaf]]\n" + "".join(f"{k} = {v!r}\n" for k, v in lf.items())
+    return loads_spring(text + supports + "[contact]\nfriction = 0.3\n[test]\npreload = 1000.0\n")
+
+
+def fun_asymmetric_cantilevers(a, b, h):
+    """Clamp force per unit clamp travel of a flat constant-section leaf (halves a, b from the clamp edges
+    to the rollers): two cantilevers in parallel, 3EI (1/a^3 + 1/b^3) [N/m]."""
+    return 3.0 * E * WIDTH * h**3 / 12.0 * (1.0 / a**3 + 1.0 / b**3)
+
+
+def test_asymmetric_leaf_on_rollers_is_two_cantilevers():
+    a, b, h = 0.40, 0.55, 0.012
+    spec = _spring([{"front_length": a + CLAMP / 2, "rear_length": b + CLAMP / 2,
+                     "center_thickness": h, "tip_thickness": h}])
+    assert spec.needs_full_model
+    qs = QuasiStatic(assemble(spec, FINE))
+    d = 1e-4  # d / a = 2.5e-4: the flat leaf's membrane stiffening (order (d/a)^2) is negligible
+    k = qs.move_to(d) / d
+    k_ref = fun_asymmetric_cantilevers(a, b, h)
+    print(f"asymmetric leaf: FE {k:.6g} N/m, 3EI(1/a^3 + 1/b^3) = {k_ref:.6g} N/m, {k / k_ref - 1:+.3%}")
+    assert k == pytest.approx(k_ref, rel=0.01)
+
+
+def fun_nip_tip_force(g, l, h1, h2):
+    """Tip force [N] of two cantilevers of length l (sections h1, h2) whose tips overlap by g in the free
+    state: g / (l^3 / 3EI1 + l^3 / 3EI2)."""
+    I1, I2 = WIDTH * h1**3 / 12.0, WIDTH * h2**3 / 12.0
+    return g / (l**3 / (3 * E * I1) + l**3 / (3 * E * I2))
+
+
+def test_camber_mismatch_bolted_at_the_centre_gives_the_cantilever_tip_force():
+    """Leaf 1 flat, leaf 2 (shorter, thinner) with a free camber whose tips hang g below the flat stack,
+    measured from the clamp edge's tangent. g = 1 mm on l = 0.35 m: the leaves turn by about g/l = 3 mrad,
+    so the geometric nonlinearity (order (g/l)^2 = 1e-5) and leaf 2's own curvature (l kappa = 6e-3) leave
+    the linear cantilever closed form exact to far better than 2 %. The clamp floats while the bolt closes,
+    so by symmetry leaf 1's rollers carry nothing: both leaves are cantilevers from the clamp."""
+    h1, h2, L1, L2 = 0.012, 0.010, 1.0, 0.8
+    l = 0.5 * (L2 - CLAMP)
+    g = 1.0e-3
+    kap = brentq(lambda k: (1.0 - math.cos(l * k)) / k - g, 1e-6, 1.0)  # the tip's drop from the tangent
+    f2 = (1.0 - math.cos(0.5 * L2 * kap)) / kap  # the rise of that arc above its own chord
+    spec = _spring([{"length": L1, "center_thickness": h1, "tip_thickness": h1},
+                    {"length": L2, "center_thickness": h2, "tip_thickness": h2, "free_camber": f2}])
+    asm = assemble(spec, FINE)
+    assert arc_curvature(0.5 * L2, 0.5 * L2, f2) == pytest.approx(kap, rel=1e-12)
+    qs = QuasiStatic(asm)
+    (both_tips,) = qs.interleaf_preload
+    P = fun_nip_tip_force(g, l, h1, h2)
+    print(f"nip: FE tip force {both_tips / 2:.5g} N, g/(l^3/3EI1 + l^3/3EI2) = {P:.5g} N, "
+          f"{both_tips / 2 / P - 1:+.3%}")
+    assert both_tips / 2 == pytest.approx(P, rel=0.02)
+    # only the two tips carry it
+    closed = np.isfinite(qs.state.contact.gap) & (qs.state.contact.gap < 0)
+    assert closed.sum() == 2
+
+
+def test_free_arc_rise_and_tips():
+    """Eq. (1) of fem.shapes: the arc of halves a, b and rise f has its tips on y = 0 at arc lengths a, b."""
+    a, b, f = 0.56, 0.64, 0.03
+    spec = _spring([{"front_length": a, "rear_length": b, "center_thickness": 0.02, "tip_thickness": 0.01}],
+                   camber=f)
+    (arc,) = free_arcs(spec)
+    P, N = arc.point(np.array([-a, 0.0, b]))
+    assert P[0, 1] == pytest.approx(0.0, abs=1e-14) and P[2, 1] == pytest.approx(0.0, abs=1e-14)
+    assert P[1] == pytest.approx([0.0, f])
+    s = np.linspace(-a, b, 20001)  # arc length by the polygon
+    Q, _ = arc.point(s)
+    assert np.sum(np.hypot(*np.diff(Q, axis=0).T)) == pytest.approx(a + b, rel=1e-8)
+    # symmetric halves: the reference spring's arc, R (1 - cos(a / R)) = f
+    k = arc_curvature(0.6, 0.6, 0.03)
+    assert (1 - math.cos(0.6 * k)) / k == pytest.approx(0.03, rel=1e-12)
+
+
+def test_reference_keys_keep_the_half_model():
+    spec = load_spring()
+    assert not spec.needs_full_model
+    asm = assemble(spec)
+    assert asm.mesh.full is None and asm.mesh.symmetry_factor == 2.0
+    # the spring text, hence every cache key, is what it was
+    assert spec.content_hash() == "438312bada29e4e6"
+    assert loads_spring(spec.to_toml()) == spec
+
+
+@pytest.mark.parametrize("name", ["wagon-spring-nip-shackle", "asymmetric-spring"])
+def test_example_files_load_mesh_and_round_trip(name):
+    path = default_spring_path().with_name(f"{name}.toml")
+    spec = load_spring(path)
+    assert spec.needs_full_model
+    assert loads_spring(spec.to_toml()) == spec
+    asm = assemble(spec)
+    info = asm.mesh.full
+    assert len(info.interfaces) == spec.n_leaves - 1
+    # leaf 1 sets the clamp: it never moves in the bolting step
+    assert np.max(np.abs(info.clamp_targets[:2])) < 1e-12
+    if name == "wagon-spring-nip-shackle":
+        assert spec.support_front == "pin" and spec.support_rear == "shackle"
+        # leaves 2, 3 have more free camber than the concentric stack: lifted onto their tips, then bolted down
+        assert info.lift[1] > 3e-3 and info.lift[2] > info.lift[1]
+        # the eyes: support nodes (eye centres) above the tips by (D + h_tip) / 2
+        tip = info.halves[0][0][0]
+        eye = info.support_nodes[0]
+        assert np.hypot(*(asm.mesh.X0[eye] - asm.mesh.X0[tip])) == pytest.approx(0.5 * (0.040 + 0.012))
+    else:
+        # concentric defaults: the free stack is the bolted one (no nip)
+        assert np.max(np.abs(info.clamp_targets)) < 1e-12
+
+
+def test_stack_arcs_are_concentric_with_leaf_one():
+    spec = load_spring(default_spring_path().with_name("wagon-spring-nip-shackle.toml"))
+    st = stack_arcs(spec)
+    R = [1.0 / a.kappa for a in st]
+    assert R[1] - R[0] == pytest.approx(0.028) and R[2] - R[1] == pytest.approx(0.028)
+    fr = free_arcs(spec)
+    assert fr[1].kappa > st[1].kappa  # leaf 2 is given more camber than the concentric stack
