@@ -285,7 +285,9 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
             EA = E * bt * ht
             conn.append((pin, node) if side == 0 else (node, pin))
             rA = spec.density * bt * ht
-            props.append((ht, EA, LINK_BENDING * EA * L * L, EA, rA, rA * ht**2 / 12.0))
+            # bending and shear both nearly nil: with a stiff shear term the one-point Timoshenko element
+            # would tie the support node's rotation to the link's sway (mean rotation = chord rotation)
+            props.append((ht, EA, LINK_BENDING * EA * L * L, LINK_BENDING * EA, rA, rA * ht**2 / 12.0))
             leaf_e.append(-1)
         support_nodes.append(node)
     X = np.asarray(X, dtype=float)

@@ -25,7 +25,8 @@ def _spring(leaves, camber=0.0, supports=""):
             f"[geometry]\nwidth = {WIDTH}\nclamp_length = {CLAMP}\ncamber = {camber}\n")
     for lf in leaves:
         text += "[[leaf]]\n" + "".join(f"{k} = {v!r}\n" for k, v in lf.items())
-    return loads_spring(text + supports + "[contact]\nfriction = 0.3\n[test]\npreload = 1000.0\n")
+    # preload 10 N: the relaxation residual dr_tol x preload = 1e-4 N, well below the 15-60 N forces here
+    return loads_spring(text + supports + "[contact]\nfriction = 0.3\n[test]\npreload = 10.0\n")
 
 
 def fun_asymmetric_cantilevers(a, b, h):
@@ -34,16 +35,27 @@ def fun_asymmetric_cantilevers(a, b, h):
     return 3.0 * E * WIDTH * h**3 / 12.0 * (1.0 / a**3 + 1.0 / b**3)
 
 
-def test_asymmetric_leaf_on_rollers_is_two_cantilevers():
+@pytest.mark.parametrize("supports, eye", [
+    ("", 0.0),  # rollers (the default)
+    ("", 0.04),  # rollers at eye centres
+    ('[supports]\nfront = "pin"\n', 0.0),
+    ('[supports]\nfront = "shackle"\nrear = "shackle"\nshackle_length = 0.1\n', 0.04),
+])
+def test_asymmetric_leaf_on_rollers_is_two_cantilevers(supports, eye):
+    """The closed form holds for rollers; rollers at eye centres, a pin at the tip's mid-line and vertical
+    shackles at eyes support the same way at small deflection (a vertical support at an eye keeps the
+    lever arms; the horizontal restraint of a pin on the mid-line acts at second order in the deflection).
+    Not so a pin at an eye: it holds the eye centre, (D + h)/2 off the mid-line, against the tip's rotation
+    through the axially stiff leaf (a large rotational restraint; the physics, not a closed form here)."""
     a, b, h = 0.40, 0.55, 0.012
     spec = _spring([{"front_length": a + CLAMP / 2, "rear_length": b + CLAMP / 2,
-                     "center_thickness": h, "tip_thickness": h}])
+                     "center_thickness": h, "tip_thickness": h, "eye_diameter": eye}], supports=supports)
     assert spec.needs_full_model
     qs = QuasiStatic(assemble(spec, FINE))
     d = 1e-4  # d / a = 2.5e-4: the flat leaf's membrane stiffening (order (d/a)^2) is negligible
     k = qs.move_to(d) / d
     k_ref = fun_asymmetric_cantilevers(a, b, h)
-    print(f"asymmetric leaf: FE {k:.6g} N/m, 3EI(1/a^3 + 1/b^3) = {k_ref:.6g} N/m, {k / k_ref - 1:+.3%}")
+    print(f"asymmetric leaf {spec.support_front}/{spec.support_rear}: FE {k:.6g} N/m, 3EI(1/a^3 + 1/b^3) = {k_ref:.6g} N/m, {k / k_ref - 1:+.3%}")
     assert k == pytest.approx(k_ref, rel=0.01)
 
 
