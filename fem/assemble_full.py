@@ -3,8 +3,10 @@
 Boundary conditions: every leaf's two clamp-edge nodes are held by the rigid clamp (no rotation, no
 horizontal motion, one common vertical motion; the bolting step first moves them to the bolted stack,
 ``fem.bolting``); the supports are those of the spring file (``fem.fullmesh``). Contact: for every
-interface (a leaf on the one below it, ``fem.fullmesh.interfaces``) the top surface of the lower leaf in
-two master chains (front piece, rear piece) against the bottom surface and liner faces of the upper one.
+interface (a leaf on the one below it, ``fem.fullmesh.interfaces``) two master chains (front piece, rear
+piece) of the longer leaf's facing surface against the shorter leaf's facing surface points: a graduated
+leaf's bottom face and liners on the top of the leaf below, a rebound leaf's top face on the bottom of the
+leaf above.
 
 Liners: a steel pad (no ``liner_modulus``) is bonded into the section and touches through the steel
 penalty, as in the half model. A polymer pad (``liner_modulus`` E_l) is a compliant layer instead: the
@@ -39,18 +41,24 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
     J = mass[2::3]
     slaves = []
     if with_contact:
+        # the shorter leaf of each interface gives the slave points, the longer one the master chain (so the
+        # shorter leaf's tip, where the force concentrates, is a slave point): a graduated leaf's bottom face
+        # and liners on the top face of the leaf below (chain along +x, normal up), as in the half model; the
+        # top face of a rebound leaf on the bottom face of the leaf above (chain along -x, normal down)
         for lower, upper in info.interfaces:
+            rebound = spec.leaves[lower].kind == "rebound"
+            slave, master, sign = (lower, upper, -1.0) if rebound else (upper, lower, 1.0)
             for side in (0, 1):
-                nodes = info.halves[upper][side]
+                nodes = info.halves[slave][side]
                 nodes = nodes[:-1] if side == 0 else nodes[1:]  # the clamp-edge node moves with the clamp
                 depth = 0.5 * mesh.node_thickness[nodes] + info.pad[nodes]
-                offs = -depth[:, None] * normals[nodes]
-                slaves.append((lower, upper, side, nodes, offs))
+                offs = -sign * depth[:, None] * normals[nodes]
+                slaves.append((master, slave, side, sign, nodes, offs))
         # selective rotary mass scaling at contact nodes, as in the half model (fem.assemble)
-        for _, _, _, nodes, offs in slaves:
+        for *_, nodes, offs in slaves:
             np.maximum.at(J, nodes, m_t[nodes] * np.einsum("ij,ij->i", offs, offs))
-        lowers = {lo for lo, _ in info.interfaces}
-        is_master = np.isin(mesh.leaf_of_node, list(lowers))
+        masters = {m for m, *_ in slaves}
+        is_master = np.isin(mesh.leaf_of_node, list(masters))
         r_all = 0.5 * mesh.node_thickness
         J[:] = np.maximum(J, np.where(is_master, m_t * r_all**2, 0.0))
     base = Model(mesh.X0, mesh.conn, mesh.EA, mesh.EI, mesh.GAs, mass, fixed, group, mesh.clamp_mass)
@@ -60,19 +68,21 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
         return Assembly(spec, settings, mesh, base, np.zeros(0), dt_beam, 0.0, chains_per_interface=2)
     sp_node, sp_off, sp_chain, kn_all, kt_all, w2 = [], [], [], [], [], []
     mp_node, mp_off, chain_ptr = [], [], [0]
-    for c, (lower, upper, side, nodes, offs) in enumerate(slaves):
-        chain = info.halves[lower][side]
+    for c, (master, slave_leaf, side, sign, nodes, offs) in enumerate(slaves):
+        chain = info.halves[master][side]
+        if sign < 0:
+            chain = chain[::-1]  # along -x: the segment normals point down, to the rebound leaf below
         mp_node.extend(chain.tolist())
-        mp_off.extend((0.5 * mesh.node_thickness[chain][:, None] * normals[chain]).tolist())
+        mp_off.extend((sign * 0.5 * mesh.node_thickness[chain][:, None] * normals[chain]).tolist())
         chain_ptr.append(len(mp_node))
         r_m = 0.5 * mesh.node_thickness[chain]
         inv_m_master = float(np.max(1.0 / m_t[chain] + r_m**2 / J[chain]))
-        lf = spec.leaves[upper]
-        trib = _tributary(mesh, info.halves[upper][side], nodes)
+        lf = spec.leaves[slave_leaf]
+        trib = _tributary(mesh, info.halves[slave_leaf][side], nodes, info.pad)
         for i, off, L in zip(nodes, offs, trib):
             inv_m_slave = 1.0 / m_t[i] + float(off @ off) / J[i]
             if lf.liner_modulus is not None and info.pad[i] > 0:
-                area = float(spec.leaf_width(upper, info.s_node[i])) * L
+                area = float(spec.leaf_width(slave_leaf, info.s_node[i])) * L
                 kn = lf.liner_modulus * area / info.pad[i]
                 kt = kn / (2.0 * (1.0 + POLYMER_POISSON))
             else:
@@ -92,12 +102,15 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
     return Assembly(spec, settings, mesh, model, np.array(w2), dt_beam, float(kn_all.min()), chains_per_interface=2)
 
 
-def _tributary(mesh, piece, nodes):
-    """Tributary length [m] of each of ``nodes`` along its leaf piece (half of each adjacent element)."""
+def _tributary(mesh, piece, nodes, pad):
+    """Tributary pad length [m] of each of ``nodes`` along its leaf piece: half of each adjacent element whose
+    other end is under the pad too (``pad`` (n,) > 0 under the liner)."""
     X = mesh.X0[piece]
     seg = np.hypot(*np.diff(X, axis=0).T)
+    on = pad[piece] > 0
+    both = on[:-1] & on[1:]  # elements of the piece wholly under the pad
     t = np.zeros(len(piece))
-    t[:-1] += 0.5 * seg
-    t[1:] += 0.5 * seg
+    t[:-1] += 0.5 * seg * both
+    t[1:] += 0.5 * seg * both
     where = {int(n): j for j, n in enumerate(piece)}
     return np.array([t[where[int(n)]] for n in nodes])

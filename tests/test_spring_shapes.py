@@ -150,3 +150,55 @@ def test_stack_arcs_are_concentric_with_leaf_one():
     assert R[1] - R[0] == pytest.approx(0.028) and R[2] - R[1] == pytest.approx(0.028)
     fr = free_arcs(spec)
     assert fr[1].kappa > st[1].kappa  # leaf 2 is given more camber than the concentric stack
+
+
+def _nip_pair(g, kind="graduated", **upper_keys):
+    """Leaf 1 flat 12 mm x 1.0 m; a second 10 mm x 0.8 m leaf whose tips overlap the bolted stack by g in
+    the free state (from its clamp edge's tangent): a free camber for ``kind`` graduated, a sag (negative
+    free camber) for a rebound leaf below leaf 1."""
+    h1, h2, L1, L2 = 0.012, 0.010, 1.0, 0.8
+    l = 0.5 * (L2 - CLAMP)
+    kap = brentq(lambda k: (1.0 - math.cos(l * k)) / k - g, 1e-6, 1.0) if g > 0 else 0.0
+    f2 = (1.0 - math.cos(0.5 * L2 * kap)) / kap if g > 0 else 0.0
+    second = {"kind": kind, "length": L2, "center_thickness": h2, "tip_thickness": h2, **upper_keys}
+    if g > 0:
+        second["free_camber"] = -f2 if kind == "rebound" else f2
+    return _spring([{"length": L1, "center_thickness": h1, "tip_thickness": h1}, second]), l, h1, h2
+
+
+def test_rebound_leaf_with_sag_presses_up_on_the_main_leaf():
+    """A rebound leaf below leaf 1 whose free tips rise g above the stack (negative free camber): the same
+    two-cantilever tip force as a graduated leaf with the mirrored mismatch."""
+    g = 1.0e-3
+    spec, l, h1, h2 = _nip_pair(g, kind="rebound")
+    asm = assemble(spec, FINE)
+    assert asm.mesh.full.interfaces == ((1, 0),)  # the rebound leaf's top against leaf 1's bottom
+    y = asm.mesh.X0[:, 1]
+    assert np.all(y[asm.mesh.leaf_of_node == 1] < 0.0)  # it lies below leaf 1
+    (both_tips,) = QuasiStatic(asm).interleaf_preload
+    P = fun_nip_tip_force(g, l, h1, h2)
+    print(f"rebound nip: FE tip force {both_tips / 2:.5g} N, closed form {P:.5g} N, {both_tips / 2 / P - 1:+.3%}")
+    assert both_tips / 2 == pytest.approx(P, rel=0.02)
+
+
+def test_polymer_liner_thicker_than_the_gap_is_a_spring_in_series():
+    """Flat leaves, leaf 2 with a 20 mm liner pad 1 mm thicker than the free gap: the nip is
+    g / (l_c^3/3EI1 + l_c^3/3EI2 + t / (E_l b L_liner)), l_c the arm to the pad's middle. The pad is made
+    soft (E_l = 50 kPa) so that it carries about half the compliance: the point checked is its stiffness
+    E_l A / t, and the pressure along it is then nearly uniform (a stiff pad under two diverging cantilevers
+    loads its inner edge more, which a resultant at the middle does not describe: +5 % at 1 MPa)."""
+    g, E_l, L_pad = 1.0e-3, 5.0e4, 0.020
+    # flat constant-section leaves touching at the centre have no free gap at the tips: a pad of thickness g
+    # overlaps by g
+    spec, l, h1, h2 = _nip_pair(0.0, liner_length=L_pad, liner_thickness=g, liner_modulus=E_l)
+    free_gap = 0.0
+    asm = assemble(spec, FINE)
+    assert asm.mesh.full.lift[1] == pytest.approx(g)
+    (both,) = QuasiStatic(asm).interleaf_preload
+    l_c = l - 0.5 * L_pad
+    I1, I2 = WIDTH * h1**3 / 12.0, WIDTH * h2**3 / 12.0
+    k_pad = E_l * WIDTH * L_pad / (free_gap + g)
+    P = g / (l_c**3 / (3 * E * I1) + l_c**3 / (3 * E * I2) + 1.0 / k_pad)
+    print(f"polymer liner nip: FE {both / 2:.5g} N per tip, closed form {P:.5g} N, {both / 2 / P - 1:+.3%} "
+          f"(pad share of the compliance {1 / k_pad / (g / P):.0%})")
+    assert both / 2 == pytest.approx(P, rel=0.02)
