@@ -119,7 +119,7 @@ def test_reference_keys_keep_the_half_model():
     assert loads_spring(spec.to_toml()) == spec
 
 
-@pytest.mark.parametrize("name", ["wagon-spring-nip-shackle", "asymmetric-spring"])
+@pytest.mark.parametrize("name", ["wagon-spring-nip-shackle", "asymmetric-spring", "rebound-polymer-spring"])
 def test_example_files_load_mesh_and_round_trip(name):
     path = default_spring_path().with_name(f"{name}.toml")
     spec = load_spring(path)
@@ -138,6 +138,14 @@ def test_example_files_load_mesh_and_round_trip(name):
         tip = info.halves[0][0][0]
         eye = info.support_nodes[0]
         assert np.hypot(*(asm.mesh.X0[eye] - asm.mesh.X0[tip])) == pytest.approx(0.5 * (0.040 + 0.012))
+    elif name == "rebound-polymer-spring":
+        assert info.interfaces == ((0, 1), (1, 2), (3, 0))  # the rebound leaf under leaf 1
+        assert info.lift[1] == pytest.approx(0.001, abs=2e-5)  # the pad 1 mm thicker than the free gap
+        assert np.all(asm.mesh.X0[asm.mesh.leaf_of_node == 3, 1] < asm.mesh.X0[asm.mesh.leaf_nodes[0], 1].max())
+        # polymer pads: contact stiffness E A / t on the pad points, below the steel penalty elsewhere
+        cs = asm.model.contact
+        on_pad = info.pad[cs.sp_node] > 0
+        assert on_pad.any() and np.all(cs.sp_kn[on_pad] < cs.sp_kn[~on_pad].max())
     else:
         # concentric defaults: the free stack is the bolted one (no nip)
         assert np.max(np.abs(info.clamp_targets)) < 1e-12
