@@ -210,3 +210,28 @@ def test_polymer_liner_thicker_than_the_gap_is_a_spring_in_series():
     print(f"polymer liner nip: FE {both / 2:.5g} N per tip, closed form {P:.5g} N, {both / 2 / P - 1:+.3%} "
           f"(pad share of the compliance {1 / k_pad / (g / P):.0%})")
     assert both / 2 == pytest.approx(P, rel=0.02)
+
+
+def test_whole_spring_model_of_the_reference_spring_equals_its_half_model():
+    """The reference spring with its concentric free cambers written out (so it takes the whole-spring path:
+    both halves meshed, the bolting step, supports, contact per half) against the symmetric half model:
+    the same static test figures (the same stations; the relaxation takes the same path)."""
+    import dataclasses
+
+    from leafspring.fem.rig import static_test
+
+    ref = load_spring()
+    arcs = stack_arcs(ref)
+    leaves = [ref.leaves[0]]
+    for k in range(1, ref.n_leaves):
+        R, half = 1.0 / arcs[k].kappa, 0.5 * ref.leaves[k].length
+        leaves.append(dataclasses.replace(ref.leaves[k], free_camber=R * (1.0 - math.cos(half / R))))
+    whole = dataclasses.replace(ref, leaves=tuple(leaves))
+    assert whole.needs_full_model
+    a, b = static_test(ref).summary, static_test(whole).summary
+    assert b["interleaf_preload_N"] == pytest.approx([0.0, 0.0], abs=1.0)
+    # measured: 2e-11 (stiffnesses) to 8e-10 (loop energy)
+    for key in ("secant_stiffness_N_per_m", "deflection_at_preload_m", "tangent_stiffness_load_N_per_m",
+                "tangent_stiffness_unload_N_per_m", "hysteresis_width_N", "loop_energy_J"):
+        print(f"{key}: half {a[key]:.6g}, whole {b[key]:.6g}, {b[key] / a[key] - 1:+.2e}")
+        assert b[key] == pytest.approx(a[key], rel=1e-7), key
