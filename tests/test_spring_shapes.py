@@ -235,3 +235,23 @@ def test_whole_spring_model_of_the_reference_spring_equals_its_half_model():
                 "tangent_stiffness_unload_N_per_m", "hysteresis_width_N", "loop_energy_J"):
         print(f"{key}: half {a[key]:.6g}, whole {b[key]:.6g}, {b[key] / a[key] - 1:+.2e}")
         assert b[key] == pytest.approx(a[key], rel=1e-7), key
+
+
+def test_cli_static_reports_the_interleaf_preload_and_plots_the_assembly(tmp_path):
+    """`leafspring static` on a bolted pair: summary.json's interleaf_preload_N (one value per interface) is
+    the bolting step's nip, and assembly.png shows the assembled spring."""
+    import json
+
+    from leafspring.cli import main
+
+    g = 1.0e-3
+    spec, l, h1, h2 = _nip_pair(g)
+    path = tmp_path / "pair.toml"
+    path.write_text(spec.to_toml())
+    out = tmp_path / "static"
+    assert main(["static", "--spring", str(path), "--element-size", "0.01", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    (nip,) = s["interleaf_preload_N"]
+    assert nip / 2 == pytest.approx(fun_nip_tip_force(g, l, h1, h2), rel=0.02)
+    assert (out / "assembly.png").stat().st_size > 10_000
+    assert s["energy_balance_error"] < 1e-3
