@@ -38,6 +38,8 @@ class BoltResult:
     stored_energy: float
     friction_dissipation: float
     iterations: int
+    contact_points: np.ndarray = None  # (k, 2) [m] positions of the closed contact points (assembled state)
+    contact_forces: np.ndarray = None  # (k,) [N] their normal forces
 
 
 def interface_normal_forces(asm, state) -> tuple:
@@ -54,6 +56,21 @@ def interface_normal_forces(asm, state) -> tuple:
     out = np.zeros(n_if)
     np.add.at(out, which, fn)
     return tuple(float(asm.mesh.symmetry_factor * f) for f in out)
+
+
+def closed_contact_points(asm, state):
+    """Positions (k, 2) [m] and normal forces (k,) [N] of the closed contact points of ``state``."""
+    cs = asm.model.contact
+    if cs is None or state.contact is None:
+        return np.zeros((0, 2)), np.zeros(0)
+    gap = np.where(np.isfinite(state.contact.gap), state.contact.gap, np.inf)
+    closed = gap < 0.0
+    nodes, off = cs.sp_node[closed], cs.sp_off[closed]
+    q = state.q.reshape(-1, 3)
+    c, s = np.cos(q[nodes, 2]), np.sin(q[nodes, 2])
+    arm = np.column_stack([c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]])
+    P = asm.model.X0[nodes] + q[nodes, :2] + arm
+    return P, cs.sp_kn[closed] * -gap[closed]
 
 
 def bolt(asm, solver, state, tol, contact_k, steps: int = BOLT_STEPS) -> BoltResult:
@@ -87,4 +104,6 @@ def bolt(asm, solver, state, tol, contact_k, steps: int = BOLT_STEPS) -> BoltRes
                       interleaf_preload_N=interface_normal_forces(asm, state) if iters else
                       tuple(0.0 for _ in range(asm.spec.n_leaves - 1)),
                       stored_energy=float(f * (e[E_STRAIN] + e[E_CONTACT_N] + e[E_CONTACT_T])),
-                      friction_dissipation=float(f * e[E_FRICTION]), iterations=iters)
+                      friction_dissipation=float(f * e[E_FRICTION]), iterations=iters,
+                      contact_points=closed_contact_points(asm, state)[0],
+                      contact_forces=closed_contact_points(asm, state)[1])

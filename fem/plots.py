@@ -106,8 +106,16 @@ def plot_assembly(view, path):
     for (i, j), lid in zip(cells, leaf):
         ax.plot(pts[[i, j], 0] * 1e3, pts[[i, j], 1] * 1e3, color=f"C{max(lid - 1, 0) % 10}" if lid > 0 else "0.4",
                 lw=1.5)
-    text = ", ".join(f"{k + 1}/{k + 2}: {f:.0f} N" for k, f in enumerate(forces)) or "single leaf"
-    ax.set_title(f"assembled spring (bolted at the centre); interleaf preload per interface: {text}", fontsize=9)
+    P, Fp = view.get("points"), view.get("point_forces")
+    if P is not None and len(P):
+        ax.scatter(P[:, 0] * 1e3, P[:, 1] * 1e3, s=10 + 60 * Fp / Fp.max(), color="k", zorder=3,
+                   label="closed contact points (size ~ normal force)")
+        for i in np.argsort(Fp)[::-1][:4]:  # the largest few, labelled
+            ax.annotate(f"{Fp[i]:.0f} N", (P[i, 0] * 1e3, P[i, 1] * 1e3), textcoords="offset points",
+                        xytext=(0, -12), ha="center", fontsize=7)
+        ax.legend(fontsize=8, loc="lower center")
+    text = ", ".join(f"{k + 1}: {f:.0f} N" for k, f in enumerate(forces)) or "single leaf"
+    ax.set_title(f"assembled spring (bolted at the centre); interleaf preload, interface {text}", fontsize=9)
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm] (mid-lines)")
     ax.set_aspect("auto")

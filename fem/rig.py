@@ -202,7 +202,10 @@ def static_test(spec: SpringSpec, settings: SolverSettings | None = None, *, ste
 
 def _assembly_view(asm, qs):
     """What the assembly plot needs: the mesh, the assembled displacements, the interface forces."""
-    return {"mesh": asm.mesh, "q": qs.q_assembled, "interleaf_preload_N": qs.interleaf_preload}
+    view = {"mesh": asm.mesh, "q": qs.q_assembled, "interleaf_preload_N": qs.interleaf_preload}
+    if qs.bolted is not None:
+        view.update(points=qs.bolted.contact_points, point_forces=qs.bolted.contact_forces)
+    return view
 
 
 def _penetration(asm, state) -> float:
