@@ -312,7 +312,7 @@ def contact_forces(X0, q, v, dt,
                    mp_node, mp_off, chain_ptr,
                    mu_static, mu_kinetic, v_stribeck,
                    sp_seg, sp_T, sp_gap, sp_xi, sp_status,
-                   f_out, energy_out):
+                   f_out, energy_out, sp_mu=None):
     """Penalty normal contact and Coulomb/Stribeck friction of slave points on master chains.
 
     Node-to-segment contact [1]_: each slave point is projected on its master chain (search by
@@ -374,6 +374,8 @@ def contact_forces(X0, q, v, dt,
         ``[1]`` stored tangential energy sum(T^2 / (2 k_t)) (set);
         ``[2]`` friction dissipation (accumulated: incremented by this call);
         ``[3]`` normal contact-damping dissipation (accumulated).
+    sp_mu : ndarray, shape (ns,), [-], optional
+        Per-slave factor on the friction coefficient (a liner with its own friction); None: 1 for all.
 
     Notes
     -----
@@ -517,7 +519,10 @@ def contact_forces(X0, q, v, dt,
         # tangential: elastic predictor, return mapping on mu(v_t) F_N
         trial = T_old - kt * vt * dt
         if FN > 0.0:
-            limit = friction_coefficient(vt, mu_static, mu_kinetic, v_stribeck) * FN
+            mu = friction_coefficient(vt, mu_static, mu_kinetic, v_stribeck)
+            if sp_mu is not None:
+                mu = mu * sp_mu[s]
+            limit = mu * FN
             if abs(trial) <= limit:
                 T = trial
                 sp_status[s] = STICK

@@ -117,6 +117,9 @@ class ContactSet:
         Normal and tangential penalty stiffness (> 0).
     sp_cn : array_like, shape (ns,), [N s/m]
         Normal contact damping (>= 0).
+    sp_mu : array_like, shape (ns,), [-], optional
+        Factor on the friction law's coefficient per slave point (a liner with its own friction);
+        default 1.
     mp_node : array_like, shape (nm,), int
         Node of each master point.
     mp_off : array_like, shape (nm, 2), [m]
@@ -139,6 +142,7 @@ class ContactSet:
     mp_node: np.ndarray
     mp_off: np.ndarray
     chain_ptr: np.ndarray
+    sp_mu: np.ndarray = None  # (ns,) [-] per-slave factor on the friction coefficient; None: 1 everywhere
 
     def __post_init__(self):
         conv = {"sp_node": (np.int64, ()), "sp_off": (np.float64, (2,)), "sp_chain": (np.int64, ()),
@@ -162,6 +166,10 @@ class ContactSet:
             raise ValueError("sp_kn, sp_kt: penalty stiffnesses must be > 0")
         if np.any(self.sp_cn < 0):
             raise ValueError("sp_cn: contact damping must be >= 0")
+        mu = np.ones(ns) if self.sp_mu is None else self.sp_mu
+        object.__setattr__(self, "sp_mu", _as(mu, np.float64, (), "sp_mu"))
+        if self.sp_mu.shape[0] != ns or np.any(self.sp_mu < 0):
+            raise ValueError(f"sp_mu: one factor >= 0 per slave point ({ns}) needed")
 
     @property
     def n_slaves(self) -> int:
@@ -226,7 +234,7 @@ class ContactSet:
         self.check_nodes(n)
         if f_out is None:
             f_out = np.zeros(3 * n)
-        contact_forces(X0, q, v, float(dt), *self.kernel_args(law, state), f_out, state.energy)
+        contact_forces(X0, q, v, float(dt), *self.kernel_args(law, state), f_out, state.energy, self.sp_mu)
         return f_out
 
 

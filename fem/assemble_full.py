@@ -12,7 +12,9 @@ Liners: a steel pad (no ``liner_modulus``) is bonded into the section and touche
 penalty, as in the half model. A polymer pad (``liner_modulus`` E_l) is a compliant layer instead: the
 contact springs of the points under it are its normal and shear stiffness over each point's tributary pad
 area A = width x tributary length, k_n = E_l A / t and k_t = G_l A / t with G_l = E_l / (2 (1 + nu_l)),
-nu_l = ``fem.fullmesh.POLYMER_POISSON``; the stable step then takes them into account.
+nu_l = ``fem.fullmesh.POLYMER_POISSON``; the stable step then takes them into account. A liner's own
+``liner_friction`` mu_l acts on its points as the factor mu_l / mu on the contact's friction law (``[contact]
+friction`` mu, or the Stribeck law of the solver settings, scaled alike).
 """
 from __future__ import annotations
 
@@ -66,7 +68,7 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
     dt_beam = 2.0 / w_max
     if not with_contact:
         return Assembly(spec, settings, mesh, base, np.zeros(0), dt_beam, 0.0, chains_per_interface=2)
-    sp_node, sp_off, sp_chain, kn_all, kt_all, w2 = [], [], [], [], [], []
+    sp_node, sp_off, sp_chain, kn_all, kt_all, w2, sp_mu = [], [], [], [], [], [], []
     mp_node, mp_off, chain_ptr = [], [], [0]
     for c, (master, slave_leaf, side, sign, nodes, offs) in enumerate(slaves):
         chain = info.halves[master][side]
@@ -78,10 +80,13 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
         r_m = 0.5 * mesh.node_thickness[chain]
         inv_m_master = float(np.max(1.0 / m_t[chain] + r_m**2 / J[chain]))
         lf = spec.leaves[slave_leaf]
-        trib = _tributary(mesh, info.halves[slave_leaf][side], nodes, info.pad)
+        trib = _tributary(mesh, info.halves[slave_leaf][side], nodes, info.on_liner)
         for i, off, L in zip(nodes, offs, trib):
             inv_m_slave = 1.0 / m_t[i] + float(off @ off) / J[i]
-            if lf.liner_modulus is not None and info.pad[i] > 0:
+            if lf.liner_modulus is not None and info.on_liner[i]:
+                if not info.pad[i] > 0:
+                    raise ValueError(f"leaf {slave_leaf + 1}: its polymer liner has no thickness in the free "
+                                     f"state (zero gap to the leaf below); give liner_thickness in the spring file")
                 area = float(spec.leaf_width(slave_leaf, info.s_node[i])) * L
                 kn = lf.liner_modulus * area / info.pad[i]
                 kt = kn / (2.0 * (1.0 + POLYMER_POISSON))
@@ -89,6 +94,8 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
                 kn = 0.5 * penalty_stiffness(1.0 / inv_m_slave, 1.0 / inv_m_master, w_max, settings.contact_dt_shrink)
                 kt = kn
             sp_node.append(i), sp_off.append(off), sp_chain.append(c)
+            on_liner = lf.liner_friction is not None and info.on_liner[i]
+            sp_mu.append(lf.liner_friction / spec.friction if on_liner else 1.0)
             kn_all.append(kn), kt_all.append(kt)
             w2.append((kn + kt) * (inv_m_slave + inv_m_master))
     kn_all = np.array(kn_all)
@@ -96,18 +103,18 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
     cn = settings.contact_damping_ratio * 2.0 * np.sqrt(kn_all / inv_mass_slave)
     cs = ContactSet(sp_node=np.array(sp_node), sp_off=np.array(sp_off), sp_chain=np.array(sp_chain),
                     sp_kn=kn_all, sp_kt=np.array(kt_all), sp_cn=cn, mp_node=np.array(mp_node),
-                    mp_off=np.array(mp_off), chain_ptr=np.array(chain_ptr))
+                    mp_off=np.array(mp_off), chain_ptr=np.array(chain_ptr), sp_mu=np.array(sp_mu))
     model = Model(mesh.X0, mesh.conn, mesh.EA, mesh.EI, mesh.GAs, mass, fixed, group, mesh.clamp_mass,
                   contact=cs, friction=settings.friction_law(spec))
     return Assembly(spec, settings, mesh, model, np.array(w2), dt_beam, float(kn_all.min()), chains_per_interface=2)
 
 
-def _tributary(mesh, piece, nodes, pad):
+def _tributary(mesh, piece, nodes, on_liner):
     """Tributary pad length [m] of each of ``nodes`` along its leaf piece: half of each adjacent element whose
-    other end is under the pad too (``pad`` (n,) > 0 under the liner)."""
+    other end is under the pad too (``on_liner`` (n,) bool)."""
     X = mesh.X0[piece]
     seg = np.hypot(*np.diff(X, axis=0).T)
-    on = pad[piece] > 0
+    on = on_liner[piece]
     both = on[:-1] & on[1:]  # elements of the piece wholly under the pad
     t = np.zeros(len(piece))
     t[:-1] += 0.5 * seg * both

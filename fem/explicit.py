@@ -167,7 +167,7 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
          out_a, t0, dr_tol, kinetic_damping,
          sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off, chain_ptr, mu_s, mu_k, v_s,
          sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, qs_friction, q_conv, T_conv, e_conv, v_rel, cn_zero,
-         damp_ref):
+         damp_ref, sp_mu):
     """Advance ``n_steps`` central-difference steps in place (see module docstring).
 
     mode 0: clamp group displacement-driven, ``drive[k]`` = group displacement (uy) at step k+1;
@@ -180,7 +180,8 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
     convergence test (max |residual| at free DOFs below dr_tol stops the loop).
     Outputs per sample (averaged over the sample's steps): time, group displacement, actuator
     force on the group (y), group acceleration. Returns (status, steps done, n_samples).
-    The ``sp_*``/``mp_*`` arrays are a contact set (``leafspring.contact``); no slave points, no contact.
+    The ``sp_*``/``mp_*`` arrays are a contact set (``leafspring.contact``; ``sp_mu`` its per-slave friction
+    factors); no slave points, no contact.
     qs_friction (dynamic relaxation): friction is evaluated incrementally from the last converged state
     (``q_conv``, ``T_conv``, ``e_conv``) at every pseudo-iteration, as an implicit code would, so the
     fictitious dynamics of the relaxation neither slip nor dissipate: only the converged increment does.
@@ -213,12 +214,13 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
             for i in range(ndof):
                 v_rel[i] = q[i] - q_conv[i]
             contact_forces(X0, q, v_rel, 1.0, sp_node, sp_off, sp_chain, sp_kn, sp_kt, cn_zero, mp_node,
-                           mp_off, chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c)
+                           mp_off, chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c,
+                           sp_mu)
             for i in range(ndof):
                 f_int[i] -= f_c[i]
         elif sp_node.shape[0] > 0:
             contact_forces(X0, q, v, dt, sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off,
-                           chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c)
+                           chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, sp_mu)
             for i in range(ndof):
                 f_int[i] -= f_c[i]
         lk = load[k]
@@ -433,6 +435,7 @@ class ExplicitSolver:
         self._f_net = np.zeros(n)
         self._eint = np.zeros(2)
         self._f_c = np.zeros(n)
+        self._sp_mu = np.ones(0) if model.contact is None else model.contact.sp_mu
         if model.contact is None:
             z = np.zeros(0)
             zi = np.zeros(0, dtype=np.int64)
@@ -496,7 +499,8 @@ class ExplicitSolver:
                                      state.q, state.v, self._f_int, self._f_net, self._eint, state.energy,
                                      sample_every, *views, state.t, dr_tol, kinetic_damping,
                                      *self._contact_args(state), self._f_c, self._e_c(state),
-                                     *self._qs_args(state, dr_tol > 0.0), self.damping_reference)
+                                     *self._qs_args(state, dr_tol > 0.0), self.damping_reference,
+                                     self._sp_mu)
             n_out += ns
             done += steps
             state.t += steps * dt

@@ -49,6 +49,7 @@ class FullMeshInfo:
     interfaces : tuple of (lower leaf, upper leaf) pairs in contact (leaf k on the one below it)
     support_nodes : (2,) nodes the front and rear supports act on
     pad : (n,) liner pad thickness under each node [m] (0 off the liners)
+    on_liner : (n,) bool, the node carries a liner pad (its thickness may be 0: a zero free gap)
     """
 
     halves: tuple
@@ -60,6 +61,7 @@ class FullMeshInfo:
     interfaces: tuple
     support_nodes: np.ndarray
     pad: np.ndarray
+    on_liner: np.ndarray
 
 
 def interfaces(spec: SpringSpec) -> tuple:
@@ -130,6 +132,14 @@ def _section(spec, k, s0, s1, bonded_liners, gx, gw):
             rho * float(np.sum(w * bg * hg)), rho * float(np.sum(w * bg * hg**3)) / 12.0)
 
 
+def _under_liner(lf, s):
+    """True at the stations ``s`` of leaf ``lf`` that lie under its tip liners."""
+    if not lf.liner_length > 0:
+        return np.zeros(len(s), bool)
+    a, b = lf.half_lengths
+    return (s <= -a + lf.liner_length + 1e-9) | (s >= b - lf.liner_length - 1e-9)
+
+
 def _pad_nodes(spec, k, stations, h):
     """Pad thickness [m] at leaf k's nodes (two pieces), 0 off the liner.
 
@@ -141,9 +151,7 @@ def _pad_nodes(spec, k, stations, h):
     stack = stack_arcs(spec)
     j = ref_index(spec, k)
     for side, s in enumerate(stations):
-        a, b = lf.half_lengths
-        under = (s <= -a + lf.liner_length + 1e-9) | (s >= b - lf.liner_length - 1e-9) if lf.liner_length > 0 \
-            else np.zeros(len(s), bool)
+        under = _under_liner(lf, s)
         t = np.zeros(len(s))
         if lf.liner_thickness is not None:
             t[under] = lf.liner_thickness
@@ -215,7 +223,7 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
     gx, gw = np.polynomial.legendre.leggauss(GAUSS_POINTS)
     pieces, lift = _place(spec, h)
     stack = stack_arcs(spec)
-    X, S, NN, hn, sft, leaf_n, pad = [], [], [], [], [], [], []
+    X, S, NN, hn, sft, leaf_n, pad, on_liner = [], [], [], [], [], [], [], []
     conn, props, leaf_e = [], [], []
     halves, clamp_nodes, targets, leaf_nodes = [], [], [], []
     for k in range(spec.n_leaves):
@@ -225,6 +233,7 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
             first = len(X)
             ids = np.arange(first, first + len(s))
             X.extend(P.tolist()), S.extend(s.tolist()), NN.extend(N.tolist()), pad.extend(t.tolist())
+            on_liner.extend(_under_liner(spec.leaves[k], s).tolist() if k > 0 else [False] * len(s))
             hn.extend(spec.leaf_thickness(k, s).tolist())
             sft.extend(np.where(s < 0, s + a, b - s).tolist())
             leaf_n.extend([k] * len(s))
@@ -259,6 +268,7 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
             node = len(X)
             X.append((np.array(X[tip]) + r * np.array(NN[tip])).tolist())
             S.append(math.nan), NN.append(NN[tip]), hn.append(ht), sft.append(0.0), leaf_n.append(0), pad.append(0.0)
+            on_liner.append(False)
             # the rolled eye as a rigid-like offset: a steel section as thick as the offset is long; mass of
             # the ring (pi (D + h) h b rho) spread over the offset
             he = 2.0 * r
@@ -279,7 +289,7 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
             pin = len(X)
             X.append([X[node][0] + out * L * math.sin(ang), X[node][1] + L * math.cos(ang)])
             S.append(math.nan), NN.append([0.0, 1.0]), hn.append(float(lf0.tip_thickness)), sft.append(0.0)
-            leaf_n.append(-1), pad.append(0.0)
+            leaf_n.append(-1), pad.append(0.0), on_liner.append(False)
             fixed.extend([3 * pin, 3 * pin + 1, 3 * pin + 2])
             ht, bt = float(lf0.tip_thickness), spec.width
             EA = E * bt * ht
@@ -297,7 +307,8 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
     info = FullMeshInfo(halves=tuple(halves), s_node=np.asarray(S), normals=np.asarray(NN, dtype=float),
                         clamp_targets=np.asarray(targets, dtype=float), lift=lift,
                         support_fixed=np.asarray(sorted(fixed), dtype=np.int64), interfaces=interfaces(spec),
-                        support_nodes=np.asarray(support_nodes, dtype=np.int64), pad=np.asarray(pad))
+                        support_nodes=np.asarray(support_nodes, dtype=np.int64), pad=np.asarray(pad),
+                        on_liner=np.asarray(on_liner, dtype=bool))
     return LeafMesh(
         X0=X, conn=np.asarray(conn, dtype=np.int64), thickness=P[:, 0], EA=P[:, 1], EI=P[:, 2], GAs=P[:, 3],
         rhoA=P[:, 4], rhoI=P[:, 5], leaf_of_elem=np.asarray(leaf_e, dtype=np.int64),

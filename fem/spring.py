@@ -342,5 +342,10 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
 
     leaves = parse_leaves(raw_leaves, clamp, camber, width, number, fail, source)
     supports = parse_supports(data.get("supports"), number, fail, source)
+    for i, lf in enumerate(leaves):
+        if lf.liner_friction is not None and lf.liner_friction > 0 and mu == 0:
+            # the liner's friction is a factor liner_friction / friction on the contact's friction law
+            fail(f"leaf[{i + 1}].liner_friction", f"value {lf.liner_friction!r} with contact.friction = 0: a liner "
+                                                  f"friction needs a nonzero [contact] friction (give e.g. 0.3)")
     return SpringSpec(E, nu, rho, width, clamp, camber, tuple(leaves), mu, preload, xi, f_xi, source=source,
                       **supports)

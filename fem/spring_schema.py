@@ -110,8 +110,6 @@ def parse_leaves(raw_leaves, clamp, camber, width, number, fail, source):
             lm = number(t, sect, "liner_modulus")
         if "liner_friction" in t:
             lmu = number(t, sect, "liner_friction", positive=False, lo=0.0)
-            warnings.warn(f"{source}: {sect}.liner_friction = {lmu!r} is recorded but not yet modelled: the "
-                          f"contact uses [contact] friction for every interface", stacklevel=3)
         if liner > 0 and kind == "rebound":
             fail(f"{sect}.liner_length", "liners are modelled under the tips of the leaves above the main leaf; "
                                          "a rebound leaf cannot carry one here: remove liner_length")

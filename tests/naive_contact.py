@@ -61,7 +61,7 @@ def _choose_segment(P, p):
 
 def naive_contact_forces(X0, q, v, dt, sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn,
                          mp_node, mp_off, chain_ptr, mu_static, mu_kinetic, v_stribeck,
-                         sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_out, energy_out):
+                         sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_out, energy_out, sp_mu=None):
     """Same contract as the kernel (see its docstring); all-pairs search, NumPy vectors."""
     f_out[:] = 0.0
     Ps, arms_s = _points(X0, q, sp_node, sp_off)
@@ -108,6 +108,8 @@ def naive_contact_forces(X0, q, v, dt, sp_node, sp_off, sp_chain, sp_kn, sp_kt, 
             mu = mu_kinetic + (mu_static - mu_kinetic) * np.exp(-abs(vt) / v_stribeck)
         else:
             mu = mu_kinetic
+        if sp_mu is not None:
+            mu = mu * sp_mu[s]
         if FN > 0 and abs(trial) <= mu * FN:
             T, status = trial, 1
         elif FN > 0:

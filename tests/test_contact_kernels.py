@@ -734,3 +734,31 @@ def test_nan_velocity_stops_the_skipping():
         assert st[3][0] == 0.5
         contact_forces(X0, q, v, 1e-5, *args, *st, np.zeros(9), np.zeros(4))  # exact again at rest
         assert st[2][0] == 1e-3
+
+
+@pytest.mark.parametrize("factor", [1.0, 0.5, 0.0])
+def test_per_slave_friction_factor_scales_the_slip_limit_as_the_twin_does(factor):
+    """A pressed point dragged along a flat chain slips at factor x mu x F_N (sp_mu: a liner with its own
+    friction), kernel and twin alike; factor 1 is exactly the kernel without sp_mu."""
+    X0 = np.array([[0.0, 0.0], [-1.0, 0.0], [1.0, 0.0]])
+    kn, mu, g = 1e7, 0.3, -1e-4
+    args = (np.array([0]), np.zeros((1, 2)), np.array([0]), np.array([kn]), np.array([1e6]),
+            np.array([0.0]), np.array([1, 2]), np.zeros((2, 2)), np.array([0, 2]), mu, mu, 0.0)
+    sp_mu = np.array([factor])
+    st_k = [np.array([-1]), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1, np.int8)]
+    st_n = [a.copy() for a in st_k]
+    st_1 = [a.copy() for a in st_k]
+    q, v = np.zeros(9), np.zeros(9)
+    q[1] = g
+    dt = 1e-5
+    for _ in range(200):  # 2 mm of slip at 1 m/s
+        v[0] = 1.0
+        q[0] += v[0] * dt
+        f_k, f_n, f_1 = np.zeros(9), np.zeros(9), np.zeros(9)
+        contact_forces(X0, q, v, dt, *args, *st_k, f_k, np.zeros(4), sp_mu)
+        naive_contact_forces(X0, q, v, dt, *args, *st_n, f_n, np.zeros(4), sp_mu)
+        np.testing.assert_allclose(f_k, f_n, rtol=1e-12, atol=1e-12)
+        if factor == 1.0:
+            contact_forces(X0, q, v, dt, *args, *st_1, f_1, np.zeros(4))
+            np.testing.assert_array_equal(f_k, f_1)
+    assert abs(st_k[1][0]) == pytest.approx(factor * mu * kn * -g, rel=1e-12, abs=1e-12)

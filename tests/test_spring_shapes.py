@@ -144,7 +144,7 @@ def test_example_files_load_mesh_and_round_trip(name):
         assert np.all(asm.mesh.X0[asm.mesh.leaf_of_node == 3, 1] < asm.mesh.X0[asm.mesh.leaf_nodes[0], 1].max())
         # polymer pads: contact stiffness E A / t on the pad points, below the steel penalty elsewhere
         cs = asm.model.contact
-        on_pad = info.pad[cs.sp_node] > 0
+        on_pad = info.on_liner[cs.sp_node]
         assert on_pad.any() and np.all(cs.sp_kn[on_pad] < cs.sp_kn[~on_pad].max())
     else:
         # concentric defaults: the free stack is the bolted one (no nip)
@@ -255,3 +255,13 @@ def test_cli_static_reports_the_interleaf_preload_and_plots_the_assembly(tmp_pat
     assert nip / 2 == pytest.approx(fun_nip_tip_force(g, l, h1, h2), rel=0.02)
     assert (out / "assembly.png").stat().st_size > 10_000
     assert s["energy_balance_error"] < 1e-3
+
+
+def test_liner_friction_acts_on_the_pad_points_only():
+    spec, *_ = _nip_pair(1e-3, liner_length=0.02, liner_friction=0.15)
+    asm = assemble(spec, FINE)
+    cs = asm.model.contact
+    on_pad = asm.mesh.full.on_liner[cs.sp_node]
+    assert on_pad.sum() == 6  # three nodes under each 20 mm pad at 10 mm spacing
+    np.testing.assert_array_equal(cs.sp_mu[on_pad], 0.5)  # 0.15 / [contact] friction 0.3
+    np.testing.assert_array_equal(cs.sp_mu[~on_pad], 1.0)
