@@ -83,10 +83,7 @@ def assemble_full(spec: SpringSpec, settings, contact: bool = True):
         trib = _tributary(mesh, info.halves[slave_leaf][side], nodes, info.on_liner)
         for i, off, L in zip(nodes, offs, trib):
             inv_m_slave = 1.0 / m_t[i] + float(off @ off) / J[i]
-            if lf.liner_modulus is not None and info.on_liner[i]:
-                if not info.pad[i] > 0:
-                    raise ValueError(f"leaf {slave_leaf + 1}: its polymer liner has no thickness in the free "
-                                     f"state (zero gap to the leaf below); give liner_thickness in the spring file")
+            if lf.liner_modulus is not None and info.on_liner[i]:  # pad > 0 (fem.fullmesh checks it)
                 area = float(spec.leaf_width(slave_leaf, info.s_node[i])) * L
                 kn = lf.liner_modulus * area / info.pad[i]
                 kt = kn / (2.0 * (1.0 + POLYMER_POISSON))

@@ -18,6 +18,18 @@ def _check_common(args):
 
     check_number("--element-size", args.element_size, unit="m", example=0.02)
     args.spring_spec = _load(args)
+    if args.spring_spec.needs_full_model:  # its geometry (free shapes, liners, supports) is checked by meshing it
+        from leafspring.cli import UserError
+
+        from .fullmesh import build_full_mesh
+        from .spring import SpringFileError
+
+        try:
+            build_full_mesh(args.spring_spec, args.element_size)
+        except SpringFileError:
+            raise
+        except ValueError as exc:
+            raise UserError(f"--element-size / spring file {args.spring_spec.source}: {exc}") from None
     check_out_dir(args.out)
 
 

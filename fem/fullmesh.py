@@ -300,6 +300,15 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
             props.append((ht, EA, LINK_BENDING * EA * L * L, LINK_BENDING * EA, rA, rA * ht**2 / 12.0))
             leaf_e.append(-1)
         support_nodes.append(node)
+    for k in range(1, spec.n_leaves):
+        lf = spec.leaves[k]
+        ids = leaf_nodes[k]
+        if lf.liner_modulus is not None and np.any(np.asarray(on_liner)[ids] & (np.asarray(pad)[ids] <= 0.0)):
+            from .spring import SpringFileError
+
+            raise SpringFileError(f"{spec.source}: leaf[{k + 1}].liner_thickness: missing, and the free gap its "
+                                  f"polymer liner would fill is zero (leaves touching at the tips); give "
+                                  f"liner_thickness > 0 [m]")
     X = np.asarray(X, dtype=float)
     P = np.asarray(props, dtype=float)
     clamp_mass = sum(spec.density * float(spec.leaf_width(k, 0.0)) * float(spec.leaf_thickness(k, 0.0))

@@ -265,3 +265,15 @@ def test_liner_friction_acts_on_the_pad_points_only():
     assert on_pad.sum() == 6  # three nodes under each 20 mm pad at 10 mm spacing
     np.testing.assert_array_equal(cs.sp_mu[on_pad], 0.5)  # 0.15 / [contact] friction 0.3
     np.testing.assert_array_equal(cs.sp_mu[~on_pad], 1.0)
+
+
+def test_polymer_liner_without_thickness_on_a_zero_gap_is_refused_before_any_run(tmp_path, capsys):
+    from leafspring.cli import main
+
+    spec, *_ = _nip_pair(0.0, liner_length=0.02, liner_modulus=3e9)
+    path = tmp_path / "zero-gap.toml"
+    path.write_text(spec.to_toml())
+    assert main(["static", "--spring", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "leaf[2].liner_thickness" in err and "give liner_thickness" in err
+    assert not (tmp_path / "o" / "summary.json").exists()
