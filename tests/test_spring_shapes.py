@@ -212,13 +212,10 @@ def test_polymer_liner_thicker_than_the_gap_is_a_spring_in_series():
     assert both / 2 == pytest.approx(P, rel=0.02)
 
 
-def test_whole_spring_model_of_the_reference_spring_equals_its_half_model():
-    """The reference spring with its concentric free cambers written out (so it takes the whole-spring path:
-    both halves meshed, the bolting step, supports, contact per half) against the symmetric half model:
-    the same static test figures (the same stations; the relaxation takes the same path)."""
+def _reference_as_whole_spring():
+    """The reference spring with its concentric free cambers written out: the whole-spring path (both halves
+    meshed, the bolting step, supports, contact per half) for the very same spring."""
     import dataclasses
-
-    from leafspring.fem.rig import static_test
 
     ref = load_spring()
     arcs = stack_arcs(ref)
@@ -228,6 +225,15 @@ def test_whole_spring_model_of_the_reference_spring_equals_its_half_model():
         leaves.append(dataclasses.replace(ref.leaves[k], free_camber=R * (1.0 - math.cos(half / R))))
     whole = dataclasses.replace(ref, leaves=tuple(leaves))
     assert whole.needs_full_model
+    return ref, whole
+
+
+def test_whole_spring_model_of_the_reference_spring_equals_its_half_model():
+    """Static test of the reference spring, whole-spring path against the symmetric half model: the same
+    figures (the same stations; the relaxation takes the same path)."""
+    from leafspring.fem.rig import static_test
+
+    ref, whole = _reference_as_whole_spring()
     a, b = static_test(ref).summary, static_test(whole).summary
     assert b["interleaf_preload_N"] == pytest.approx([0.0, 0.0], abs=1.0)
     # measured: 2e-11 (stiffnesses) to 8e-10 (loop energy)
@@ -277,3 +283,17 @@ def test_polymer_liner_without_thickness_on_a_zero_gap_is_refused_before_any_run
     err = capsys.readouterr().err
     assert "leaf[2].liner_thickness" in err and "give liner_thickness" in err
     assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_whole_spring_cyclic_and_impact_of_the_reference_spring_equal_the_half_model():
+    """The dynamic protocols likewise (explicit steps, structural damping relative to the rig's motion from
+    the assembled state, held force and hammer on the whole clamp): measured 4e-10 (S, D) and 5e-10 (f_n)."""
+    from leafspring.fem.rig import cyclic_test, impact_test
+
+    ref, whole = _reference_as_whole_spring()
+    a, b = (cyclic_test(s, 0.005, 5.0, max_cycles=3, min_cycles=3).summary for s in (ref, whole))
+    for key in ("stiffness_N_per_m", "damping_D", "loop_energy_J"):
+        assert b[key] == pytest.approx(a[key], rel=1e-7), key
+    a, b = (impact_test(s).summary for s in (ref, whole))
+    assert b["natural_frequency_Hz"] == pytest.approx(a["natural_frequency_Hz"], rel=1e-7)
+    assert b["damping_ratio"] == pytest.approx(a["damping_ratio"], rel=1e-6)
