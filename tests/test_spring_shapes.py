@@ -114,8 +114,11 @@ def test_reference_keys_keep_the_half_model():
     assert not spec.needs_full_model
     asm = assemble(spec)
     assert asm.mesh.full is None and asm.mesh.symmetry_factor == 2.0
-    # the spring text, hence every cache key, is what it was
-    assert spec.content_hash() == "438312bada29e4e6"
+    # the spring text, hence every cache key, is what it was before the issue-16 keys (it changed once since,
+    # with the band damping's `upper_frequency` line in [damping])
+    text = spec.to_toml()
+    assert "[supports]" not in text and "free_camber" not in text and "kind" not in text
+    assert spec.content_hash() == "7fd161094a8795ae"
     assert loads_spring(spec.to_toml()) == spec
 
 
