@@ -32,7 +32,40 @@ from .shapes import free_arcs, ref_index, stack_arcs
 from .spring import SpringSpec
 
 LINK_BENDING = 1e-8  # link EI = LINK_BENDING x EA L^2: its bending stiffness 3 EI / L^3 is 3e-8 of its axial one
+# clamp_x = "free": the frame (pin and shackle frame pins) translates horizontally as one body, the equivalent of a
+# clamp free in x (the supports then carry no net horizontal force). The frame is a pin-ended link between the two
+# frame points, FRAME_STIFFNESS x leaf 1's tip EA (far stiffer than any horizontal path through the spring) and
+# FRAME_DENSITY x its mass per length (light: it adds ~1 kg of horizontal inertia; its axial mode stays far
+# above the mesh's fastest, so it does not set the step)
+FRAME_STIFFNESS = 300.0
+FRAME_DENSITY = 0.1
+FRAME_BENDING = 1e-14  # its EI = FRAME_BENDING x EA L^2: pin-ended (at LINK_BENDING the stiff, long frame link
+#                        would still hold a pinned eye's rotation with a tenth of a leaf tip's bending stiffness)
 POLYMER_POISSON = 0.45  # Poisson ratio of a polymer liner (nylon/PU 0.4-0.49): tangential stiffness G A / t
+
+
+def _free_clamp_frame(spec, X, S, NN, hn, sft, leaf_n, pad, on_liner, conn, props, leaf_e, fixed, frame):
+    """``[supports] clamp_x = "free"``: release the x of the frame points (a pin's support node, a shackle's frame
+    pin) and, with two of them, tie them by the frame link (see FRAME_STIFFNESS)."""
+    from .spring import SpringFileError
+
+    pts = [n for n in frame if n is not None]
+    if not pts:
+        raise SpringFileError(f"{spec.source}: supports.clamp_x: \"free\" with rollers at both ends leaves nothing "
+                              f"to locate the spring horizontally; use a pin or a shackle at one end, or "
+                              f"clamp_x = \"held\"")
+    for n in pts:
+        fixed.remove(3 * n)
+    if len(pts) == 2:
+        a, b = pts
+        L = float(np.hypot(*(np.asarray(X[b]) - np.asarray(X[a]))))
+        lf0 = spec.leaves[0]
+        ht, bt = float(lf0.tip_thickness or spec.leaf_thickness(0, 0.0)), spec.width
+        EA = FRAME_STIFFNESS * spec.youngs_modulus * bt * ht
+        rA = FRAME_DENSITY * spec.density * bt * ht
+        conn.append((a, b))
+        props.append((ht, EA, FRAME_BENDING * EA * L * L, FRAME_BENDING * EA, rA, rA * ht**2 / 12.0))
+        leaf_e.append(-1)
 
 
 @dataclass(frozen=True)
@@ -253,7 +286,7 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
         halves.append(tuple(ids_k))
         leaf_nodes.append(np.concatenate(ids_k))
     # eyes and supports on leaf 1's tips
-    support_nodes, fixed = [], []
+    support_nodes, fixed, frame = [], [], []
     E = spec.youngs_modulus
     G = E / (2.0 * (1.0 + spec.poisson_ratio))
     lf0 = spec.leaves[0]
@@ -300,6 +333,9 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
             props.append((ht, EA, LINK_BENDING * EA * L * L, LINK_BENDING * EA, rA, rA * ht**2 / 12.0))
             leaf_e.append(-1)
         support_nodes.append(node)
+        frame.append(None if kind == "roller" else (node if kind == "pin" else pin))
+    if spec.clamp_x == "free":
+        _free_clamp_frame(spec, X, S, NN, hn, sft, leaf_n, pad, on_liner, conn, props, leaf_e, fixed, frame)
     for k in range(1, spec.n_leaves):
         lf = spec.leaves[k]
         ids = leaf_nodes[k]

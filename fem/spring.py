@@ -97,6 +97,7 @@ class SpringSpec:
     support_rear: str = "roller"  # [supports] rear
     shackle_length: float | None = None  # [m] pin-to-pin length of a shackle link
     shackle_angle: float = 0.0  # [deg] free-state angle of a shackle from the vertical, top pin outboard
+    clamp_x: str = "held"  # [supports] clamp_x: the rig clamp's horizontal motion, "held" or "free"
 
     def __post_init__(self):
         if self.damping_ratio is None:
@@ -250,7 +251,7 @@ _SCHEMA = {
     "test": {"preload"},
 }
 _OPTIONAL_SECTIONS = {"damping": {"ratio", "frequency", "upper_frequency"},
-                      "supports": {"front", "rear", "shackle_length", "shackle_angle"}}
+                      "supports": {"front", "rear", "shackle_length", "shackle_angle", "clamp_x"}}
 
 
 def default_spring_path() -> Path:

@@ -206,7 +206,7 @@ def parse_supports(tab, number, fail, source):
         return {}
     if not isinstance(tab, dict):
         fail("[supports]", f"must be a table, found {type(tab).__name__}")
-    known = {"front", "rear", "shackle_length", "shackle_angle"}
+    known = {"front", "rear", "shackle_length", "shackle_angle", "clamp_x"}
     for key in tab:
         if key not in known:
             warnings.warn(f"{source}: unknown key 'supports.{key}' ignored (known: {', '.join(sorted(known))})",
@@ -217,6 +217,11 @@ def parse_supports(tab, number, fail, source):
         if v not in SUPPORT_TYPES:
             fail(f"supports.{end}", f"value {v!r} is not a support type; use one of {', '.join(SUPPORT_TYPES)}")
         out[f"support_{end}"] = v
+    cx = tab.get("clamp_x", "held")
+    if cx not in ("held", "free"):
+        fail("supports.clamp_x", f"value {cx!r} is not a clamp condition; use \"held\" (the rig's clamp does not "
+                                 f"move horizontally) or \"free\" (it may: the pins and shackles locate the spring)")
+    out["clamp_x"] = cx
     if "shackle" in (out["support_front"], out["support_rear"]):
         if "shackle_length" not in tab:
             end = "front" if out["support_front"] == "shackle" else "rear"
@@ -262,4 +267,6 @@ def supports_toml(spec) -> list:
     lines = ["[supports]", f'front = "{spec.support_front}"', f'rear = "{spec.support_rear}"']
     if spec.shackle_length is not None:
         lines += [f"shackle_length = {spec.shackle_length!r}", f"shackle_angle = {spec.shackle_angle!r}"]
+    if spec.clamp_x != "held":
+        lines.append(f'clamp_x = "{spec.clamp_x}"')
     return lines

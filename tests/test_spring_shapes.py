@@ -14,7 +14,7 @@ from scipy.optimize import brentq
 from leafspring.fem.assemble import SolverSettings, assemble
 from leafspring.fem.rig import QuasiStatic
 from leafspring.fem.shapes import arc_curvature, free_arcs, stack_arcs
-from leafspring.fem.spring import default_spring_path, load_spring, loads_spring
+from leafspring.fem.spring import SpringFileError, default_spring_path, load_spring, loads_spring
 
 E, WIDTH, CLAMP = 206e9, 0.08, 0.10
 FINE = SolverSettings(element_size=0.01)
@@ -40,6 +40,10 @@ def fun_asymmetric_cantilevers(a, b, h):
     ("", 0.04),  # rollers at eye centres
     ('[supports]\nfront = "pin"\n', 0.0),
     ('[supports]\nfront = "shackle"\nrear = "shackle"\nshackle_length = 0.1\n', 0.04),
+    # clamp free in x: the frame (pin, shackle frame pin) moves as one body, so a pin even at an eye no longer
+    # holds the tip against rotation through the leaf, and a vertical shackle hardly resists the frame's sway
+    ('[supports]\nfront = "pin"\nclamp_x = "free"\n', 0.0),
+    ('[supports]\nfront = "pin"\nrear = "shackle"\nshackle_length = 0.1\nclamp_x = "free"\n', 0.04),
 ])
 def test_asymmetric_leaf_on_rollers_is_two_cantilevers(supports, eye):
     """The closed form holds for rollers; rollers at eye centres, a pin at the tip's mid-line and vertical
@@ -300,3 +304,13 @@ def test_whole_spring_cyclic_and_impact_of_the_reference_spring_equal_the_half_m
     a, b = (impact_test(s).summary for s in (ref, whole))
     assert b["natural_frequency_Hz"] == pytest.approx(a["natural_frequency_Hz"], rel=1e-7)
     assert b["damping_ratio"] == pytest.approx(a["damping_ratio"], rel=1e-6)
+
+
+def test_clamp_x_is_checked():
+    with pytest.raises(SpringFileError, match="supports.clamp_x"):
+        _spring([{"length": 1.0, "center_thickness": 0.012, "tip_thickness": 0.012}],
+                supports='[supports]\nfront = "pin"\nclamp_x = "sliding"\n')
+    rollers = _spring([{"length": 1.0, "center_thickness": 0.012, "tip_thickness": 0.012, "free_camber": 0.0}],
+                      supports='[supports]\nclamp_x = "free"\n')
+    with pytest.raises(SpringFileError, match="nothing to locate the spring"):
+        assemble(rollers)
