@@ -283,6 +283,555 @@ def write_deck(path, path_points, spec: SpringSpec | None = None, mu: float | No
     return m
 
 
+# =====================================================================================================
+# Full-spring model (issue-16 schema): both halves, per-leaf free arcs (nip), eyes, pin / shackle /
+# roller supports, asymmetric halves, profile tables.  The geometry is read from the spring file itself
+# (tomllib), independently of leafspring's loader and beam model.
+# =====================================================================================================
+import tomllib  # noqa: E402  (used by the full-spring model only)
+
+ALPHA = 1.0e-5  # [1/K] expansion coefficient of the eigen-curvature "temperature" (any value; T scales as 1/ALPHA)
+RIGID_FACTOR = 100.0  # eye blocks and shackle links: Young's modulus x this (effectively rigid)
+EYE_BLOCK_LENGTH = 20e-3  # [m] arc length of leaf 1's tip covered by the rigid eye block
+SHACKLE_WIDTH = 4e-3  # [m] in-plane width of the shackle strip (pinned through one node at each end)
+MU_ASSEMBLY = 1e-4  # friction during the assembly step (CalculiX needs mu > 0 once friction is defined)
+
+
+@dataclass(frozen=True)
+class LeafDef:
+    kind: str
+    front: float  # arc length centre -> front tip (x < 0) [m]
+    rear: float  # arc length centre -> rear tip (x > 0) [m]
+    h0: float  # thickness at the centre (in the clamp) [m]
+    h_tip: float | None
+    profile: tuple | None  # (s from the centre, thickness), piecewise linear
+    width: float
+    liner_length: float
+    free_camber: float | None
+    eye_diameter: float | None
+
+    def thickness(self, u, clamp_half):
+        """Thickness at signed arc position u from the centre (negative: front)."""
+        u = np.asarray(u, dtype=float)
+        if self.profile is not None:
+            return np.interp(u, self.profile[0], self.profile[1])
+        b = np.where(u < 0, self.front, self.rear)
+        l = b - clamp_half
+        st = b - np.abs(u)
+        h = np.maximum(self.h0 * np.sqrt(np.clip(st, 0.0, None) / l), self.h_tip)
+        return np.where(st >= l, self.h0, h)
+
+    def length(self, side):
+        return self.front if side < 0 else self.rear
+
+
+@dataclass(frozen=True)
+class FullSpring:
+    youngs_modulus: float
+    poisson_ratio: float
+    width: float
+    clamp_length: float
+    camber: float
+    leaves: tuple
+    friction: float
+    preload: float
+    front: str
+    rear: str
+    shackle_length: float
+    shackle_angle_deg: float
+    source: str
+
+    @property
+    def n_leaves(self):
+        return len(self.leaves)
+
+    def support(self, side):
+        return self.front if side < 0 else self.rear
+
+
+SUPPORTS = ("roller", "pin", "shackle")
+
+
+def read_full_spring(path) -> FullSpring:
+    """Parse a spring file (reference or issue-16 schema) with tomllib into a :class:`FullSpring`."""
+    path = Path(path)
+    d = tomllib.loads(path.read_text())
+    mat, geo = d["material"], d["geometry"]
+    width = float(geo["width"])
+    leaves = []
+    for i, lf in enumerate(d["leaf"]):
+        prof = lf.get("profile")
+        liner = float(lf.get("liner_length", 0.0))
+        if prof is not None:
+            s = np.asarray(prof["s"], float)
+            t = np.asarray(prof["thickness"], float)
+            if not np.all(np.diff(s) > 0) or s[0] >= 0 or s[-1] <= 0:
+                raise ValueError(f"{path}: leaf[{i}].profile.s must increase strictly from the front tip to the rear tip")
+            w = np.asarray(prof.get("width", [width] * len(s)), float)
+            if np.ptp(w) > 1e-12:
+                raise ValueError(f"{path}: leaf[{i}]: a width varying along the leaf is not supported by the CalculiX deck")
+            leaves.append(LeafDef(lf.get("kind", ""), -float(s[0]), float(s[-1]), float(np.interp(0.0, s, t)), None,
+                                  (s, t), float(w[0]), liner, lf.get("free_camber"), lf.get("eye_diameter")))
+            continue
+        if "length" in lf:
+            fr = re = 0.5 * float(lf["length"])
+        else:
+            fr, re = float(lf["front_length"]), float(lf["rear_length"])
+        leaves.append(LeafDef(lf.get("kind", ""), fr, re, float(lf["center_thickness"]), float(lf["tip_thickness"]),
+                              None, width, liner, lf.get("free_camber"), lf.get("eye_diameter")))
+    sup = d.get("supports", {})
+    front, rear = sup.get("front", "roller"), sup.get("rear", "roller")
+    for v in (front, rear):
+        if v not in SUPPORTS:
+            raise ValueError(f"{path}: supports: {v!r} is not one of {SUPPORTS}")
+    return FullSpring(float(mat["youngs_modulus"]), float(mat["poisson_ratio"]), width, float(geo["clamp_length"]),
+                      float(geo["camber"]), tuple(leaves), float(d.get("contact", {}).get("friction", 0.3)),
+                      float(d.get("test", {}).get("preload", 63743.2)), front, rear,
+                      float(sup.get("shackle_length", 0.0)), float(sup.get("shackle_angle", 0.0)), str(path))
+
+
+def arc_rise(R, front, rear):
+    """Rise of a circular arc's point at the spring centre (tangent horizontal) above the chord through its tips."""
+    af, ar = front / R, rear / R
+    xf, yf = -R * math.sin(af), R * math.cos(af)
+    xr, yr = R * math.sin(ar), R * math.cos(ar)
+    return R - (yf + (0.0 - xf) * (yr - yf) / (xr - xf))
+
+
+def radius_for_rise(rise, front, rear):
+    from scipy.optimize import brentq
+
+    lo = max(front, rear) / (0.5 * math.pi) * 1.0001
+    return brentq(lambda R: arc_rise(R, front, rear) - rise, lo, 1e6, xtol=1e-14, rtol=1e-15)
+
+
+def full_geometry(sp: FullSpring):
+    """Concentric (default) radii, common centre y, free radii and eigen-curvatures 1/R_free - 1/R_default."""
+    l0 = sp.leaves[0]
+    c1 = sp.camber if l0.free_camber is None else float(l0.free_camber)
+    R = [radius_for_rise(c1, l0.front, l0.rear)]
+    for k in range(1, sp.n_leaves):
+        R.append(R[-1] + 0.5 * (sp.leaves[k - 1].h0 + sp.leaves[k].h0))
+    yc = c1 - R[0]
+    R_free, kappa = [], []
+    for k, lf in enumerate(sp.leaves):
+        if k == 0 or lf.free_camber is None:
+            R_free.append(R[k])
+            kappa.append(0.0)
+        else:
+            rf = radius_for_rise(float(lf.free_camber), lf.front, lf.rear)
+            R_free.append(rf)
+            kappa.append(1.0 / rf - 1.0 / R[k])
+    return tuple(R), yc, tuple(R_free), tuple(kappa)
+
+
+class FullMesh:
+    """Nodes, CPS8R elements, sets and contact faces of the full spring (both halves).
+
+    Every leaf is meshed in the CONCENTRIC default geometry (leaf k+1's arc concentric with leaf k's,
+    radius offset (h0_k + h0_k+1)/2), which is also the geometry its clamp zone is held in; a leaf whose
+    free camber differs carries the difference as an eigen-curvature (a through-thickness thermal strain
+    gradient kappa*eta, switched on in the assembly step), so that its stress-free shape is its own free arc.
+    """
+
+    def __init__(self, sp: FullSpring, opts: MeshOptions = MeshOptions()):
+        self.sp, self.opts = sp, opts
+        self.radii, self.yc, self.radii_free, self.kappa = full_geometry(sp)
+        self.nodes: list[tuple[float, float]] = []
+        self.temps: dict[int, float] = {}
+        self.elements: list[tuple[int, ...]] = []
+        self.elsets: dict[str, list[int]] = {}
+        self.nsets: dict[str, list[int]] = {"NCLAMP": []}
+        self.faces: dict[str, list[tuple[int, str]]] = {}
+        self.support_nodes: dict[int, int] = {}  # side -> node where the support acts (eye centre or tip mid-line)
+        self.shackle_top: dict[int, int] = {}  # side -> fixed frame-pin node of a shackle
+        self.eye_centre: dict[int, tuple[float, float]] = {}
+        self.pad_normal: dict[tuple[int, int], tuple[float, float]] = {}  # (k, side) -> outward normal of leaf k-1 at the pad
+        a = 0.5 * sp.clamp_length
+        nl = sp.n_leaves
+        self.a = a
+        self.grids = {}
+        self.tstations = {}
+        for k in range(nl):
+            for side in (-1, 1):
+                self.tstations[k, side] = self._arm_stations(k, side)
+        self._bottom, self._top = {}, {}
+        for k in range(nl):
+            for side in (-1, 1):
+                self._leaf_arm(k, side)
+        for k in range(1, nl):
+            if sp.leaves[k].liner_length > 0:
+                for side in (-1, 1):
+                    self._pad(k, side)
+        l0 = sp.leaves[0]
+        for side in (-1, 1):
+            if l0.eye_diameter:
+                self._eye(side)
+            else:
+                g, st = self.grids[0, side], self.tstations[0, side]
+                i_tip = 0 if side < 0 else 2 * (len(st) - 1)
+                self.support_nodes[side] = g[i_tip, opts.n_thick]
+            if sp.support(side) == "shackle":
+                self._shackle(side)
+        for k in range(1, nl):
+            for side, nm in ((-1, "F"), (1, "R")):
+                self.faces[f"SLAVE{k}{nm}"] = self._bottom[k, side] + self.faces.get(f"PADBOT{k}{nm}", [])
+                self.faces[f"MASTER{k}{nm}"] = self._top[k - 1, side]
+        self.nsets["NREF"] = [self.grids[0, 1][0, opts.n_thick]]
+        self.nsets["NCLAMPA"] = list(self.nsets["NCLAMP"])
+        self.nsets["NSUP"] = [self.support_nodes[s] if self.sp.support(s) != "shackle" else self.shackle_top[s]
+                              for s in (-1, 1)]
+
+    # ------------------------------------------------------------------ helpers
+    def _node(self, x, y, T=None):
+        self.nodes.append((float(x), float(y)))
+        n = len(self.nodes)
+        if T is not None:
+            self.temps[n] = float(T)
+        return n
+
+    def _xy(self, r, phi):
+        return r * math.sin(phi), self.yc + r * math.cos(phi)
+
+    def _arm_stations(self, k, side):
+        """Distances t from the centre (a .. tip) of leaf k's arm on ``side``, ascending."""
+        sp, o = self.sp, self.opts
+        R, b = self.radii[k], sp.leaves[k].length(side)
+        keys, zones = [], []
+
+        def refine(t):
+            keys.append(t)
+            zones.append((t - o.fine_halfwidth, t + o.fine_halfwidth))
+
+        for kk in (k, k + 1):  # liner of this leaf, and the liner of the next leaf bearing on it
+            if 1 <= kk < sp.n_leaves and sp.leaves[kk].liner_length > 0:
+                bk = sp.leaves[kk].length(side)
+                for t in (bk - sp.leaves[kk].liner_length, bk):
+                    refine(t * R / self.radii[kk])
+        if k == 0 and sp.leaves[0].eye_diameter:
+            keys.append(b - EYE_BLOCK_LENGTH)
+        lf = sp.leaves[k]
+        if lf.profile is not None:  # profile breakpoints as stations
+            keys += [abs(s) for s in lf.profile[0] if (s > 0) == (side > 0)]
+        return _stations(self.a, b, keys, zones, o.h_along, o.h_fine)
+
+    def _u(self, k, side):
+        """Quad-line signed arc positions of leaf k's arm, ascending in x."""
+        t = _quad_line(self.tstations[k, side])
+        return t if side > 0 else -t[::-1]
+
+    def _leaf_arm(self, k, side):
+        sp, o = self.sp, self.opts
+        lf, R, kap = sp.leaves[k], self.radii[k], self.kappa[k]
+        u = self._u(k, side)
+        h = lf.thickness(u, self.a)
+        nt = 2 * o.n_thick
+        g = {}
+        for i, ui in enumerate(u):
+            phi = ui / R
+            for j in range(nt + 1):
+                if i % 2 == 1 and j % 2 == 1:
+                    continue
+                eta = (j / nt - 0.5) * h[i]
+                g[i, j] = self._node(*self._xy(R + eta, phi), T=(kap * eta / ALPHA) if kap else None)
+        self.grids[k, side] = g
+        i_clamp = len(u) - 1 if side < 0 else 0  # clamp edge: last column (front arm) / first column (rear arm)
+        self.nsets["NCLAMP"] += [g[i_clamp, j] for j in range(nt + 1)]
+        self.nsets[f"NCL{k + 1}{'F' if side < 0 else 'R'}"] = [g[i_clamp, j] for j in range(nt + 1)]
+        ne = (len(u) - 1) // 2
+        els, bottom, top = [], [], []
+        for e in range(ne):
+            for t in range(o.n_thick):
+                i0, j0 = 2 * e, 2 * t
+                self.elements.append((g[i0, j0], g[i0 + 2, j0], g[i0 + 2, j0 + 2], g[i0, j0 + 2],
+                                      g[i0 + 1, j0], g[i0 + 2, j0 + 1], g[i0 + 1, j0 + 2], g[i0, j0 + 1]))
+                eid = len(self.elements)
+                els.append(eid)
+                # the lower edge of the element at the clamp edge starts on the clamped section, whose
+                # corner node coincides with the (clamped) top corner of the leaf below: not a slave face
+                if t == 0 and e != (ne - 1 if side < 0 else 0):
+                    bottom.append((eid, e))
+                if t == o.n_thick - 1:
+                    top.append((eid, e))
+        self.elsets.setdefault(f"LEAF{k + 1}", []).extend(els)
+        self._bottom[k, side] = [(eid, "S1") for eid, e in bottom]
+        self._top[k, side] = [(eid, "S3") for eid, e in top]
+        self._bottom_e = getattr(self, "_bottom_e", {})
+        self._top_e = getattr(self, "_top_e", {})
+        self._bottom_e[k, side] = bottom
+        self._top_e[k, side] = top
+
+    def _pad(self, k, side):
+        """Liner pad under leaf k's tip on ``side``: bonded to leaf k, filling the concentric gap to leaf k-1."""
+        sp, o = self.sp, self.opts
+        lf, lo = sp.leaves[k], sp.leaves[k - 1]
+        R, Rl, kap = self.radii[k], self.radii[k - 1], self.kappa[k]
+        st = self.tstations[k, side]
+        b = lf.length(side)
+        ist = int(np.argmin(np.abs(st - (b - lf.liner_length))))
+        assert abs(st[ist] - (b - lf.liner_length)) < 1e-9
+        u = self._u(k, side)
+        n = len(st)
+        # element index range (in x-ascending numbering) covered by the pad
+        e_pad = range(ist, n - 1) if side > 0 else range(0, n - 1 - ist)
+        g = self.grids[k, side]
+        h = lf.thickness(u, self.a)
+        npd = 2 * o.n_pad
+        pg = {}
+        i_lo, i_hi = 2 * e_pad[0], 2 * e_pad[-1] + 2
+        for i in range(i_lo, i_hi + 1):
+            phi = u[i] / R
+            r_top = R - 0.5 * h[i]
+            r_bot = Rl + 0.5 * float(lo.thickness(phi * Rl, self.a))
+            Tb = kap * (-0.5 * h[i]) / ALPHA if kap else None
+            for j in range(npd + 1):
+                if i % 2 == 1 and j % 2 == 1:
+                    continue
+                if j == npd:
+                    pg[i, j] = g[i, 0]
+                    continue
+                pg[i, j] = self._node(*self._xy(r_bot + (j / npd) * (r_top - r_bot), phi), T=Tb)
+        els, padbot = [], []
+        for e in e_pad:
+            for t in range(o.n_pad):
+                i0, j0 = 2 * e, 2 * t
+                self.elements.append((pg[i0, j0], pg[i0 + 2, j0], pg[i0 + 2, j0 + 2], pg[i0, j0 + 2],
+                                      pg[i0 + 1, j0], pg[i0 + 2, j0 + 1], pg[i0 + 1, j0 + 2], pg[i0, j0 + 1]))
+                eid = len(self.elements)
+                els.append(eid)
+                if t == 0:
+                    padbot.append((eid, "S1"))
+        nm = "F" if side < 0 else "R"
+        self.elsets.setdefault(f"PAD{k + 1}", []).extend(els)
+        self.faces[f"PADBOT{k}{nm}"] = padbot
+        self._bottom[k, side] = [(eid, "S1") for eid, e in self._bottom_e[k, side] if e not in e_pad]
+        # normal of the lower leaf's top face at the pad's tip-side edge (where the pad corner bears)
+        phi_tip = (b if side > 0 else -b) / R
+        self.pad_normal[k, side] = (math.sin(phi_tip), math.cos(phi_tip))
+
+    def _eye(self, side):
+        """Rigid eye block on top of leaf 1's tip; its outboard top corner is the eye centre."""
+        sp, o = self.sp, self.opts
+        l0, R = sp.leaves[0], self.radii[0]
+        st = self.tstations[0, side]
+        b = l0.length(side)
+        ib = int(np.argmin(np.abs(st - (b - EYE_BLOCK_LENGTH))))
+        assert abs(st[ib] - (b - EYE_BLOCK_LENGTH)) < 1e-9
+        n = len(st)
+        e_blk = range(ib, n - 1) if side > 0 else range(0, n - 1 - ib)
+        g = self.grids[0, side]
+        nt = 2 * o.n_thick
+        u = self._u(0, side)
+        i_tip = len(u) - 1 if side > 0 else 0
+        u_tip = u[i_tip]
+        h_tip = float(l0.thickness(u_tip, self.a))
+        mx, my = self._xy(R, u_tip / R)
+        E = (mx, my + 0.5 * (float(l0.eye_diameter) + h_tip))
+        self.eye_centre[side] = E
+        T = self.nodes[g[i_tip, nt] - 1]
+        nup = 2
+        bg = {}
+        i_lo, i_hi = 2 * e_blk[0], 2 * e_blk[-1] + 2
+        for i in range(i_lo, i_hi + 1):
+            P = self.nodes[g[i, nt] - 1] if (i, nt) in g else None
+            if P is None:  # midside column: top node exists at j = nt (even j) always
+                raise AssertionError
+            lam = (abs(u[i]) - (b - EYE_BLOCK_LENGTH)) / EYE_BLOCK_LENGTH
+            Q = (P[0] + (E[0] - T[0]) * lam, E[1])
+            for j in range(2 * nup + 1):
+                if i % 2 == 1 and j % 2 == 1:
+                    continue
+                if j == 0:
+                    bg[i, j] = g[i, nt]
+                    continue
+                f = j / (2 * nup)
+                bg[i, j] = self._node(P[0] + f * (Q[0] - P[0]), P[1] + f * (Q[1] - P[1]))
+        els = []
+        for e in e_blk:
+            for t in range(nup):
+                i0, j0 = 2 * e, 2 * t
+                self.elements.append((bg[i0, j0], bg[i0 + 2, j0], bg[i0 + 2, j0 + 2], bg[i0, j0 + 2],
+                                      bg[i0 + 1, j0], bg[i0 + 2, j0 + 1], bg[i0 + 1, j0 + 2], bg[i0, j0 + 1]))
+                els.append(len(self.elements))
+        self.elsets.setdefault("EYES", []).extend(els)
+        self.support_nodes[side] = bg[i_tip, 2 * nup]
+        self._top[0, side] = [(eid, "S3") for eid, e in self._top_e[0, side] if e not in e_blk]
+
+    def _shackle(self, side):
+        """Shackle link: a rigid strip from the eye centre (or tip) to the frame pin, outboard and above."""
+        sp = self.sp
+        L, th = sp.shackle_length, math.radians(sp.shackle_angle_deg)
+        if L <= 0:
+            raise ValueError(f"{sp.source}: shackle support needs shackle_length > 0")
+        En = self.support_nodes[side]
+        E = self.nodes[En - 1]
+        ex, ey = side * math.sin(th), math.cos(th)
+        px, py = -ey, ex
+        ns = 10
+        sg = {}
+        for i in range(2 * ns + 1):
+            for j in range(5):
+                if i % 2 == 1 and j % 2 == 1:
+                    continue
+                if i == 0 and j == 2:
+                    sg[i, j] = En
+                    continue
+                t, q = L * i / (2 * ns), SHACKLE_WIDTH * (j / 4 - 0.5)
+                sg[i, j] = self._node(E[0] + t * ex + q * px, E[1] + t * ey + q * py)
+        els = []
+        for e in range(ns):
+            for t in range(2):
+                i0, j0 = 2 * e, 2 * t
+                self.elements.append((sg[i0, j0], sg[i0 + 2, j0], sg[i0 + 2, j0 + 2], sg[i0, j0 + 2],
+                                      sg[i0 + 1, j0], sg[i0 + 2, j0 + 1], sg[i0 + 1, j0 + 2], sg[i0, j0 + 1]))
+                els.append(len(self.elements))
+        self.elsets.setdefault("SHACKLES", []).extend(els)
+        self.shackle_top[side] = sg[2 * ns, 2]
+
+    @property
+    def n_elements(self):
+        return len(self.elements)
+
+
+def _clamp_prints(sp, extra):
+    """Clamp reactions of each leaf arm: the stack of arms above an interface is loaded only by its clamp
+    reactions and by that interface's contact forces, so these give the interleaf forces per interface."""
+    L = []
+    for k in range(sp.n_leaves):
+        for nm in ("F", "R"):
+            L += [f"*NODE PRINT, NSET=NCL{k + 1}{nm}, TOTALS=ONLY{extra}", "RF"]
+    return L
+
+
+def _friction_change(mu_model, mu_step, stick_slope):
+    """Friction of the step (the assembly step is frictionless: a path-independent assembled state)."""
+    if mu_model <= 0:
+        return []
+    return ["*CHANGE FRICTION, INTERACTION=LEAVES", "*FRICTION", f"{mu_step}, {stick_slope:.6e}"]
+
+
+def clamp_x_free_default(sp: FullSpring) -> bool:
+    """The clamp is free horizontally when a pin locates the spring (as on a vehicle); held otherwise."""
+    return "pin" in (sp.front, sp.rear)
+
+
+def write_full_deck(path, path_points, sp: FullSpring, mu: float | None = None,
+                    opts: MeshOptions = MeshOptions(), contact_k: float = CONTACT_K,
+                    stick_slope: float = STICK_SLOPE, clamp_x_free: bool | None = None,
+                    assembly_increments: int = 20) -> FullMesh:
+    """Write the full-spring deck: step 1 assembly (clamp closes the leaves, supports not yet acting),
+    step 2 the rig test along ``path_points`` (clamp displacement from the assembled free state)."""
+    mu = sp.friction if mu is None else float(mu)
+    clamp_x_free = clamp_x_free_default(sp) if clamp_x_free is None else clamp_x_free
+    m = FullMesh(sp, opts)
+    d = np.asarray(path_points, dtype=float)
+    L = ["*HEADING", f"leafspring full spring, CPS8R plane stress, mu={mu}, thickness {THICKNESS} m, "
+                     f"supports {sp.front}/{sp.rear}, clamp x {'free' if clamp_x_free else 'held'}"]
+    L.append("*NODE")
+    L += [f"{i}, {x:.12e}, {y:.12e}" for i, (x, y) in enumerate(m.nodes, start=1)]
+    L.append("*ELEMENT, TYPE=CPS8R, ELSET=EALL")
+    L += [f"{i}, " + ", ".join(map(str, c)) for i, c in enumerate(m.elements, start=1)]
+    for name, ids in m.elsets.items():
+        L += [f"*ELSET, ELSET={name}", _fmt_ids(ids)]
+    for name, ids in m.nsets.items():
+        L += [f"*NSET, NSET={name}", _fmt_ids(ids)]
+    for s, n in m.support_nodes.items():
+        L += [f"*NSET, NSET=NSUP{'F' if s < 0 else 'R'}", str(n)]
+    for s, n in m.shackle_top.items():
+        L += [f"*NSET, NSET=NSHK{'F' if s < 0 else 'R'}", str(n)]
+    for name, fl in m.faces.items():
+        if fl:
+            L.append(f"*SURFACE, NAME={name}, TYPE=ELEMENT")
+            L += [f"{e}, {f}" for e, f in fl]
+    any_kappa = any(m.kappa)
+    L += ["*MATERIAL, NAME=STEEL", "*ELASTIC", f"{sp.youngs_modulus:.6e}, {sp.poisson_ratio}"]
+    if any_kappa:
+        L += ["*EXPANSION", f"{ALPHA:.6e}"]
+    L += ["*MATERIAL, NAME=RIGID", "*ELASTIC", f"{RIGID_FACTOR * sp.youngs_modulus:.6e}, {sp.poisson_ratio}"]
+    for k, lf in enumerate(sp.leaves):
+        t = THICKNESS * lf.width / sp.width
+        L += [f"*SOLID SECTION, ELSET=LEAF{k + 1}, MATERIAL=STEEL", f"{t:.6e}"]
+        if f"PAD{k + 1}" in m.elsets:
+            L += [f"*SOLID SECTION, ELSET=PAD{k + 1}, MATERIAL=STEEL", f"{t:.6e}"]
+    for nm in ("EYES", "SHACKLES"):
+        if nm in m.elsets:
+            L += [f"*SOLID SECTION, ELSET={nm}, MATERIAL=RIGID", f"{THICKNESS:.6e}"]
+    L += ["*SURFACE INTERACTION, NAME=LEAVES", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
+          f"{contact_k:.6e}, 1.0"]
+    if mu > 0:
+        L += ["*FRICTION", f"{mu}, {stick_slope:.6e}"]
+    for k in range(1, sp.n_leaves):
+        for nm in ("F", "R"):
+            L += ["*CONTACT PAIR, INTERACTION=LEAVES, TYPE=NODE TO SURFACE", f"SLAVE{k}{nm}, MASTER{k}{nm}"]
+    # frame nodes: where a pin or a shackle's top pin holds the spring horizontally.  "Clamp free in x" is
+    # modelled by its equivalent: clamp held in x, the frame free to translate horizontally as one body
+    # (all frame nodes share one x motion; the supports then carry no net horizontal force).
+    frame = [m.support_nodes[s_] for s_ in (-1, 1) if sp.support(s_) == "pin"] + \
+            [m.shackle_top[s_] for s_ in (-1, 1) if sp.support(s_) == "shackle"]
+    if clamp_x_free:
+        if not frame or (len(frame) > 1 and "pin" not in (sp.front, sp.rear)):
+            raise ValueError("a horizontally free clamp needs a pin support (else the spring has no horizontal location)")
+        if len(frame) > 1:
+            L.append("*EQUATION")
+            for nn in frame[1:]:
+                L += ["2", f"{nn}, 1, 1.0, {frame[0]}, 1, -1.0"]
+    if any_kappa:
+        L += ["*NSET, NSET=NALL, GENERATE", f"1, {len(m.nodes)}, 1",
+              "*INITIAL CONDITIONS, TYPE=TEMPERATURE", "NALL, 0.0"]
+    L.append("*AMPLITUDE, NAME=PATH")
+    pts = [(0.0, 0.0)] + [(float(i), float(v)) for i, v in enumerate(d, start=1)]
+    L += [", ".join(f"{t:.1f}, {v:.9e}" for t, v in pts[j:j + 4]) for j in range(0, len(pts), 4)]
+    n = len(d)
+    L.append("*TIME POINTS, NAME=TP")
+    L += [", ".join(f"{float(i):.1f}" for i in range(j, min(j + 8, n + 1))) for j in range(1, n + 1, 8)]
+    # ---- step 1: assembly.  The clamp holds every leaf's clamp-edge section (concentric geometry), the
+    # eigen-curvatures ramp up, contact settles; the supports do not act yet, so the assembled spring is
+    # free (no external load) and the clamp's total reaction stays zero.
+    na = assembly_increments
+    L += [f"*STEP, NLGEOM, INC={20 * na + 100}", "*STATIC", f"{1.0 / na:.6f}, 1.0, 1e-6, {1.0 / na:.6f}",
+          "*BOUNDARY", "NCLAMP, 1, 2, 0.0"]
+    if not clamp_x_free:  # the shackle hangs free of the frame: only its sideways swing is held
+        for s_, nn in m.shackle_top.items():
+            L.append(f"{nn}, 1, 1, 0.0")
+    if any_kappa:
+        L.append("*TEMPERATURE")
+        L += [f"{nid}, {m.temps.get(nid, 0.0):.9e}" for nid in range(1, len(m.nodes) + 1)]
+    L += _friction_change(mu, MU_ASSEMBLY, stick_slope)
+    L += ["*NODE PRINT, NSET=NCLAMPA, TOTALS=ONLY", "RF"] + _clamp_prints(sp, "") + ["*END STEP"]
+    # ---- step 2: rig test from the assembled free state; the supports take hold where the assembly left them
+    L += [f"*STEP, NLGEOM, INC={20 * n + 1000}", "*STATIC", f"1.0, {float(n):.1f}, 1e-5, 1.0",
+          "*BOUNDARY, OP=NEW, AMPLITUDE=PATH", "NCLAMP, 2, 2, -1.0"]
+    L += _friction_change(mu, mu, stick_slope)
+    L += ["*BOUNDARY", "NCLAMP, 1, 1, 0.0", "*BOUNDARY, FIXED"]
+    x_dof = 2 if clamp_x_free else 1  # first fixed dof of a pin / shackle top (frame free in x: only y)
+    for s_ in (-1, 1):
+        kind, nm = sp.support(s_), ("F" if s_ < 0 else "R")
+        if kind == "roller":
+            L.append(f"NSUP{nm}, 2, 2")
+        elif kind == "pin":
+            L.append(f"NSUP{nm}, {x_dof}, 2")
+        else:
+            L.append(f"NSHK{nm}, {x_dof}, 2")
+    L += ["*NODE PRINT, NSET=NREF, TIME POINTS=TP", "U",
+          "*NODE PRINT, NSET=NCLAMP, TOTALS=ONLY, TIME POINTS=TP", "RF",
+          "*NODE PRINT, NSET=NSUP, TOTALS=ONLY, TIME POINTS=TP", "RF",
+          ] + _clamp_prints(sp, ", TIME POINTS=TP") + ["*END STEP"]
+    Path(path).write_text("\n".join(L) + "\n")
+    return m
+
+
+ISSUE16_KEYS = ("free_camber", "eye_diameter", "front_length", "rear_length", "profile")
+
+
+def needs_full_model(path) -> bool:
+    """True for spring files that the symmetric half model cannot represent (issue-16 schema keys)."""
+    d = tomllib.loads(Path(path).read_text())
+    sup = d.get("supports", {})
+    if sup.get("front", "roller") != "roller" or sup.get("rear", "roller") != "roller":
+        return True
+    return any(key in lf for lf in d.get("leaf", []) for key in ISSUE16_KEYS)
+
+
 if __name__ == "__main__":
     import argparse
 
@@ -292,6 +841,12 @@ if __name__ == "__main__":
     ap.add_argument("--out", default="spring.inp")
     ap.add_argument("--d", type=float, default=0.0276, help="clamp displacement of a single load ramp [m]")
     ap.add_argument("--n", type=int, default=28, help="increments of the ramp")
+    ap.add_argument("--full", action="store_true", help="full-spring model (default for issue-16 spring files)")
     a = ap.parse_args()
-    mesh = write_deck(a.out, np.linspace(0, a.d, a.n + 1)[1:], load_spring(a.spring), a.mu)
+    pts = np.linspace(0, a.d, a.n + 1)[1:]
+    spring = a.spring or str(Path(__file__).resolve().parents[2] / "leafspring/data/reference-spring.toml")
+    if a.full or needs_full_model(spring):
+        mesh = write_full_deck(a.out, pts, read_full_spring(spring), a.mu)
+    else:
+        mesh = write_deck(a.out, pts, load_spring(a.spring), a.mu)
     print(f"{a.out}: {len(mesh.nodes)} nodes, {mesh.n_elements} CPS8R elements")

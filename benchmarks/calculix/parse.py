@@ -56,3 +56,55 @@ def roller_force(path, width, thickness):
     """Roller reaction (full spring, upward positive) per increment, a check on the clamp force."""
     tf, rf = read_dat(path)["RF:NROLL"]
     return rf[:, 1] * (width / thickness) * 2.0
+
+
+# ----------------------------------------------------------------------------- full-spring deck
+def full_force_displacement(path, width, thickness, t_test0=1.0):
+    """Rig test (step 2) of the full-spring deck: (x [m, down positive], F [N, pushing down positive]).
+
+    The .dat times are total times; step 2 starts at ``t_test0`` (the assembly step's period). The first
+    point is the assembled free state (x = 0, F = the clamp force left by the assembly, about 0).
+    """
+    rec = read_dat(path)
+    tu, u = rec["U:NREF"]
+    tf, rf = rec["RF:NCLAMP"]
+    keep = tf > t_test0 + 1e-9
+    tf, rf = tf[keep], rf[keep]
+    if len(tu) != len(tf) or not np.allclose(tu, tf):
+        raise ValueError(f"{path}: displacement and force records do not pair up")
+    ta, rfa = rec["RF:NCLAMPA"]
+    F0 = -rfa[-1, 1] * (width / thickness)
+    x = -u[:, 1]
+    F = -rf[:, 1] * (width / thickness)
+    return (np.concatenate([[0.0], tu - t_test0]), np.concatenate([[0.0], x]), np.concatenate([[F0], F]))
+
+
+def interleaf_forces(path, width, thickness, n_leaves, normals, at_time=None):
+    """Total contact force on each interface and side from the clamp reactions of the leaf arms above it.
+
+    The arms of leaves k+1..n on one side form a body loaded only by their clamp-edge reactions and by
+    the contacts of interface k (leaf k / leaf k+1) on that side, so that contact force is minus the sum of
+    those reactions. ``normals[(k, side)]`` (k = 1-based upper leaf index - 1, side -1 front / +1 rear) is the
+    upward unit normal of leaf k's top face at the liner. Returns rows (k, side, N [N, compression > 0],
+    T [N, along the surface, towards the rear], Fx, Fy) at the end of the assembly (``at_time`` None)
+    or at that total time.
+    """
+    rec = read_dat(path)
+    rows = []
+    for k in range(1, n_leaves):
+        for side, nm in ((-1, "F"), (1, "R")):
+            Fx = Fy = 0.0
+            for j in range(k + 1, n_leaves + 1):
+                t, v = rec[f"RF:NCL{j}{nm}"]
+                i = int(np.argmin(np.abs(t - (1.0 if at_time is None else at_time))))
+                Fx -= v[i, 0] * width / thickness
+                Fy -= v[i, 1] * width / thickness
+            nx, ny = normals[(k, side)]
+            rows.append((k, side, Fx * nx + Fy * ny, Fx * ny - Fy * nx, Fx, Fy))
+    return rows
+
+
+def support_force(path, width, thickness, t_test0=1.0):
+    """Total vertical reaction of the supports (upward positive) per test increment, a check on the clamp force."""
+    t, rf = read_dat(path)["RF:NSUP"]
+    return rf[t > t_test0 + 1e-9, 1] * (width / thickness)

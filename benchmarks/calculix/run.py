@@ -80,9 +80,14 @@ def _ramp(a, b, step):
 def mesh_opts(args):
     if args.h_uniform:
         return deck.MeshOptions.uniform(args.h_uniform)
+    kw = {}
     if args.h_fine:
-        return deck.MeshOptions(h_fine=args.h_fine)
-    return deck.MeshOptions()
+        kw["h_fine"] = args.h_fine
+    if getattr(args, "h_along", None):
+        kw["h_along"] = args.h_along
+    if getattr(args, "n_thick", None):
+        kw["n_thick"] = args.n_thick
+    return deck.MeshOptions(**kw)
 
 
 def variant(args):
@@ -90,8 +95,12 @@ def variant(args):
     s = ""
     if args.h_uniform:
         s += f"_h{args.h_uniform * 1e3:g}mm"
+    if getattr(args, "h_along", None):
+        s += f"_halong{args.h_along * 1e3:g}mm"
     if args.h_fine:
         s += f"_hfine{args.h_fine * 1e3:g}mm"
+    if getattr(args, "n_thick", None):
+        s += f"_nthick{args.n_thick}"
     if args.stick_slope:
         s += f"_stick{args.stick_slope:g}"
     if args.contact_k:
@@ -99,8 +108,99 @@ def variant(args):
     return s
 
 
+# ---------------------------------------------------------------- full-spring model (issue-16 spring files)
+def spring_tag(path):
+    """Short name of a spring file for result files: wagon-spring-nip-shackle.toml -> nip_shackle."""
+    stem = Path(path).stem
+    for cut in ("wagon-spring-", "-spring"):
+        stem = stem.replace(cut, "")
+    return stem.replace("-", "_")
+
+
+def run_ccx_full(workdir: Path, name: str, points, sp, mu, opts, clamp_x_free=None, log=print):
+    """Full-spring deck: assembly step, then the rig test along ``points`` [m].
+
+    Returns (x, F, assembly rows, n_el, wall_s); assembly rows from :func:`parse.interleaf_forces`.
+    """
+    workdir.mkdir(parents=True, exist_ok=True)
+    mesh = deck.write_full_deck(workdir / f"{name}.inp", points, sp, mu, opts, clamp_x_free=clamp_x_free, **CONTACT)
+    env = dict(os.environ, OMP_NUM_THREADS="1", CCX_NPROC_EQUATION_SOLVER="1")
+    t0 = time.time()
+    with open(workdir / f"{name}.log", "w") as fh:
+        rc = subprocess.run(["nice", require_ccx(), "-i", name], cwd=workdir, stdout=fh, stderr=subprocess.STDOUT,
+                            env=env).returncode
+    wall = time.time() - t0
+    dat = workdir / f"{name}.dat"
+    t, x, F = parse.full_force_displacement(dat, sp.width, deck.THICKNESS)
+    if rc != 0 or len(t) < len(points) + 1 or abs(t[-1] - len(points)) > 1e-6:
+        raise RuntimeError(f"ccx {name}: rc={rc}, reached test time {t[-1]:.3f} of {len(points)} "
+                           f"(see {workdir / (name + '.log')})")
+    R = parse.support_force(dat, sp.width, deck.THICKNESS)
+    dev = float(np.max(np.abs(R - F[1:]))) if len(R) else math.nan
+    rows = parse.interleaf_forces(dat, sp.width, deck.THICKNESS, sp.n_leaves, mesh.pad_normal)
+    log(f"{name}: {len(points)} increments, {mesh.n_elements} elements, {wall:.0f} s, "
+        f"clamp force after assembly {F[0]:.3g} N, max |clamp - support force| {dev:.3g} N")
+    return x, F, rows, mesh, wall
+
+
+def write_assembly(path, rows):
+    """Interleaf preload after the assembly: one row per interface and side, and the interface totals."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["interface", "side", "normal_force_N", "tangential_force_N", "force_x_N", "force_y_N"])
+        ks = sorted({r[0] for r in rows})
+        for k in ks:
+            rk = [r for r in rows if r[0] == k]
+            for kk, side, N, T, fx, fy in rk:
+                w.writerow([f"{k}-{k + 1}", "front" if side < 0 else "rear", f"{N:.3f}", f"{T:.3f}", f"{fx:.3f}", f"{fy:.3f}"])
+            w.writerow([f"{k}-{k + 1}", "total", f"{sum(r[2] for r in rk):.3f}", "", "", ""])
+
+
+def cmd_static_full(args):
+    sp = deck.read_full_spring(args.spring or (HERE.parent.parent / "leafspring/data/reference-spring.toml"))
+    d1, d2, d3 = (v * 1e-3 for v in STATIC_PATH_MM)
+    if args.load_to:  # monotonic load ramp only
+        legs = [_ramp(0.0, args.load_to * 1e-3, args.step)]
+    else:
+        legs = [_ramp(0.0, d1, args.step), _ramp(d1, d2, args.step), _ramp(d2, d3, args.step)]
+    pts = np.concatenate(legs)
+    br = ["load"] * (len(legs[0]) + 1) + (["unload"] * len(legs[1]) + ["reload"] * len(legs[2]) if len(legs) > 1 else [])
+    tag = spring_tag(args.spring) if args.spring else "reference_full"
+    suffix = variant(args)
+    if args.load_to:
+        suffix += f"_load{args.load_to:g}mm"
+    if abs(args.mu - sp.friction) > 1e-12:
+        suffix += f"_mu{args.mu:g}"
+    if args.clamp_x is not None:
+        suffix += f"_clampx{args.clamp_x}"
+    if args.step != 2.5e-4:
+        suffix += f"_step{args.step * 1e3:g}mm"
+    cxf = None if args.clamp_x is None else (args.clamp_x == "free")
+    x, F, rows, mesh, wall = run_ccx_full(Path(args.workdir), f"static_{tag}{suffix}", pts, sp, args.mu,
+                                          mesh_opts(args), clamp_x_free=cxf)
+    outdir = RESULTS / "checks" if (suffix or not args.spring) else RESULTS
+    outdir.mkdir(exist_ok=True)
+    out = outdir / f"static_{tag}{suffix}.csv"
+    with open(out, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["displacement_m", "force_N", "branch"])
+        for xi, Fi, b in zip(x, F, br):
+            w.writerow([f"{xi:.9e}", f"{Fi:.6f}", b])
+    write_assembly(outdir / f"assembly_{tag}{suffix}.csv", rows)
+    if args.load_to:
+        d_p = float(np.interp(sp.preload, F, x))
+        s = {"secant_stiffness_N_per_m": sp.preload / d_p, "deflection_at_preload_m": d_p}
+    else:
+        s = static_summary(x, F, np.array(br), sp.preload)
+    pre = ", ".join(f"{k}-{k + 1} {sum(r[2] for r in rows if r[0] == k):.1f} N" for k in sorted({r[0] for r in rows}))
+    print(f"{out}: {mesh.n_elements} elements, {wall:.0f} s; " + ", ".join(f"{k}={v:.6g}" for k, v in s.items())
+          + f"; interleaf preload (front + rear) {pre}", flush=True)
+
+
 # ---------------------------------------------------------------- static path
 def cmd_static(args):
+    if args.full or (args.spring and deck.needs_full_model(args.spring)):
+        return cmd_static_full(args)
     spec = load_spring(args.spring)
     d1, d2, d3 = (v * 1e-3 for v in STATIC_PATH_MM)
     legs = [_ramp(0.0, d1, args.step), _ramp(d1, d2, args.step), _ramp(d2, d3, args.step)]
@@ -260,6 +360,7 @@ def cmd_check(args):
             s = static_summary(x, F, b, spec.preload)
             print(f"| {label} | {s['secant_stiffness_N_per_m']:.5g} | {s['hysteresis_width_N']:.0f} | "
                   f"{s['deflection_at_preload_m'] * 1e3:.3f} |")
+    check_full(repo)
     p = RESULTS / "loops_summary.csv"
     if not p.exists():
         return
@@ -283,6 +384,43 @@ def cmd_check(args):
               f"{float(r['wall_s']):.0f} |")
 
 
+def read_assembly(p):
+    with open(p) as fh:
+        return {(r["interface"], r["side"]): float(r["normal_force_N"]) for r in csv.DictReader(fh)}
+
+
+def check_full(repo):
+    """Full-spring model: static figures of the issue-16 example springs and their mesh / model variants."""
+    files = sorted(RESULTS.glob("static_*.csv")) + sorted((RESULTS / "checks").glob("static_*.csv"))
+    files = [p for p in files if not p.name.startswith("static_mu")]
+    if not files:
+        return
+    print("\n| full-spring run | secant at preload [N/m] | hysteresis width [N] | deflection at preload [mm] |"
+          " interleaf preload 1-2 / 2-3 [N] |")
+    print("|---|---|---|---|---|")
+    for p in files:
+        x, F, b = _read(p, "branch")
+        stem = p.stem[len("static_"):]
+        src = {"nip_shackle": "wagon-spring-nip-shackle.toml", "asymmetric": "asymmetric-spring.toml"}
+        key = next((k for k in src if stem.startswith(k)), None)
+        spring = repo / "leafspring/data" / (src[key] if key else "reference-spring.toml")
+        P = deck.read_full_spring(spring).preload
+        if "unload" in set(b):
+            s = static_summary(x, F, b, P)
+            width = f"{s['hysteresis_width_N']:.0f}"
+        else:
+            s = {"deflection_at_preload_m": float(np.interp(P, F, x))}
+            s["secant_stiffness_N_per_m"] = P / s["deflection_at_preload_m"]
+            width = "-"
+        a = p.parent / ("assembly_" + stem + ".csv")
+        pre = "-"
+        if a.exists():
+            asm = read_assembly(a)
+            pre = " / ".join(f"{asm[(i, 'total')]:.0f}" for i in ("1-2", "2-3") if (i, "total") in asm)
+        print(f"| {p.relative_to(RESULTS)} | {s['secant_stiffness_N_per_m']:.5g} | {width} | "
+              f"{s['deflection_at_preload_m'] * 1e3:.3f} | {pre} |")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
@@ -292,6 +430,10 @@ def main(argv=None):
                     help="finer-mesh check: element length along [m] (4 elements through thickness and pad)")
     ap.add_argument("--h-fine", type=float, default=None, dest="h_fine",
                     help="element length near the liner edges [m] (default %g)" % deck.MeshOptions().h_fine)
+    ap.add_argument("--h-along", type=float, default=None, dest="h_along",
+                    help="element length along the leaves away from the liners [m] (default %g)" % deck.MeshOptions().h_along)
+    ap.add_argument("--n-thick", type=int, default=None, dest="n_thick",
+                    help="elements through each leaf's thickness (even; default %d)" % deck.MeshOptions().n_thick)
     ap.add_argument("--stick-slope", type=float, default=None, dest="stick_slope",
                     help="friction stick slope [N/m^3] (default %g)" % deck.STICK_SLOPE)
     ap.add_argument("--contact-k", type=float, default=None, dest="contact_k",
@@ -300,6 +442,12 @@ def main(argv=None):
     s = sub.add_parser("static")
     s.add_argument("--mu", type=float, default=0.3)
     s.add_argument("--step", type=float, default=2.5e-4, help="displacement increment [m]")
+    s.add_argument("--load-to", type=float, default=None, dest="load_to",
+                   help="full model: a monotonic load ramp to this clamp displacement [mm] instead of the static path")
+    s.add_argument("--full", action="store_true",
+                   help="full-spring model (both halves; automatic for spring files in the issue-16 schema)")
+    s.add_argument("--clamp-x", choices=["free", "held"], default=None, dest="clamp_x",
+                   help="full model: horizontal motion of the clamp (default: free with a pin support, else held)")
     p = sub.add_parser("preload")
     p.add_argument("--mu", type=float, nargs="+", default=[0.3])
     p.add_argument("--preload-step", type=float, default=5e-4, dest="preload_step")
@@ -311,6 +459,8 @@ def main(argv=None):
     lp.add_argument("--preload-step", type=float, default=5e-4, dest="preload_step")
     lp.add_argument("--jobs", type=int, default=1, help="ccx processes side by side (at most 2)")
     sub.add_parser("check")
+    for sp_ in (s, p, lp):  # --spring also after the command: run.py static --spring FILE
+        sp_.add_argument("--spring", default=argparse.SUPPRESS, help="spring file (as before the command)")
     args = ap.parse_args(argv)
     if args.stick_slope:
         CONTACT["stick_slope"] = args.stick_slope
