@@ -77,10 +77,12 @@ def test_full_deck_is_written_for_the_spring_files(spring, tmp_path):
     m = deck.write_full_deck(tmp_path / "s.inp", np.linspace(0, 1e-3, 3)[1:], sp)
     text = (tmp_path / "s.inp").read_text()
     _positive_quads(m)
-    assert text.count("*STEP") == 2 and "*BOUNDARY, FIXED" in text
     assert text.count("*CONTACT PAIR") == 2 * (sp.n_leaves - 1)
-    if any(m.kappa):
+    if any(m.kappa):  # assembly step, then the test step with the supports fixed where the assembly left them
         assert "*TEMPERATURE" in text and "*EXPANSION" in text
+        assert text.count("*STEP") == 2 and "*BOUNDARY, FIXED" in text and m.t_test0 == 1.0
+    else:  # concentric leaves: nothing to assemble
+        assert text.count("*STEP") == 1 and "*TEMPERATURE" not in text and m.t_test0 == 0.0
     if spring == NIP:
         assert "EYES" in m.elsets and "SHACKLES" in m.elsets and "*EQUATION" in text
         # eye centre (eye_diameter + h_tip)/2 above the tip's mid-line
@@ -143,7 +145,19 @@ def test_nip_shackle_assembly_preload_per_interface():
         assert N[i, "front"] > 0
 
 
+def test_reference_spring_full_model_reproduces_the_half_model():
+    """The full-spring deck of the reference spring (rollers, no nip) against the committed half-model curve."""
+    xh, Fh, bh = _read(RESULTS / "static_mu0.3.csv")
+    xf, Ff, bf = _read(RESULTS / "checks" / "static_reference_full_stick1e+15_load30mm.csv")
+    P = 63743.2
+    load = bh == "load"
+    secant_half = P / np.interp(P, Fh[load], xh[load])
+    secant_full = P / np.interp(P, Ff, xf)
+    assert secant_full == pytest.approx(secant_half, rel=1e-3)
+    assert np.max(np.abs(Ff - np.interp(xf, xh[load], Fh[load]))) < 1e-3 * P
+
+
 # figures of the committed CalculiX run (benchmarks/calculix/README.md, "Full-spring model")
-NIP_SECANT = float("nan")
-NIP_WIDTH = float("nan")
-NIP_PRELOAD = {"1-2": float("nan"), "2-3": float("nan")}
+NIP_SECANT = 2.45646e6
+NIP_WIDTH = 4664.1
+NIP_PRELOAD = {"1-2": 3403.1, "2-3": 2287.3}

@@ -291,9 +291,13 @@ def write_deck(path, path_points, spec: SpringSpec | None = None, mu: float | No
 import tomllib  # noqa: E402  (used by the full-spring model only)
 
 ALPHA = 1.0e-5  # [1/K] expansion coefficient of the eigen-curvature "temperature" (any value; T scales as 1/ALPHA)
-RIGID_FACTOR = 100.0  # eye blocks and shackle links: Young's modulus x this (effectively rigid)
+RIGID_FACTOR = 10.0  # eye blocks and shackle links: Young's modulus x this (effectively rigid)
 EYE_BLOCK_LENGTH = 20e-3  # [m] arc length of leaf 1's tip covered by the rigid eye block
 SHACKLE_WIDTH = 4e-3  # [m] in-plane width of the shackle strip (pinned through one node at each end)
+# stick slope of the full model: the default 1e15 N/m^3 does not converge in the full nip-and-shackle model
+# (the second or third increment after the top reversal: a stick/slip flip-flop between the two corners of the
+# rear liner pad, see README); 1e14 N/m^3 does
+STICK_SLOPE_FULL = 1.0e14
 MU_ASSEMBLY = 1e-4  # friction during the assembly step (CalculiX needs mu > 0 once friction is defined)
 
 
@@ -446,7 +450,6 @@ class FullMesh:
         self.support_nodes: dict[int, int] = {}  # side -> node where the support acts (eye centre or tip mid-line)
         self.shackle_top: dict[int, int] = {}  # side -> fixed frame-pin node of a shackle
         self.eye_centre: dict[int, tuple[float, float]] = {}
-        self.pad_normal: dict[tuple[int, int], tuple[float, float]] = {}  # (k, side) -> outward normal of leaf k-1 at the pad
         a = 0.5 * sp.clamp_length
         nl = sp.n_leaves
         self.a = a
@@ -605,9 +608,6 @@ class FullMesh:
         self.elsets.setdefault(f"PAD{k + 1}", []).extend(els)
         self.faces[f"PADBOT{k}{nm}"] = padbot
         self._bottom[k, side] = [(eid, "S1") for eid, e in self._bottom_e[k, side] if e not in e_pad]
-        # normal of the lower leaf's top face at the pad's tip-side edge (where the pad corner bears)
-        phi_tip = (b if side > 0 else -b) / R
-        self.pad_normal[k, side] = (math.sin(phi_tip), math.cos(phi_tip))
 
     def _eye(self, side):
         """Rigid eye block on top of leaf 1's tip; its outboard top corner is the eye centre."""
@@ -717,7 +717,7 @@ def clamp_x_free_default(sp: FullSpring) -> bool:
 
 def write_full_deck(path, path_points, sp: FullSpring, mu: float | None = None,
                     opts: MeshOptions = MeshOptions(), contact_k: float = CONTACT_K,
-                    stick_slope: float = STICK_SLOPE, clamp_x_free: bool | None = None,
+                    stick_slope: float = STICK_SLOPE_FULL, clamp_x_free: bool | None = None,
                     assembly_increments: int = 20) -> FullMesh:
     """Write the full-spring deck: step 1 assembly (clamp closes the leaves, supports not yet acting),
     step 2 the rig test along ``path_points`` (clamp displacement from the assembled free state)."""
@@ -787,6 +787,9 @@ def write_full_deck(path, path_points, sp: FullSpring, mu: float | None = None,
     # ---- step 1: assembly.  The clamp holds every leaf's clamp-edge section (concentric geometry), the
     # eigen-curvatures ramp up, contact settles; the supports do not act yet, so the assembled spring is
     # free (no external load) and the clamp's total reaction stays zero.
+    # Without eigen-curvatures (concentric leaves, zero-pressure liners) there is nothing to assemble, and a
+    # load-free step does not converge in CalculiX (its residual test is relative to the forces): no step 1.
+    m.t_test0 = 1.0 if any_kappa else 0.0
     na = assembly_increments
     L += [f"*STEP, NLGEOM, INC={20 * na + 100}", "*STATIC", f"{1.0 / na:.6f}, 1.0, 1e-6, {1.0 / na:.6f}",
           "*BOUNDARY", "NCLAMP, 1, 2, 0.0"]
@@ -798,20 +801,25 @@ def write_full_deck(path, path_points, sp: FullSpring, mu: float | None = None,
         L += [f"{nid}, {m.temps.get(nid, 0.0):.9e}" for nid in range(1, len(m.nodes) + 1)]
     L += _friction_change(mu, MU_ASSEMBLY, stick_slope)
     L += ["*NODE PRINT, NSET=NCLAMPA, TOTALS=ONLY", "RF"] + _clamp_prints(sp, "") + ["*END STEP"]
+    if not any_kappa:
+        L = L[:L.index(f"*STEP, NLGEOM, INC={20 * na + 100}")]
     # ---- step 2: rig test from the assembled free state; the supports take hold where the assembly left them
     L += [f"*STEP, NLGEOM, INC={20 * n + 1000}", "*STATIC", f"1.0, {float(n):.1f}, 1e-5, 1.0",
           "*BOUNDARY, OP=NEW, AMPLITUDE=PATH", "NCLAMP, 2, 2, -1.0"]
-    L += _friction_change(mu, mu, stick_slope)
-    L += ["*BOUNDARY", "NCLAMP, 1, 1, 0.0", "*BOUNDARY, FIXED"]
+    if any_kappa:
+        L += _friction_change(mu, mu, stick_slope)
+    # the supports take hold where the assembly left them (FIXED: the displacement at the end of step 1)
+    L += ["*BOUNDARY", "NCLAMP, 1, 1, 0.0", "*BOUNDARY, FIXED" if any_kappa else "*BOUNDARY"]
     x_dof = 2 if clamp_x_free else 1  # first fixed dof of a pin / shackle top (frame free in x: only y)
+    zero = "" if any_kappa else ", 0.0"
     for s_ in (-1, 1):
         kind, nm = sp.support(s_), ("F" if s_ < 0 else "R")
         if kind == "roller":
-            L.append(f"NSUP{nm}, 2, 2")
+            L.append(f"NSUP{nm}, 2, 2{zero}")
         elif kind == "pin":
-            L.append(f"NSUP{nm}, {x_dof}, 2")
+            L.append(f"NSUP{nm}, {x_dof}, 2{zero}")
         else:
-            L.append(f"NSHK{nm}, {x_dof}, 2")
+            L.append(f"NSHK{nm}, {x_dof}, 2{zero}")
     L += ["*NODE PRINT, NSET=NREF, TIME POINTS=TP", "U",
           "*NODE PRINT, NSET=NCLAMP, TOTALS=ONLY, TIME POINTS=TP", "RF",
           "*NODE PRINT, NSET=NSUP, TOTALS=ONLY, TIME POINTS=TP", "RF",

@@ -7,6 +7,7 @@ spring; sign as in the spring file: force positive pushing the clamp down, displ
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
@@ -72,35 +73,35 @@ def full_force_displacement(path, width, thickness, t_test0=1.0):
     tf, rf = tf[keep], rf[keep]
     if len(tu) != len(tf) or not np.allclose(tu, tf):
         raise ValueError(f"{path}: displacement and force records do not pair up")
-    ta, rfa = rec["RF:NCLAMPA"]
-    F0 = -rfa[-1, 1] * (width / thickness)
+    F0 = -rec["RF:NCLAMPA"][1][-1, 1] * (width / thickness) if "RF:NCLAMPA" in rec else 0.0
     x = -u[:, 1]
     F = -rf[:, 1] * (width / thickness)
     return (np.concatenate([[0.0], tu - t_test0]), np.concatenate([[0.0], x]), np.concatenate([[F0], F]))
 
 
-def interleaf_forces(path, width, thickness, n_leaves, normals, at_time=None):
+def interleaf_forces(path, width, thickness, n_leaves, at_time=None, assembled=True):
     """Total contact force on each interface and side from the clamp reactions of the leaf arms above it.
 
     The arms of leaves k+1..n on one side form a body loaded only by their clamp-edge reactions and by
-    the contacts of interface k (leaf k / leaf k+1) on that side, so that contact force is minus the sum of
-    those reactions. ``normals[(k, side)]`` (k = 1-based upper leaf index - 1, side -1 front / +1 rear) is the
-    upward unit normal of leaf k's top face at the liner. Returns rows (k, side, N [N, compression > 0],
-    T [N, along the surface, towards the rear], Fx, Fy) at the end of the assembly (``at_time`` None)
-    or at that total time.
+    the contacts of interface k (leaf k / leaf k+1) on that side, so the contact force leaf k exerts on
+    that body is minus the sum of those reactions. Returns rows (k, side, |F| [N], Fx, Fy [N]) at the end
+    of the assembly step (``at_time`` None) or at that total time; side -1 front, +1 rear. The assembly is
+    frictionless, so there |F| is the normal force (summed over the contact points of that side).
     """
     rec = read_dat(path)
     rows = []
     for k in range(1, n_leaves):
         for side, nm in ((-1, "F"), (1, "R")):
             Fx = Fy = 0.0
+            if at_time is None and not assembled:
+                rows.append((k, side, 0.0, 0.0, 0.0))  # no assembly step (concentric leaves): no preload
+                continue
             for j in range(k + 1, n_leaves + 1):
                 t, v = rec[f"RF:NCL{j}{nm}"]
                 i = int(np.argmin(np.abs(t - (1.0 if at_time is None else at_time))))
                 Fx -= v[i, 0] * width / thickness
                 Fy -= v[i, 1] * width / thickness
-            nx, ny = normals[(k, side)]
-            rows.append((k, side, Fx * nx + Fy * ny, Fx * ny - Fy * nx, Fx, Fy))
+            rows.append((k, side, math.hypot(Fx, Fy), Fx, Fy))
     return rows
 
 

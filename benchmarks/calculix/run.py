@@ -131,28 +131,33 @@ def run_ccx_full(workdir: Path, name: str, points, sp, mu, opts, clamp_x_free=No
                             env=env).returncode
     wall = time.time() - t0
     dat = workdir / f"{name}.dat"
-    t, x, F = parse.full_force_displacement(dat, sp.width, deck.THICKNESS)
+    t, x, F = parse.full_force_displacement(dat, sp.width, deck.THICKNESS, mesh.t_test0)
     if rc != 0 or len(t) < len(points) + 1 or abs(t[-1] - len(points)) > 1e-6:
         raise RuntimeError(f"ccx {name}: rc={rc}, reached test time {t[-1]:.3f} of {len(points)} "
                            f"(see {workdir / (name + '.log')})")
-    R = parse.support_force(dat, sp.width, deck.THICKNESS)
+    R = parse.support_force(dat, sp.width, deck.THICKNESS, mesh.t_test0)
     dev = float(np.max(np.abs(R - F[1:]))) if len(R) else math.nan
-    rows = parse.interleaf_forces(dat, sp.width, deck.THICKNESS, sp.n_leaves, mesh.pad_normal)
+    rows = parse.interleaf_forces(dat, sp.width, deck.THICKNESS, sp.n_leaves, assembled=mesh.t_test0 > 0)
     log(f"{name}: {len(points)} increments, {mesh.n_elements} elements, {wall:.0f} s, "
         f"clamp force after assembly {F[0]:.3g} N, max |clamp - support force| {dev:.3g} N")
     return x, F, rows, mesh, wall
 
 
 def write_assembly(path, rows):
-    """Interleaf preload after the assembly: one row per interface and side, and the interface totals."""
+    """Interleaf preload after the assembly: one row per interface and side, and the interface totals.
+
+    normal_force_N is the size of the contact force (the assembly is frictionless); angle_deg its tilt from
+    the vertical, towards the tip (it shows where the liner bears: the taper of the lower leaf tilts it).
+    """
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["interface", "side", "normal_force_N", "tangential_force_N", "force_x_N", "force_y_N"])
-        ks = sorted({r[0] for r in rows})
-        for k in ks:
+        w.writerow(["interface", "side", "normal_force_N", "force_x_N", "force_y_N", "angle_deg"])
+        for k in sorted({r[0] for r in rows}):
             rk = [r for r in rows if r[0] == k]
-            for kk, side, N, T, fx, fy in rk:
-                w.writerow([f"{k}-{k + 1}", "front" if side < 0 else "rear", f"{N:.3f}", f"{T:.3f}", f"{fx:.3f}", f"{fy:.3f}"])
+            for _, side, N, fx, fy in rk:
+                ang = math.degrees(math.atan2(side * fx, fy))
+                w.writerow([f"{k}-{k + 1}", "front" if side < 0 else "rear", f"{N:.3f}", f"{fx:.3f}", f"{fy:.3f}",
+                            f"{ang:.3f}"])
             w.writerow([f"{k}-{k + 1}", "total", f"{sum(r[2] for r in rk):.3f}", "", "", ""])
 
 
