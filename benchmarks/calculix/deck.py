@@ -20,11 +20,16 @@ Model (all SI units, the spring file's frame: x along the spring, y up, x >= 0 h
 
 Usage as a module: ``write_deck(path, path_points, spec=..., mu=...)`` with ``path_points`` the clamp
 displacement d [m, positive down] at step times 1, 2, ... (one increment per point).
+
+Full-spring model (issue-16 spring files: per-leaf free cambers, eyes, pin / shackle / roller supports,
+asymmetric halves, profile tables): ``write_full_deck(path, path_points, read_full_spring(file))``, both
+halves meshed, an assembly step before the rig test; see the second half of this file and README.md.
 """
 
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -288,7 +293,6 @@ def write_deck(path, path_points, spec: SpringSpec | None = None, mu: float | No
 # roller supports, asymmetric halves, profile tables.  The geometry is read from the spring file itself
 # (tomllib), independently of leafspring's loader and beam model.
 # =====================================================================================================
-import tomllib  # noqa: E402  (used by the full-spring model only)
 
 ALPHA = 1.0e-5  # [1/K] expansion coefficient of the eigen-curvature "temperature" (any value; T scales as 1/ALPHA)
 RIGID_FACTOR = 10.0  # eye blocks and shackle links: Young's modulus x this (effectively rigid)

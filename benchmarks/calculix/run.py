@@ -6,6 +6,8 @@ Commands (from the repository root):
   python benchmarks/calculix/run.py preload --mu 0.2 0.3 0.4    # deflection at preload per mu (load ramp)
   python benchmarks/calculix/run.py loops --mu 0.3 --amplitude 1 2.5 5   # amplitudes in mm
   python benchmarks/calculix/run.py check                       # compare with the earlier CalculiX figures
+  python benchmarks/calculix/run.py static --spring leafspring/data/wagon-spring-nip-shackle.toml
+                                      # full-spring model (issue-16 spring files): assembly, then the static path
 
 Results go to benchmarks/calculix/results/, decks and ccx output to --workdir. Each ccx process runs
 with OMP_NUM_THREADS=1; --jobs (default 1, at most 2) loops run side by side.
@@ -183,7 +185,10 @@ def cmd_static_full(args):
     cxf = None if args.clamp_x is None else (args.clamp_x == "free")
     x, F, rows, mesh, wall = run_ccx_full(Path(args.workdir), f"static_{tag}{suffix}", pts, sp, args.mu,
                                           mesh_opts(args), clamp_x_free=cxf)
-    outdir = RESULTS / "checks" if (suffix or not args.spring) else RESULTS
+    # model variants and the reference spring's full-model check go to checks/; a load ramp alone does not
+    is_check = bool(variant(args)) or args.clamp_x is not None or abs(args.mu - sp.friction) > 1e-12 \
+        or args.step != 2.5e-4 or not args.spring
+    outdir = RESULTS / "checks" if is_check else RESULTS
     outdir.mkdir(exist_ok=True)
     out = outdir / f"static_{tag}{suffix}.csv"
     with open(out, "w", newline="") as fh:
@@ -440,7 +445,7 @@ def main(argv=None):
     ap.add_argument("--n-thick", type=int, default=None, dest="n_thick",
                     help="elements through each leaf's thickness (even; default %d)" % deck.MeshOptions().n_thick)
     ap.add_argument("--stick-slope", type=float, default=None, dest="stick_slope",
-                    help="friction stick slope [N/m^3] (default %g)" % deck.STICK_SLOPE)
+                    help="friction stick slope [N/m^3] (default %g; full-spring model %g)" % (deck.STICK_SLOPE, deck.STICK_SLOPE_FULL))
     ap.add_argument("--contact-k", type=float, default=None, dest="contact_k",
                     help="normal penalty [N/m^3] (default %g)" % deck.CONTACT_K)
     sub = ap.add_subparsers(dest="cmd", required=True)
