@@ -161,3 +161,12 @@ def test_reference_spring_full_model_reproduces_the_half_model():
 NIP_SECANT = 2.45646e6
 NIP_WIDTH = 4664.1
 NIP_PRELOAD = {"1-2": 3403.1, "2-3": 2287.3}
+
+
+def test_asymmetric_static_curve_and_figures():
+    x, F, b = _read(RESULTS / "static_asymmetric.csv")
+    assert len(x) == 373 and x[0] == 0.0 and F[0] == 0.0
+    s = static_summary(x, F, b, 63743.2)
+    assert s["secant_stiffness_N_per_m"] == pytest.approx(2.29293e6, rel=1e-4)
+    assert s["hysteresis_width_N"] == pytest.approx(4144.4, abs=1.0)
+    assert not (RESULTS / "assembly_asymmetric.csv").exists()  # concentric leaves: nothing to assemble

@@ -196,7 +196,8 @@ def cmd_static_full(args):
         w.writerow(["displacement_m", "force_N", "branch"])
         for xi, Fi, b in zip(x, F, br):
             w.writerow([f"{xi:.9e}", f"{Fi:.6f}", b])
-    write_assembly(outdir / f"assembly_{tag}{suffix}.csv", rows)
+    if mesh.t_test0 > 0:  # an assembly step (some leaf's free camber differs from the concentric one)
+        write_assembly(outdir / f"assembly_{tag}{suffix}.csv", rows)
     if args.load_to:
         d_p = float(np.interp(sp.preload, F, x))
         s = {"secant_stiffness_N_per_m": sp.preload / d_p, "deflection_at_preload_m": d_p}
