@@ -4,7 +4,7 @@ run::
     python benchmarks/accuracy_spring_shapes.py [--out benchmarks/results/accuracy_spring_shapes.md]
 
 For each shipped example spring with a committed CalculiX full-spring static run (``benchmarks/calculix/``,
-``run.py static --spring F``; the rig's clamp held in x as in leafspring): ``leafspring.fem.rig.static_test``
+``run.py static --spring F``; the clamp's horizontal condition as the file's ``[supports] clamp_x``): ``leafspring.fem.rig.static_test``
 (default settings) beside the same ``static_summary`` of CalculiX's curve, and the interleaf preload the
 assembly leaves (``interleaf_preload_N`` against CalculiX's ``assembly_*.csv``). Goals (issue 16): secant at
 the preload within 3 %, hysteresis width within 15 %.
@@ -30,8 +30,8 @@ CCX = ROOT / "benchmarks" / "calculix" / "results"
 DATA = ROOT / "leafspring" / "data"
 #: (example spring, CalculiX static curve, CalculiX assembly forces or None, what the CalculiX run is)
 CASES = [
-    ("wagon-spring-nip-shackle.toml", CCX / "checks" / "static_nip_shackle_clampxheld.csv",
-     CCX / "assembly_nip_shackle.csv", "pin front, shackle rear, clamp held in x"),
+    ("wagon-spring-nip-shackle.toml", CCX / "static_nip_shackle.csv",
+     CCX / "assembly_nip_shackle.csv", "pin front, shackle rear, clamp free in x"),
     ("asymmetric-spring.toml", CCX / "static_asymmetric.csv", None, "rollers, clamp held in x"),
 ]
 KEYS = (("secant_stiffness_N_per_m", "secant at preload [kN/mm]", 1e-6),

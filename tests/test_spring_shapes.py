@@ -314,3 +314,26 @@ def test_clamp_x_is_checked():
                       supports='[supports]\nclamp_x = "free"\n')
     with pytest.raises(SpringFileError, match="nothing to locate the spring"):
         assemble(rollers)
+
+
+def test_nip_and_shackle_example_static_test_matches_calculix():
+    """Against the independent CalculiX full-spring continuum (benchmarks/calculix, results committed): the shipped
+    wagon spring with its nip, eyes, a pin and a shackle, clamp free in x. Goals (issue 16): secant at the
+    preload within 3 %, hysteresis width within 15 %; the assembly's interleaf preload is reported beside it
+    (benchmarks/results/accuracy_spring_shapes.md)."""
+    import csv
+
+    from leafspring.fem.rig import static_summary, static_test
+
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    rows = list(csv.DictReader(open(root / "benchmarks" / "calculix" / "results" / "static_nip_shackle.csv")))
+    x = np.array([float(r["displacement_m"]) for r in rows])
+    F = np.array([float(r["force_N"]) for r in rows])
+    spec = load_spring(default_spring_path().with_name("wagon-spring-nip-shackle.toml"))
+    ref = static_summary(x, F, np.array([r["branch"] for r in rows]), spec.preload)
+    s = static_test(spec).summary
+    assert s["secant_stiffness_N_per_m"] == pytest.approx(ref["secant_stiffness_N_per_m"], rel=0.03)
+    assert s["hysteresis_width_N"] == pytest.approx(ref["hysteresis_width_N"], rel=0.15)
+    assert min(s["interleaf_preload_N"]) > 1000.0  # the nip is there: kN at both interfaces
