@@ -348,6 +348,7 @@ class FullSpring:
     shackle_length: float
     shackle_angle_deg: float
     source: str
+    clamp_x: str | None = None  # [supports] clamp_x of the file ("held" / "free"); None: clamp_x_free_default's rule
 
     @property
     def n_leaves(self):
@@ -395,7 +396,8 @@ def read_full_spring(path) -> FullSpring:
     return FullSpring(float(mat["youngs_modulus"]), float(mat["poisson_ratio"]), width, float(geo["clamp_length"]),
                       float(geo["camber"]), tuple(leaves), float(d.get("contact", {}).get("friction", 0.3)),
                       float(d.get("test", {}).get("preload", 63743.2)), front, rear,
-                      float(sup.get("shackle_length", 0.0)), float(sup.get("shackle_angle", 0.0)), str(path))
+                      float(sup.get("shackle_length", 0.0)), float(sup.get("shackle_angle", 0.0)), str(path),
+                      clamp_x=sup.get("clamp_x"))
 
 
 def arc_rise(R, front, rear):
@@ -715,7 +717,12 @@ def _friction_change(mu_model, mu_step, stick_slope):
 
 
 def clamp_x_free_default(sp: FullSpring) -> bool:
-    """The clamp is free horizontally when a pin locates the spring (as on a vehicle); held otherwise."""
+    """The spring file's ``[supports] clamp_x`` when it has one; else free horizontally when a pin locates the
+    spring (as on a vehicle), held otherwise."""
+    if sp.clamp_x is not None:
+        if sp.clamp_x not in ("held", "free"):
+            raise ValueError(f"{sp.source}: supports.clamp_x: {sp.clamp_x!r} is not 'held' or 'free'")
+        return sp.clamp_x == "free"
     return "pin" in (sp.front, sp.rear)
 
 
