@@ -477,6 +477,8 @@ def main(argv=None):
         CONTACT["stick_slope"] = args.stick_slope
     if args.contact_k:
         CONTACT["contact_k"] = args.contact_k
+    if args.cmd in ("preload", "loops") and args.spring and deck.needs_full_model(args.spring):
+        ap.error(f"{args.spring} needs the full-spring model, which only the static command runs so far")
     if args.cmd != "check":
         require_ccx()
     {"static": cmd_static, "preload": cmd_preload, "loops": cmd_loops, "check": cmd_check}[args.cmd](args)
