@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+from dataclasses import replace
 import time
 from pathlib import Path
 
@@ -28,11 +29,15 @@ from leafspring.fem.spring import load_spring  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 CCX = ROOT / "benchmarks" / "calculix" / "results"
 DATA = ROOT / "leafspring" / "data"
-#: (example spring, CalculiX static curve, CalculiX assembly forces or None, what the CalculiX run is)
+#: (example spring, [supports] clamp_x override or None, CalculiX static curve, CalculiX assembly forces or None,
+#: what the CalculiX run is)
 CASES = [
-    ("wagon-spring-nip-shackle.toml", CCX / "static_nip_shackle.csv",
+    ("wagon-spring-nip-shackle.toml", None, CCX / "static_nip_shackle.csv",
      CCX / "assembly_nip_shackle.csv", "pin front, shackle rear, clamp free in x"),
-    ("asymmetric-spring.toml", CCX / "static_asymmetric.csv", None, "rollers, clamp held in x"),
+    ("wagon-spring-nip-shackle.toml", "held", CCX / "checks" / "static_nip_shackle_stick1e+13_clampxheld.csv",
+     CCX / "checks" / "assembly_nip_shackle_stick1e+13_clampxheld.csv",
+     "the same with the clamp held in x; CalculiX converges there only with a 10x softer stick slope, 1e13"),
+    ("asymmetric-spring.toml", None, CCX / "static_asymmetric.csv", None, "rollers, clamp held in x"),
 ]
 KEYS = (("secant_stiffness_N_per_m", "secant at preload [kN/mm]", 1e-6),
         ("hysteresis_width_N", "hysteresis width [N]", 1.0),
@@ -52,8 +57,10 @@ def read_assembly(path):
     return [float(r["normal_force_N"]) for r in csv.DictReader(open(path)) if r["side"] == "total"]
 
 
-def compare(name, ccx_curve, ccx_assembly):
+def compare(name, clamp_x, ccx_curve, ccx_assembly):
     spec = load_spring(DATA / name)
+    if clamp_x is not None:
+        spec = replace(spec, clamp_x=clamp_x)
     t0 = time.perf_counter()
     r = static_test(spec)
     wall = time.perf_counter() - t0
@@ -71,11 +78,11 @@ def main():
     a = ap.parse_args()
     lines = ["# Whole-spring static test against CalculiX (issue 16)", "",
              "Goals: secant within 3 %, hysteresis width within 15 %.", ""]
-    for name, curve, assembly, what in CASES:
+    for name, clamp_x, curve, assembly, what in CASES:
         if not curve.is_file():
             lines += [f"## {name}", "", f"No CalculiX curve ({curve.relative_to(ROOT)}): not compared.", ""]
             continue
-        rows, nip, wall, s = compare(name, curve, assembly)
+        rows, nip, wall, s = compare(name, clamp_x, curve, assembly)
         lines += [f"## {name} ({what})", "",
                   f"CalculiX: `{curve.relative_to(ROOT)}`; leafspring `static_test`, default settings, "
                   f"{s['n_elements']} elements, {wall:.1f} s.", "",
