@@ -66,10 +66,10 @@ def main():
     rows = []
     for f in a.frequencies:
         S, S_raw, S1, rms, fp, steady = ring(a.amplitude, f)
-        rows.append((f, S, S_raw, S1))
+        rows.append((f, S, S_raw, S1, ring.last_D))
         lines.append(f"| {f:g} | {S / 1e6:.4f} | {S_raw / 1e6:.4f} | {S1 / 1e6:.4f} | {ring.last_D:.4f} | {rms:.0f} | "
                      f"{fp:.1f} | {steady} |")
-    f, S, S_raw, S1 = (np.array(c) for c in zip(*rows))
+    f, S, S_raw, S1, _ = (np.array(c) for c in zip(*rows))
     if len(f) > 1:
         lines += ["", f"Largest step between neighbouring frequencies: S {np.max(np.abs(np.diff(S) / S[:-1])):.1%}, "
                       f"S unfiltered {np.max(np.abs(np.diff(S_raw) / S_raw[:-1])):.1%}, "
@@ -134,12 +134,16 @@ def plot(rows, amplitude, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    f, S, S_raw, S1 = (np.array(c) for c in zip(*rows))
-    fig, ax = plt.subplots(figsize=(7, 3.8))
+    f, S, S_raw, S1, D = (np.array(c) for c in zip(*rows))
+    fig, (ax, axd) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     ax.plot(f, S_raw / 1e6, "^-", label="S unfiltered (the former rule)")
     ax.plot(f, S / 1e6, "o-", label="S = F0/x0, force low-passed at 100 Hz (the surfaces' S)")
     ax.plot(f, S1 / 1e6, "s-", label="S1 = |F1|/|X1| (first harmonic)")
-    ax.set_xlabel("frequency [Hz]")
+    axd.plot(f, D, "o-", color="C1", label="D = E/(F0 x0) (filtered force, the surfaces' D)")
+    axd.set_xlabel("frequency [Hz]")
+    axd.set_ylabel("D [-]")
+    axd.grid(alpha=0.3)
+    axd.legend(fontsize=8)
     ax.set_ylabel("stiffness [kN/mm]")
     ax.set_title(f"Cyclic test, A = {amplitude * 1e3:g} mm: the unfiltered S jumps between neighbouring frequencies",
                  fontsize=9)

@@ -153,16 +153,18 @@ def main():
     lines += ["| A [mm] | f [Hz] | quantity | step |", "|---|---|---|---|"]
     lines += [f"| {A * 1e3:.3g} | {f0:g}-{f1:g} | {q} | {r:+.1%} |" for A, f0, f1, q, r in steps["before"]]
     emit(lines + [""], a.out)
-    plot(tables, fine, amplitudes, frequencies, Path(a.out).with_suffix(".png"))
+    flagged = {A for A, *_ in steps["after"]}
+    plot(tables, fine, amplitudes, frequencies, flagged, Path(a.out).with_suffix(".png"))
 
 
-def plot(tables, fine, amplitudes, frequencies, path):
+def plot(tables, fine, amplitudes, frequencies, flagged, path):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [A for A in amplitudes if A >= 1e-3]  # the amplitudes where the loop slips (S, D vary with f there)
+    # the amplitudes where the loop slips (S, D vary with f there) and every one with a step above STEP
+    rows = [A for A in amplitudes if A >= 1e-3 or A in flagged]
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
     for col, (name, filtered) in enumerate((("before", False), ("after", True))):
         for A in rows:
