@@ -80,9 +80,12 @@ def _atan2(y, x):
 # the NumPy twin still agrees to 1e-12 (tests/test_fem_core.py)
 @njit(cache=True)
 def internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f, out):
-    """:func:`internal_forces_relative` with the damping on the absolute velocity and no filter (Rayleigh beta)."""
-    internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, 1.0, np.zeros(0), 0.0,
-                             np.zeros((0, 6)), f, out)
+    """:func:`internal_forces_relative` with the damping on the absolute velocity and no filter (Rayleigh beta).
+
+    The empty reference field and filter state are zero-size views of ``f``: no allocation per call."""
+    none = f[:0]
+    internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, 1.0, none, 0.0, none.reshape((0, 6)),
+                             f, out)
 
 
 @njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})

@@ -196,8 +196,9 @@ MAX_CYCLE_LIMIT = 24  # [cycles] nor rises above this (a 15 Hz point then costs 
 def cycle_limit(spec: SpringSpec, frequency: float) -> int:
     """Cycle limit of a sweep point [-]: enough cycles for the start transient to ring down.
 
-    With mass-proportional damping every mode decays as exp(-alpha t / 2) whatever its frequency
-    (xi_k omega_k = alpha / 2), so the slowest decay is alpha / 2 and the transient is down to RING_DOWN after
+    The band's mass-proportional term decays every mode as exp(-alpha t / 2) whatever its frequency
+    (xi_k omega_k = alpha / 2) and its beta term only adds, so the slowest decay is alpha / 2 (the
+    low-frequency end) and the transient is down to RING_DOWN after
     t = 2 ln(1 / RING_DOWN) / alpha, i.e. ``1 + ceil(f t)`` cycles with the run-in cycle; clipped to
     [MIN_CYCLE_LIMIT, MAX_CYCLE_LIMIT] (undamped: MAX_CYCLE_LIMIT). The loop still stops as soon as it is
     steady (``fem.loops.is_steady``).

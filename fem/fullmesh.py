@@ -44,7 +44,7 @@ FRAME_BENDING = 1e-14  # its EI = FRAME_BENDING x EA L^2: pin-ended (at LINK_BEN
 POLYMER_POISSON = 0.45  # Poisson ratio of a polymer liner (nylon/PU 0.4-0.49): tangential stiffness G A / t
 
 
-def _free_clamp_frame(spec, X, S, NN, hn, sft, leaf_n, pad, on_liner, conn, props, leaf_e, fixed, frame):
+def _free_clamp_frame(spec, X, conn, props, leaf_e, fixed, frame):
     """``[supports] clamp_x = "free"``: release the x of the frame points (a pin's support node, a shackle's frame
     pin) and, with two of them, tie them by the frame link (see FRAME_STIFFNESS)."""
     from .spring import SpringFileError
@@ -60,7 +60,7 @@ def _free_clamp_frame(spec, X, S, NN, hn, sft, leaf_n, pad, on_liner, conn, prop
         a, b = pts
         L = float(np.hypot(*(np.asarray(X[b]) - np.asarray(X[a]))))
         lf0 = spec.leaves[0]
-        ht, bt = float(lf0.tip_thickness or spec.leaf_thickness(0, 0.0)), spec.width
+        ht, bt = float(lf0.tip_thickness), spec.width
         EA = FRAME_STIFFNESS * spec.youngs_modulus * bt * ht
         rA = FRAME_DENSITY * spec.density * bt * ht
         conn.append((a, b))
@@ -335,7 +335,7 @@ def build_full_mesh(spec: SpringSpec, element_size: float | None = None, *, bond
         support_nodes.append(node)
         frame.append(None if kind == "roller" else (node if kind == "pin" else pin))
     if spec.clamp_x == "free":
-        _free_clamp_frame(spec, X, S, NN, hn, sft, leaf_n, pad, on_liner, conn, props, leaf_e, fixed, frame)
+        _free_clamp_frame(spec, X, conn, props, leaf_e, fixed, frame)
     for k in range(1, spec.n_leaves):
         lf = spec.leaves[k]
         ids = leaf_nodes[k]
