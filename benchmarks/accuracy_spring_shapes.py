@@ -14,16 +14,15 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
-from dataclasses import replace
 import time
+from dataclasses import replace
 from pathlib import Path
-
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
 
-from leafspring.fem.rig import static_summary, static_test  # noqa: E402
+from accuracy_static import curve_summary  # noqa: E402
+from leafspring.fem.rig import static_test  # noqa: E402
 from leafspring.fem.spring import load_spring  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,15 +45,10 @@ KEYS = (("secant_stiffness_N_per_m", "secant at preload [kN/mm]", 1e-6),
         ("tangent_stiffness_unload_N_per_m", "tangent, unload [kN/mm]", 1e-6))
 
 
-def read_curve(path):
-    rows = list(csv.DictReader(open(path)))
-    return (np.array([float(r["displacement_m"]) for r in rows]), np.array([float(r["force_N"]) for r in rows]),
-            np.array([r["branch"] for r in rows]))
-
-
 def read_assembly(path):
     """Total normal force per interface [N], in the order of the file."""
-    return [float(r["normal_force_N"]) for r in csv.DictReader(open(path)) if r["side"] == "total"]
+    with open(path) as fh:
+        return [float(r["normal_force_N"]) for r in csv.DictReader(fh) if r["side"] == "total"]
 
 
 def compare(name, clamp_x, ccx_curve, ccx_assembly):
@@ -64,7 +58,7 @@ def compare(name, clamp_x, ccx_curve, ccx_assembly):
     t0 = time.perf_counter()
     r = static_test(spec)
     wall = time.perf_counter() - t0
-    ref = static_summary(*read_curve(ccx_curve), spec.preload)
+    ref = curve_summary(ccx_curve, spec.preload)
     rows = {k: (r.summary[k], ref[k]) for k, _, _ in KEYS}
     nip = None
     if ccx_assembly is not None and ccx_assembly.is_file():

@@ -26,12 +26,18 @@ ANCHOR = {0.0: ROOT / "tests" / "data" / "calculix_reference_static_mu0.csv",
           0.3: ROOT / "tests" / "data" / "calculix_reference_static.csv"}
 
 
-def anchor_summary(mu, preload):
-    rows = list(csv.DictReader(open(ANCHOR[mu])))
+def curve_summary(path, preload):
+    """``static_summary`` of a static-path CSV (columns displacement_m, force_N, branch)."""
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
     x = np.array([float(r["displacement_m"]) for r in rows])
     F = np.array([float(r["force_N"]) for r in rows])
     b = np.array([r["branch"] for r in rows])
     return static_summary(x, F, b, preload)
+
+
+def anchor_summary(mu, preload):
+    return curve_summary(ANCHOR[mu], preload)
 
 
 def main():

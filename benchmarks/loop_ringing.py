@@ -20,16 +20,23 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
+from damping import first_harmonic_stiffness  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 N_HARMONICS = 7  # harmonics removed before looking for the ring
 
 
 def ring(amplitude, frequency):
+    """:func:`ring_of` the cyclic test of the default spring at ``amplitude`` [m], ``frequency`` [Hz]."""
     from leafspring.fem.rig import cyclic_test
     from leafspring.fem.spring import load_spring
 
-    r = cyclic_test(load_spring(), amplitude, frequency)
+    return ring_of(cyclic_test(load_spring(), amplitude, frequency), frequency)
+
+
+def ring_of(r, frequency):
+    """(S, S unfiltered, S1 [N/m], D [-], rms [N] and spectral peak [Hz] of the force beyond N_HARMONICS
+    harmonics, steady) of the last cycle of a cyclic test ``r``."""
     last = r.time >= r.cycle_start[-1] - 1e-12
     t, x, F = r.time[last], r.displacement[last], r.force[last]
     t = t - t[0]
@@ -38,15 +45,15 @@ def ring(amplitude, frequency):
     def harmonic(y, k):
         return 2 * np.mean((y - y.mean()) * np.exp(-1j * k * w * t))
 
-    S1 = abs(harmonic(F, 1)) / abs(harmonic(x, 1))
+    S1 = first_harmonic_stiffness(r, frequency)
     rest = F - F.mean()
     for k in range(1, N_HARMONICS + 1):
         rest = rest - np.real(harmonic(rest, k) * np.exp(1j * k * w * t))
     spec = np.abs(np.fft.rfft(rest * np.hanning(t.size)))
     f_peak = np.fft.rfftfreq(t.size, t[1] - t[0])[int(np.argmax(spec))]
     s = r.summary
-    ring.last_D = s["damping_D"]  # D of the surfaces (filtered force) for the table
-    return s["stiffness_N_per_m"], s["stiffness_unfiltered_N_per_m"], S1, float(np.std(rest)), float(f_peak), s["steady"]
+    return (s["stiffness_N_per_m"], s["stiffness_unfiltered_N_per_m"], S1, s["damping_D"], float(np.std(rest)),
+            float(f_peak), s["steady"])
 
 
 def main():
@@ -65,9 +72,9 @@ def main():
              "rms [N] | its spectral peak [Hz] | steady |", "|---|---|---|---|---|---|---|---|"]
     rows = []
     for f in a.frequencies:
-        S, S_raw, S1, rms, fp, steady = ring(a.amplitude, f)
-        rows.append((f, S, S_raw, S1, ring.last_D))
-        lines.append(f"| {f:g} | {S / 1e6:.4f} | {S_raw / 1e6:.4f} | {S1 / 1e6:.4f} | {ring.last_D:.4f} | {rms:.0f} | "
+        S, S_raw, S1, D, rms, fp, steady = ring(a.amplitude, f)
+        rows.append((f, S, S_raw, S1, D))
+        lines.append(f"| {f:g} | {S / 1e6:.4f} | {S_raw / 1e6:.4f} | {S1 / 1e6:.4f} | {D:.4f} | {rms:.0f} | "
                      f"{fp:.1f} | {steady} |")
     f, S, S_raw, S1, _ = (np.array(c) for c in zip(*rows))
     if len(f) > 1:
@@ -99,7 +106,7 @@ def ring_shape(amplitude, frequency, path):
     spec = load_spring()
     frames = []
     r = cyclic_test(spec, amplitude, frequency, frames=lambda t, q: frames.append((t, q[1::3].copy())))
-    _, _, _, _, f_peak, _ = ring(amplitude, frequency)
+    f_peak = ring_of(r, frequency)[5]
     k = max(2, int(round(f_peak / frequency)))
     t0, t1 = r.cycle_start[1], r.cycle_start[-1]  # whole cycles after the run-in: the harmonic is exact there
     sel = [(t, u) for t, u in frames if t0 - 1e-12 <= t < t1 - 1e-12]

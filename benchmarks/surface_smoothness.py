@@ -74,6 +74,11 @@ def _run(text, points, workers, label, cache):
     return out
 
 
+def _step(q, a, b):
+    """Relative step from a to b of S (``q`` "S") or D (``q`` "D", relative to max(|a|, D_FLOOR))."""
+    return b / a - 1.0 if q == "S" else (b - a) / max(abs(a), D_FLOOR)
+
+
 def _steps(table, amplitudes, frequencies, filtered):
     """Every neighbour step above STEP: list of (A, f_lo, f_hi, quantity, relative step)."""
     steps = []
@@ -81,7 +86,7 @@ def _steps(table, amplitudes, frequencies, filtered):
         for f0, f1 in zip(frequencies[:-1], frequencies[1:]):
             a, b = _metrics(table[(A, f0)], filtered), _metrics(table[(A, f1)], filtered)
             for q, i in (("S", 0), ("D", 1)):
-                r = b[i] / a[i] - 1.0 if q == "S" else (b[i] - a[i]) / max(abs(a[i]), D_FLOOR)
+                r = _step(q, a[i], b[i])
                 if abs(r) > STEP:
                     steps.append((A, f0, f1, q, r))
     return steps
@@ -117,8 +122,7 @@ def main():
     for A, f0, f1, q, r in steps["after"]:
         fs = [f0 + k * (f1 - f0) / FINER for k in range(FINER + 1)]
         vals = [_metrics((tables["after"] | fine)[(A, f)], True)[0 if q == "S" else 1] for f in fs]
-        worst = max(abs(v1 / v0 - 1.0) if q == "S" else abs(v1 - v0) / max(abs(v0), D_FLOOR)
-                    for v0, v1 in zip(vals[:-1], vals[1:]))
+        worst = max(abs(_step(q, v0, v1)) for v0, v1 in zip(vals[:-1], vals[1:]))
         verdicts.append((A, f0, f1, q, r, worst, worst <= STEP))
 
     def count(name, exclude_chosen):
