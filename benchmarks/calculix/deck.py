@@ -74,6 +74,13 @@ def _stations(a, b, keys, zones, h, h_fine):
     return np.array(out)
 
 
+def _quad8(g, i0, j0):
+    """CPS8R connectivity (corners counter-clockwise, then mid-sides) of the element whose lower-left corner is
+    g[i0, j0] in a node grid ``g`` (array or dict indexed [i, j]; corners on even, mid-sides on odd indices)."""
+    return (g[i0, j0], g[i0 + 2, j0], g[i0 + 2, j0 + 2], g[i0, j0 + 2],
+            g[i0 + 1, j0], g[i0 + 2, j0 + 1], g[i0 + 1, j0 + 2], g[i0, j0 + 1])
+
+
 def _quad_line(st):
     """Corner stations interleaved with midside stations."""
     q = np.empty(2 * len(st) - 1)
@@ -160,9 +167,7 @@ class Mesh:
         ne = len(self.stations[k]) - 1
         for e in range(ne):
             for t in range(o.n_thick):
-                i0, j0 = 2 * e, 2 * t
-                conn = (grid[i0, j0], grid[i0 + 2, j0], grid[i0 + 2, j0 + 2], grid[i0, j0 + 2],
-                        grid[i0 + 1, j0], grid[i0 + 2, j0 + 1], grid[i0 + 1, j0 + 2], grid[i0, j0 + 1])
+                conn = _quad8(grid, 2 * e, 2 * t)
                 self.elements.append(conn)
                 eid = len(self.elements)
                 els.append(eid)
@@ -207,9 +212,7 @@ class Mesh:
         els, padbot = [], []
         for e in range(i_start, len(st) - 1):
             for t in range(o.n_pad):
-                i0, j0 = 2 * e, 2 * t
-                conn = (pg[i0, j0], pg[i0 + 2, j0], pg[i0 + 2, j0 + 2], pg[i0, j0 + 2],
-                        pg[i0 + 1, j0], pg[i0 + 2, j0 + 1], pg[i0 + 1, j0 + 2], pg[i0, j0 + 1])
+                conn = _quad8(pg, 2 * e, 2 * t)
                 self.elements.append(conn)
                 eid = len(self.elements)
                 els.append(eid)
@@ -232,6 +235,40 @@ def _fmt_ids(ids, per=12):
     return "\n".join(", ".join(str(i) for i in ids[j:j + per]) for j in range(0, len(ids), per))
 
 
+def _mesh_lines(m) -> list:
+    """Deck lines of a mesh's nodes, CPS8R elements, element sets and node sets (half and full model)."""
+    L = ["*NODE"]
+    L += [f"{i}, {x:.12e}, {y:.12e}" for i, (x, y) in enumerate(m.nodes, start=1)]
+    L.append("*ELEMENT, TYPE=CPS8R, ELSET=EALL")
+    L += [f"{i}, " + ", ".join(map(str, c)) for i, c in enumerate(m.elements, start=1)]
+    for name, ids in m.elsets.items():
+        L += [f"*ELSET, ELSET={name}", _fmt_ids(ids)]
+    for name, ids in m.nsets.items():
+        L += [f"*NSET, NSET={name}", _fmt_ids(ids)]
+    return L
+
+
+def _surface_lines(m) -> list:
+    """Deck lines of a mesh's element-face surfaces (empty ones left out)."""
+    L = []
+    for name, fl in m.faces.items():
+        if fl:
+            L.append(f"*SURFACE, NAME={name}, TYPE=ELEMENT")
+            L += [f"{e}, {f}" for e, f in fl]
+    return L
+
+
+def _path_lines(d) -> list:
+    """Deck lines of the clamp path: amplitude PATH (point i at time i) and time points TP at every path point."""
+    pts = [(0.0, 0.0)] + [(float(i), float(v)) for i, v in enumerate(d, start=1)]
+    L = ["*AMPLITUDE, NAME=PATH"]
+    L += [", ".join(f"{t:.1f}, {v:.9e}" for t, v in pts[j:j + 4]) for j in range(0, len(pts), 4)]
+    n = len(d)
+    L.append("*TIME POINTS, NAME=TP")
+    L += [", ".join(f"{float(i):.1f}" for i in range(j, min(j + 8, n + 1))) for j in range(1, n + 1, 8)]
+    return L
+
+
 def write_deck(path, path_points, spec: SpringSpec | None = None, mu: float | None = None,
                opts: MeshOptions = MeshOptions(), contact_k: float = CONTACT_K,
                stick_slope: float = STICK_SLOPE) -> Mesh:
@@ -247,19 +284,7 @@ def write_deck(path, path_points, spec: SpringSpec | None = None, mu: float | No
     m = Mesh(spec, opts)
     d = np.asarray(path_points, dtype=float)
     L = ["*HEADING", f"leafspring half spring, CPS8R plane stress, mu={mu}, thickness {THICKNESS} m"]
-    L.append("*NODE")
-    L += [f"{i}, {x:.12e}, {y:.12e}" for i, (x, y) in enumerate(m.nodes, start=1)]
-    L.append("*ELEMENT, TYPE=CPS8R, ELSET=EALL")
-    L += [f"{i}, " + ", ".join(map(str, c)) for i, c in enumerate(m.elements, start=1)]
-    for name, ids in m.elsets.items():
-        L += [f"*ELSET, ELSET={name}", _fmt_ids(ids)]
-    for name, ids in m.nsets.items():
-        L += [f"*NSET, NSET={name}", _fmt_ids(ids)]
-    for name, fl in m.faces.items():
-        if not fl:
-            continue
-        L.append(f"*SURFACE, NAME={name}, TYPE=ELEMENT")
-        L += [f"{e}, {f}" for e, f in fl]
+    L += _mesh_lines(m) + _surface_lines(m)
     L += ["*MATERIAL, NAME=STEEL", "*ELASTIC", f"{spec.youngs_modulus:.6e}, {spec.poisson_ratio}",
           "*SOLID SECTION, ELSET=EALL, MATERIAL=STEEL", f"{THICKNESS:.6e}"]
     L += ["*SURFACE INTERACTION, NAME=LEAVES", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
@@ -268,15 +293,11 @@ def write_deck(path, path_points, spec: SpringSpec | None = None, mu: float | No
         L += ["*FRICTION", f"{mu}, {stick_slope:.6e}"]
     for k in range(1, spec.n_leaves):
         L += ["*CONTACT PAIR, INTERACTION=LEAVES, TYPE=NODE TO SURFACE", f"SLAVE{k}, MASTER{k}"]
-    L.append("*AMPLITUDE, NAME=PATH")
-    pts = [(0.0, 0.0)] + [(float(i), float(v)) for i, v in enumerate(d, start=1)]
-    L += [", ".join(f"{t:.1f}, {v:.9e}" for t, v in pts[j:j + 4]) for j in range(0, len(pts), 4)]
     # automatic incrementation (a fixed increment diverges at the stick/slip change right after a
     # reversal; there CalculiX cuts the increment back), with every path point a TIME POINT, so that
     # increments end exactly on the path points (reversals included) and output is written only there
+    L += _path_lines(d)
     n = len(d)
-    L.append("*TIME POINTS, NAME=TP")
-    L += [", ".join(f"{float(i):.1f}" for i in range(j, min(j + 8, n + 1))) for j in range(1, n + 1, 8)]
     L += [f"*STEP, NLGEOM, INC={20 * n + 1000}", "*STATIC", f"1.0, {float(n):.1f}, 1e-5, 1.0",
           "*BOUNDARY, AMPLITUDE=PATH", "NCLAMP, 2, 2, -1.0",
           "*BOUNDARY", "NCLAMP, 1, 1, 0.0", "NROLL, 2, 2, 0.0",
@@ -551,9 +572,7 @@ class FullMesh:
         els, bottom, top = [], [], []
         for e in range(ne):
             for t in range(o.n_thick):
-                i0, j0 = 2 * e, 2 * t
-                self.elements.append((g[i0, j0], g[i0 + 2, j0], g[i0 + 2, j0 + 2], g[i0, j0 + 2],
-                                      g[i0 + 1, j0], g[i0 + 2, j0 + 1], g[i0 + 1, j0 + 2], g[i0, j0 + 1]))
+                self.elements.append(_quad8(g, 2 * e, 2 * t))
                 eid = len(self.elements)
                 els.append(eid)
                 # the lower edge of the element at the clamp edge starts on the clamped section, whose
@@ -603,9 +622,7 @@ class FullMesh:
         els, padbot = [], []
         for e in e_pad:
             for t in range(o.n_pad):
-                i0, j0 = 2 * e, 2 * t
-                self.elements.append((pg[i0, j0], pg[i0 + 2, j0], pg[i0 + 2, j0 + 2], pg[i0, j0 + 2],
-                                      pg[i0 + 1, j0], pg[i0 + 2, j0 + 1], pg[i0 + 1, j0 + 2], pg[i0, j0 + 1]))
+                self.elements.append(_quad8(pg, 2 * e, 2 * t))
                 eid = len(self.elements)
                 els.append(eid)
                 if t == 0:
@@ -655,9 +672,7 @@ class FullMesh:
         els = []
         for e in e_blk:
             for t in range(nup):
-                i0, j0 = 2 * e, 2 * t
-                self.elements.append((bg[i0, j0], bg[i0 + 2, j0], bg[i0 + 2, j0 + 2], bg[i0, j0 + 2],
-                                      bg[i0 + 1, j0], bg[i0 + 2, j0 + 1], bg[i0 + 1, j0 + 2], bg[i0, j0 + 1]))
+                self.elements.append(_quad8(bg, 2 * e, 2 * t))
                 els.append(len(self.elements))
         self.elsets.setdefault("EYES", []).extend(els)
         self.support_nodes[side] = bg[i_tip, 2 * nup]
@@ -687,9 +702,7 @@ class FullMesh:
         els = []
         for e in range(ns):
             for t in range(2):
-                i0, j0 = 2 * e, 2 * t
-                self.elements.append((sg[i0, j0], sg[i0 + 2, j0], sg[i0 + 2, j0 + 2], sg[i0, j0 + 2],
-                                      sg[i0 + 1, j0], sg[i0 + 2, j0 + 1], sg[i0 + 1, j0 + 2], sg[i0, j0 + 1]))
+                self.elements.append(_quad8(sg, 2 * e, 2 * t))
                 els.append(len(self.elements))
         self.elsets.setdefault("SHACKLES", []).extend(els)
         self.shackle_top[side] = sg[2 * ns, 2]
@@ -738,22 +751,12 @@ def write_full_deck(path, path_points, sp: FullSpring, mu: float | None = None,
     d = np.asarray(path_points, dtype=float)
     L = ["*HEADING", f"leafspring full spring, CPS8R plane stress, mu={mu}, thickness {THICKNESS} m, "
                      f"supports {sp.front}/{sp.rear}, clamp x {'free' if clamp_x_free else 'held'}"]
-    L.append("*NODE")
-    L += [f"{i}, {x:.12e}, {y:.12e}" for i, (x, y) in enumerate(m.nodes, start=1)]
-    L.append("*ELEMENT, TYPE=CPS8R, ELSET=EALL")
-    L += [f"{i}, " + ", ".join(map(str, c)) for i, c in enumerate(m.elements, start=1)]
-    for name, ids in m.elsets.items():
-        L += [f"*ELSET, ELSET={name}", _fmt_ids(ids)]
-    for name, ids in m.nsets.items():
-        L += [f"*NSET, NSET={name}", _fmt_ids(ids)]
+    L += _mesh_lines(m)
     for s, n in m.support_nodes.items():
         L += [f"*NSET, NSET=NSUP{'F' if s < 0 else 'R'}", str(n)]
     for s, n in m.shackle_top.items():
         L += [f"*NSET, NSET=NSHK{'F' if s < 0 else 'R'}", str(n)]
-    for name, fl in m.faces.items():
-        if fl:
-            L.append(f"*SURFACE, NAME={name}, TYPE=ELEMENT")
-            L += [f"{e}, {f}" for e, f in fl]
+    L += _surface_lines(m)
     any_kappa = any(m.kappa)
     L += ["*MATERIAL, NAME=STEEL", "*ELASTIC", f"{sp.youngs_modulus:.6e}, {sp.poisson_ratio}"]
     if any_kappa:
@@ -789,12 +792,8 @@ def write_full_deck(path, path_points, sp: FullSpring, mu: float | None = None,
     if any_kappa:
         L += ["*NSET, NSET=NALL, GENERATE", f"1, {len(m.nodes)}, 1",
               "*INITIAL CONDITIONS, TYPE=TEMPERATURE", "NALL, 0.0"]
-    L.append("*AMPLITUDE, NAME=PATH")
-    pts = [(0.0, 0.0)] + [(float(i), float(v)) for i, v in enumerate(d, start=1)]
-    L += [", ".join(f"{t:.1f}, {v:.9e}" for t, v in pts[j:j + 4]) for j in range(0, len(pts), 4)]
+    L += _path_lines(d)
     n = len(d)
-    L.append("*TIME POINTS, NAME=TP")
-    L += [", ".join(f"{float(i):.1f}" for i in range(j, min(j + 8, n + 1))) for j in range(1, n + 1, 8)]
     # ---- step 1: assembly.  The clamp holds every leaf's clamp-edge section (concentric geometry), the
     # eigen-curvatures ramp up, contact settles; the supports do not act yet, so the assembled spring is
     # free (no external load) and the clamp's total reaction stays zero.
