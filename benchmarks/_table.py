@@ -1,9 +1,17 @@
 """The tail every benchmark script shares: print its markdown table and write it atomically."""
 from __future__ import annotations
 
+import os
+import shlex
+import sys
 from pathlib import Path
 
 from leafspring.io import atomic_write
+
+
+def command() -> str:
+    """The command line that runs this benchmark, as a user retypes it from the repository root."""
+    return "python " + " ".join(shlex.quote(a) for a in [os.path.relpath(sys.argv[0]), *sys.argv[1:]])
 
 
 def emit(lines, out) -> str:
@@ -11,12 +19,10 @@ def emit(lines, out) -> str:
 
     A table that does not already quote the command that wrote it gets it as its last line, so every
     file in benchmarks/results says how to regenerate it."""
-    import sys
-
-    command = " ".join(["python", *sys.argv])
+    cmd = command()
     text = "\n".join(lines)
-    if command not in text:
-        text = text.rstrip("\n") + f"\n\nWritten by `{command}`.\n"
+    if cmd not in text:
+        text = text.rstrip("\n") + f"\n\nWritten by `{cmd}`.\n"
     print(text)
     with atomic_write(Path(out)) as fh:
         fh.write(text)

@@ -18,7 +18,6 @@ import argparse
 import json
 import os
 import platform
-import shlex
 import statistics
 import subprocess
 import sys
@@ -27,7 +26,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _table import emit  # noqa: E402
+from _table import command, emit  # noqa: E402
 
 
 def main(argv=None):
@@ -37,7 +36,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default="benchmarks/results/ride_line.md")
     args = ap.parse_args(argv)
-    cmd = "python " + " ".join(shlex.quote(a) for a in [os.path.relpath(__file__)] + sys.argv[1:])
+    cmd = command()
 
     from leafspring.vehicle.examples import example_surfaces
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import shlex
 import statistics
 import subprocess
 import sys
@@ -30,7 +29,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _table import emit  # noqa: E402
+from _table import command, emit  # noqa: E402
 
 from leafspring.vehicle import track as T  # noqa: E402
 
@@ -76,7 +75,7 @@ def main(argv=None):
     ap.add_argument("--direct-max-km", type=float, default=5.0)
     ap.add_argument("--out", default="benchmarks/results/track.md")
     args = ap.parse_args(argv)
-    cmd = "python " + " ".join(shlex.quote(a) for a in [os.path.relpath(__file__)] + sys.argv[1:])
+    cmd = command()
 
     proc_rows = []
     for km in (1, 10, 50, 100, 200):

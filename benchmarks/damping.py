@@ -25,9 +25,7 @@ import argparse
 import datetime
 import os
 import platform
-import shlex
 import statistics
-import sys
 import time
 
 import numpy as np
@@ -35,7 +33,7 @@ import numpy as np
 from leafspring.fem.damping import cycle_limit, ratio_at
 from leafspring.fem.rig import cyclic_point, cyclic_test, impact_test
 from leafspring.fem.spring import load_spring
-from _table import emit
+from _table import command, emit
 
 PRELOADS = (19613.3, 29419.95, 39226.6, 49033.25)  # [N] 2, 3, 4, 5 t
 
@@ -70,7 +68,7 @@ def main():
     on = load_spring()
     off = on.with_damping(0.0)
     strong = on.with_damping(0.02)
-    cmd = "python " + " ".join(shlex.quote(a) for a in sys.argv)
+    cmd = command()
     lines = ["# Structural damping: surfaces, 13 Hz spike, impact, speed", "",
              f"`{cmd}`; {datetime.date.today()}, {platform.processor() or platform.machine()}, "
              f"{os.cpu_count()} cores. Reference spring, default mesh; off = ratio 0, on = the default "

@@ -38,7 +38,7 @@ def ring_of(r, frequency):
     """(S, S unfiltered, S1 [N/m], D [-], rms [N] and spectral peak [Hz] of the force beyond N_HARMONICS
     harmonics, steady) of the last cycle of a cyclic test ``r``."""
     last = r.time >= r.cycle_start[-1] - 1e-12
-    t, x, F = r.time[last], r.displacement[last], r.force[last]
+    t, F = r.time[last], r.force[last]
     t = t - t[0]
     w = 2 * np.pi * frequency
 
