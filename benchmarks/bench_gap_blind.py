@@ -64,11 +64,13 @@ import numpy as np
 # z >= 5), none 10/10, drift 3/3 above the floor unexplained. "blind10" is fresh for the model-form budget
 # with the FE's mesh and contact-penalty sensitivity, the parameter intervals, and the scoring floor made the
 # verdict's none rule (gap.diagnose.within_floor) instead of a second definition; nothing of blind10 seen
-# before its run.
+# before its run. "blind11": the same plan and diagnoser on a fresh seed, for the FE with the band structural
+# damping and the rig's 100 Hz force channel; no rule of the diagnoser changed since blind10; nothing of
+# blind11 seen before its run.
 STREAMS = {"blind": 0xB11D_0002_2026, "blind3": 0xB11D_0003_2026, "blind4": 0xB11D_0004_2026,
            "blind5": 0xB11D_0005_2026, "blind6": 0xB11D_0006_2026, "blind7": 0xB11D_0007_2026,
            "blind8": 0xB11D_0008_2026, "blind9": 0xB11D_0009_2026, "blind10": 0xB11D_0010_2026,
-           "tune": 0x7E57_0001}
+           "blind11": 0xB11D_0011_2026, "tune": 0x7E57_0001}
 N_NONE, N_DRIFT, N_PER_EFFECT = 10, 4, 3
 VISIBLE_RMS_FORMER, VISIBLE_ZMAX_FORMER = 2.0, 5.0  # the floor up to blind9 (for comparison only)
 

@@ -59,9 +59,12 @@ AMPLITUDES = (0.0005, 0.001, 0.0025, 0.005, 0.010, 0.015)
 # 0.19 ms delay 23 % off), shrink 100 %. "indep4": the same plan on a fresh seed for the model-form budget
 # with the FE's mesh and contact-penalty sensitivity (version 2), the parameter intervals, and the floor
 # of the scoring made the verdict's none rule (gap.diagnose.within_floor); designed on indep3's two parameter
-# misses (re-diagnosed for the cause), nothing of indep4 seen before its run.
+# misses (re-diagnosed for the cause), nothing of indep4 seen before its run. "indep5": the same plan and
+# diagnoser on a fresh seed, for the FE with the band structural damping and the 100 Hz force channel of the
+# rig (spring key [damping] upper_frequency; the budget re-measured on it); no rule of the diagnoser changed
+# since indep4; nothing of indep5 seen before its run.
 STREAMS = {"indep1": 0x1DE9_0001_2026, "indep2": 0x1DE9_0002_2026, "indep3": 0x1DE9_0003_2026,
-           "indep4": 0x1DE9_0004_2026, "indep-tune": 0x1DE9_7E57}
+           "indep4": 0x1DE9_0004_2026, "indep5": 0x1DE9_0005_2026, "indep-tune": 0x1DE9_7E57}
 TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
               "force_gain")
 N_NONE, N_PER_EFFECT, N_DRIFT = 8, 3, 2
