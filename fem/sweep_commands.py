@@ -1,8 +1,8 @@
 """CLI subcommand ``leafspring sweep``: the amplitude x frequency grid of cyclic rig tests.
 
 Only parses arguments, builds the configuration and calls
-:func:`leafspring.fem.surfaces.run_sweep`; prints a progress bar (stderr) and where
-the results went (stdout).
+:func:`leafspring.fem.sweep.run_sweep` (with its plots unless ``--no-plots``); prints a progress
+bar (stderr) and where the results went (stdout).
 """
 from __future__ import annotations
 
@@ -96,7 +96,9 @@ def register(sub) -> None:
                    help="cycle limit per point if the loop does not become steady (default: the rig's)")
     p.add_argument("--point-function", metavar="MODULE:NAME", default=None,
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
-                        "leafspring.fem.surfaces:synthetic_point is an analytic stand-in for dry runs)")
+                        "leafspring.fem.synthetic:synthetic_point is an analytic stand-in for dry runs)")
+    p.add_argument("--no-plots", action="store_true",
+                   help="write only the data files (surfaces.csv, surfaces.json, points/), not the S/D plots")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; reused to resume)")
     p.set_defaults(func=run, check=check)
 
@@ -115,14 +117,15 @@ def check(args) -> None:
     check_number("--element-size", args.element_size, unit="m", example=0.02)
     check_number("--cycles", args.cycles, minimum=1, integer=True, example=6)
     if args.point_function is not None:
-        from leafspring.fem import surfaces
+        from leafspring.fem.surfaces import SweepError
+        from leafspring.fem.sweep import resolve_point_function
 
         if args.point_function.count(":") != 1 or not all(args.point_function.split(":")):
             raise UserError(f"--point-function {args.point_function!r}: write MODULE:NAME, e.g. "
-                            f"leafspring.fem.surfaces:synthetic_point")
+                            f"leafspring.fem.synthetic:synthetic_point")
         try:
-            surfaces._resolve_point_fn(args.point_function)
-        except (surfaces.SweepError, TypeError, ValueError) as exc:
+            resolve_point_function(args.point_function)
+        except (SweepError, TypeError, ValueError) as exc:
             raise UserError(f"--point-function: {exc}") from None
     args.spring_spec = load_spring(args.spring)
     check_out_dir(args.out)
@@ -133,7 +136,7 @@ def check(args) -> None:
 
 def run(args) -> int:
     from leafspring.cli import UserError
-    from leafspring.fem import surfaces
+    from leafspring.fem.sweep import run_sweep
     from leafspring.progress import Progress
 
     if getattr(args, "spring_spec", None) is None:
@@ -155,10 +158,11 @@ def run(args) -> int:
         else:
             bar.update(done - bar.done)
 
+    plots = not getattr(args, "no_plots", False)
     try:
-        surf = surfaces.run_sweep(spring, amps, freqs, args.out, point_fn=args.point_function,
-                                  point_kwargs=point_kwargs, workers=args.workers, scheduler=args.scheduler,
-                                  progress=progress)
+        surf = run_sweep(spring, amps, freqs, args.out, point_fn=args.point_function, point_kwargs=point_kwargs,
+                         workers=args.workers, scheduler=args.scheduler, progress=progress,
+                         plots=plots)
     except (ValueError, TypeError) as exc:
         raise UserError(str(exc)) from None
     finally:
@@ -171,5 +175,5 @@ def run(args) -> int:
           f"{run_info.get('wall_time_s', float('nan')):.1f} s, {run_info.get('executor', '?')}")
     print(f"grid means: k1 = {surf.mean_k1:.6g} N/m, c1 = {surf.mean_c1:.6g} N s/m; steady points: "
           f"{surf.metadata.get('summary', {}).get('steady_points', '?')}/{n}")
-    print(f"results in {args.out}: surfaces.csv, surfaces.json, S_D_*.png, points/")
+    print(f"results in {args.out}: surfaces.csv, surfaces.json, {'S_D_*.png, ' if plots else ''}points/")
     return 0

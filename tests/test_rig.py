@@ -9,7 +9,7 @@ from leafspring.cli import main
 from leafspring.fem.assemble import SolverSettings
 from leafspring.fem.rig import cyclic_test, impact_test, quasi_static_loop
 from leafspring.fem.spring import load_spring
-from leafspring.fem.surfaces import run_sweep
+from leafspring.fem.sweep import run_sweep
 from sweep_kill import kill_sweep_after
 
 COARSE = SolverSettings(element_size=0.04)
@@ -133,8 +133,8 @@ AMPS, FQ = [0.005, 0.010], [12.0, 15.0]
 
 _KILLED = """
 import sys
-from leafspring.fem import surfaces
-surfaces.run_sweep(None, {amps!r}, {freqs!r}, sys.argv[1], point_fn={fn!r}, point_kwargs={kw!r}, workers=1)
+from leafspring.fem import sweep
+sweep.run_sweep(None, {amps!r}, {freqs!r}, sys.argv[1], point_fn={fn!r}, point_kwargs={kw!r}, workers=1)
 """
 
 

@@ -10,8 +10,9 @@ import pytest
 
 from leafspring.fem import surfaces
 from leafspring.fem.spring import load_spring
-from leafspring.fem.surfaces import (CSV_COLUMNS, SweepError, point_filename, point_key, run_sweep,
-                                     synthetic_point)
+from leafspring.fem.surfaces import CSV_COLUMNS, SweepError
+from leafspring.fem.sweep import point_filename, point_key, run_sweep
+from leafspring.fem.synthetic import synthetic_point
 from leafspring.fem.sweep_commands import parse_grid
 from sweep_kill import kill_sweep_after
 
@@ -209,8 +210,8 @@ def test_sweep_argument_errors(tmp_path, kwargs, err, msg):
 
 _KILLED_SWEEP = """
 import sys
-from leafspring.fem import surfaces
-surfaces.run_sweep(None, {amps!r}, {freqs!r}, sys.argv[1], point_fn=surfaces.synthetic_point,
+from leafspring.fem import sweep, synthetic
+sweep.run_sweep(None, {amps!r}, {freqs!r}, sys.argv[1], point_fn=synthetic.synthetic_point,
                    point_kwargs={{"delay_s": 0.25}}, workers=2)
 """
 
