@@ -1,8 +1,9 @@
 """Where a batch of independent tasks runs: this process, local worker processes, or a Dask cluster.
 
-One executor for every batch job of leafspring (the surfaces sweep, the ride study): tasks are
-module-level functions with picklable arguments; ``finished(item, outcome)`` is called in this
-process as each task ends, with ``outcome()`` returning the task's result or raising its error.
+One executor for every batch job of leafspring (the surfaces sweep, the ride study, diagnose's FE runs,
+the benchmarks' fan-outs): tasks are module-level functions with picklable arguments;
+``finished(item, outcome)`` is called in this process as each task ends, with ``outcome()`` returning
+the task's result or raising its error.
 
 Local pools are :func:`leafspring.parallel.map_unordered`: fresh worker processes (numba and fork do not
 mix) that die with their parent however it ends (the kernel's parent-death signal, a watchdog on the
@@ -17,7 +18,7 @@ from .parallel import default_workers
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_tasks", "default_workers"]
+__all__ = ["run_tasks", "default_workers", "ClusterUnavailable"]
 
 
 def run_tasks(tasks, finished, *, workers: int | None = None, scheduler=None) -> str:

@@ -32,10 +32,10 @@ from dataclasses import dataclass
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Outcome", "WorkerError", "map_unordered", "default_workers"]
+__all__ = ["Outcome", "WorkerError", "map_unordered", "default_workers", "worker_main"]
 
 _HEADER = struct.Struct("<Q")
-_WORKER_CODE = "from leafspring.parallel import _worker_main; _worker_main()"
+_WORKER_CODE = "from leafspring.parallel import worker_main; worker_main()"
 
 
 class WorkerError(RuntimeError):
@@ -129,8 +129,8 @@ def _die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="leafspring-parent-watch", daemon=True).start()
 
 
-def _worker_main() -> None:
-    """Entry point of a worker process: ``python -c ... PARENT_PID``."""
+def worker_main() -> None:
+    """Entry point of a worker process (``python -c "...worker_main()" PARENT_PID``, see :data:`_WORKER_CODE`)."""
     import signal
 
     parent_pid = int(sys.argv[1])
