@@ -123,7 +123,7 @@ def test_output_rate_checks():
 
 
 def test_band_spectrum_equals_rfft():
-    from leafspring.vehicle import ride as R
+    from leafspring.vehicle import comfort as R
 
     a = np.random.default_rng(4).standard_normal(200_003) + np.sin(0.02 * np.arange(200_003))
     ref = R._spectrum(a, 1e-3)

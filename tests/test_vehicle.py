@@ -12,9 +12,10 @@ import pytest
 
 from leafspring.vehicle import track as T
 from leafspring.vehicle.bondgraph import BondGraph, CausalityError
+from leafspring.vehicle.comfort import sperling_weighting, sperling_wz, sperling_wz_rms
 from leafspring.vehicle.examples import example_surfaces, write_surfaces_csv
 from leafspring.vehicle.model import GRAVITY, WagonModel, WagonParams, build_bond_graph
-from leafspring.vehicle.ride import RideConfig, simulate, sperling_weighting, sperling_wz, sperling_wz_rms
+from leafspring.vehicle.ride import RideConfig, simulate
 from leafspring.vehicle.tracker import SurfaceTable, TrackerSettings, stft_estimates
 
 

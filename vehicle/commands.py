@@ -301,7 +301,8 @@ def _track(args) -> int:
 
 
 def _ride(args) -> int:
-    from .ride import DEFAULT_OUTPUT_RATE, RideConfig, run_ride
+    from .outputs import write_ride
+    from .ride import DEFAULT_OUTPUT_RATE, RideConfig, simulate_with_companion
     from .track import BumpTrack, random_track
 
     surf = _load_surfaces(args)
@@ -321,7 +322,8 @@ def _ride(args) -> int:
             track = random_track(args.track_class, args.length or 1000.0, args.seed, constants=args.class_constants)
         cfg = RideConfig(speed=args.speed, mode=mode, k1=args.k1, c1=args.c1, dt=args.dt,
                          fixed_point=args.fixed_point, output_rate=rate)
-        res, comp = run_ride(track, cfg, surf, args.out)
+        res, comp = simulate_with_companion(track, cfg, surf)
+        write_ride(res, track, args.out, companion=comp)
     except ValueError as exc:
         raise _user_error(str(exc)) from None
     s = res.summary

@@ -14,7 +14,9 @@ Ride outputs
 ------------
 Body vertical acceleration at the centre and above each pivot, bogie vertical
 accelerations [m/s^2], spring extensions [m], k1/c1 per axle. ``summary``: RMS and max |.|
-of the body centre acceleration and Sperling's Wz (:func:`sperling_wz`).
+of the body centre acceleration and Sperling's Wz (:mod:`leafspring.vehicle.comfort`).
+:func:`simulate_with_companion` runs a nonlinear ride and its linear companion on the same
+rail; :mod:`leafspring.vehicle.outputs` writes a ride's files.
 """
 from __future__ import annotations
 
@@ -22,17 +24,18 @@ import functools
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .comfort import ride_comfort
 from .model import N_AXLES, WagonModel, WagonParams
 from .tracker import SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RideConfig", "RideResult", "RideDiverged", "simulate", "output_stride", "DEFAULT_OUTPUT_RATE", "sperling_wz", "sperling_weighting", "sperling_wz_rms",
-           "DEFAULT_DT", "run_ride"]
+__all__ = ["RideConfig", "RideResult", "RideDiverged", "simulate", "simulate_with_companion", "output_stride",
+           "DEFAULT_OUTPUT_RATE", "DEFAULT_DT"]
 
 DEFAULT_DT = 1.0e-3       # s, RK4 step (module docstring)
 FIXED_POINT_TOL = 1e-2    # RMS relative change of the k1, c1 schedules at which the offline iteration stops
@@ -40,7 +43,6 @@ FIXED_POINT_TOL = 1e-2    # RMS relative change of the k1, c1 schedules at which
 FIXED_POINT_MAX_ITER = 30
 FIXED_POINT_RELAXATION = 0.5  # under-relaxation: the peak bin can switch between two close lines, which makes
 #                               the plain map jump back and forth (a 2-cycle); halving each step damps that
-SPERLING_BAND = (0.5, 30.0)  # Hz, range of Sperling's weighting
 CHUNK_STEPS = 1 << 15     # RK4 steps per kernel call of a streamed ride (buffers of 2 x 3.7 MB)
 RK4_REAL_LIMIT = 2.78    # |lambda| dt at which RK4 turns unstable on the negative real axis
 DIVERGED_EXTENSION = 1.0  # m: a spring extension beyond this means the integration blew up
@@ -132,6 +134,7 @@ def _model(params: WagonParams):
 
 
 def _as_table(surfaces) -> SurfaceTable | None:
+    """``surfaces`` (a :class:`leafspring.fem.surfaces.Surfaces`) as the kernel's :class:`SurfaceTable` (None stays None)."""
     if surfaces is None or isinstance(surfaces, SurfaceTable):
         return surfaces
     return SurfaceTable.from_surfaces(surfaces)
@@ -340,7 +343,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
                 "advice": None}
     if online:
         coverage = grid_coverage(tab.amplitudes, tab.frequencies, oa, of)
-    spec = _spectrum(body, dt)
+    comfort = ride_comfort(body, dt)
     sim_wall, sim_cpu = time.perf_counter() - t_wall, time.thread_time() - t_cpu
     duration_s = float(dt * n)
     summary = {
@@ -353,8 +356,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         "output_samples": int(t.size),
         "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body**2))),
         "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
-        "sperling_wz": sperling_wz(body, dt, _spec=spec),
-        "sperling_wz_rms_form": sperling_wz_rms(body, dt, _spec=spec),
+        "sperling_wz": comfort["sperling_wz"],
+        "sperling_wz_rms_form": comfort["sperling_wz_rms_form"],
         "bogie1_accel_max_m_per_s2": peak["bogie1"],
         "bogie2_accel_max_m_per_s2": peak["bogie2"],
         "body_pivot_accel_max_m_per_s2": max(peak["body_pivot1"], peak["body_pivot2"]),
@@ -386,183 +389,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
                       update_k1=ok, update_c1=oc)
 
 
-# ---------------------------------------------------------------------------------------------
-# Sperling's ride index
-# ---------------------------------------------------------------------------------------------
-
-def sperling_weighting(f) -> np.ndarray:
-    """Sperling's vertical frequency weighting B_v(f) (dimensionless), f in Hz.
-
-    B_v(f) = 0.588 * sqrt[(1.911 f^2 + (0.25 f^2)^2) / ((1 - 0.277 f^2)^2 + (1.563 f - 0.0368 f^3)^2)]
-
-    (Sperling & Betzhold 1956; in this form in V. K. Garg & R. V. Dukkipati, *Dynamics of
-    Railway Vehicle Systems*, Academic Press 1984, ch. 11 "ride index"). It is the smooth
-    form of the piecewise correction F(f) of the single-frequency formula
-    Wz = 0.896 (a^3 F(f) / f)^(1/10) (F = 0.325 f^2 below 5.9 Hz, 400/f^2 to 20 Hz, 1 above):
-    B = (0.896^10 F / f)^(1/3) within 3 % over 1-8 Hz and within 20 % up to 20 Hz (the F form is
-    piecewise, with a corner at 5.9 Hz).
-    """
-    f = np.asarray(f, dtype=float)
-    f2 = f * f
-    num = 1.911 * f2 + (0.25 * f2) ** 2
-    den = (1 - 0.277 * f2) ** 2 + (1.563 * f - 0.0368 * f2 * f) ** 2
-    return 0.588 * np.sqrt(num / den)
-
-
-SPECTRUM_RFFT_MAX = 1 << 20   # records up to this length: one rfft; longer: the band's lines by a chirp-z transform
-
-
-def _spectrum(acc, dt):
-    """Frequencies [Hz] and one-sided sine amplitudes of the record's DFT lines in SPERLING_BAND.
-
-    Records longer than :data:`SPECTRUM_RFFT_MAX` get the same lines from a chirp-z transform
-    of the band alone (:func:`_band_dft`): a plain rfft of a length with a large prime factor
-    falls back to a Bluestein transform ~6x the record in memory and seconds of time.
-    """
-    a = np.asarray(acc, dtype=float)
-    a = a - a.mean()
-    n = a.size
-    f_all = None
-    if n <= SPECTRUM_RFFT_MAX:
-        from scipy.fft import rfft
-
-        X = rfft(a)
-        f_all = np.fft.rfftfreq(n, dt)
-        sel = (f_all >= SPERLING_BAND[0]) & (f_all <= SPERLING_BAND[1])
-        k = np.nonzero(sel)[0]
-        X = X[sel]
-    else:
-        k0 = int(math.ceil(SPERLING_BAND[0] * n * dt - 1e-9))
-        k1 = min(n // 2, int(math.floor(SPERLING_BAND[1] * n * dt + 1e-9)))
-        k = np.arange(k0, k1 + 1)
-        keep = (k / (n * dt) >= SPERLING_BAND[0]) & (k / (n * dt) <= SPERLING_BAND[1])
-        k = k[keep]
-        X = _band_dft(a, int(k[0]), int(k.size)) if k.size else np.zeros(0, complex)
-    amp = 2.0 * np.abs(X) / n          # one-sided sine amplitudes of the spectral lines
-    if n % 2 == 0:
-        amp[k == n // 2] /= 2
-    f = k * (1.0 / (n * dt)) if f_all is None else f_all[k]     # as rfftfreq computes them
-    return f, amp
-
-
-def _band_dft(a, k0: int, m: int) -> np.ndarray:
-    """X_k = sum_n a_n exp(-2 pi i k n / N), k = k0 .. k0 + m - 1, by one Bluestein convolution.
-
-    n k = (n^2 + k^2 - (k - n)^2) / 2 with the chirp phases pi (j^2 mod 2N) / N reduced exactly
-    in integers, so the lines equal the rfft's to ~1e-15 of the largest.
-    """
-    from scipy.fft import fft, ifft
-
-    N = a.size
-    nn = np.arange(N, dtype=np.int64)
-    fb, L = _band_kernel(N, m)
-    # a_n W^(n k0) W^(n^2/2) = a_n exp(-i pi (n (n + 2 k0) mod 2N) / N)
-    x = np.zeros(L, dtype=complex)
-    x[:N] = a * np.exp((-1j * np.pi / N) * ((nn * (nn + 2 * k0)) % (2 * N)))
-    fx = fft(x, overwrite_x=True)
-    fx *= fb
-    y = ifft(fx, overwrite_x=True)[N - 1:N - 1 + m]
-    j = np.arange(m, dtype=np.int64)
-    return y * np.exp((-1j * np.pi / N) * ((j * j) % (2 * N)))
-
-
-@functools.lru_cache(maxsize=1)
-def _band_kernel(N: int, m: int):
-    """FFT of the chirp exp(+i pi j^2 / N), j = -(N-1) .. L-N, and L (kept for the companion ride)."""
-    from scipy.fft import fft, next_fast_len
-
-    L = next_fast_len(N + m - 1)
-    j = np.arange(-(N - 1), L - N + 1, dtype=np.int64)
-    fb = fft(np.exp((1j * np.pi / N) * ((j * j) % (2 * N))), overwrite_x=True)
-    fb.setflags(write=False)
-    return fb, L
-
-
-def sperling_wz(acc, dt: float, *, _spec=None) -> float:
-    """Sperling's ride index Wz, vertical, spectral form (3rd power, 10th root).
-
-    Wz = [ sum_i (a_i B_v(f_i))^3 ]^(1/10), a_i in **cm/s^2**: the sine amplitudes of the
-    spectral lines of the acceleration record (rectangular-window FFT of the whole record,
-    mean removed), over 0.5-30 Hz. For one sine of amplitude a this is the classical
-    Wz = (a^3 B^3)^(1/10) (Sperling & Betzhold 1956; Garg & Dukkipati 1984, ch. 11; the
-    spectral sum as in M. Dumitriu & D. I. Stanica, Appl. Sci. 11 (2021) 3953). Note the sum
-    of cubes depends on the record's line spacing for a broadband signal (longer records give
-    smaller Wz); :func:`sperling_wz_rms` is the record-length-independent 2nd-power form.
-    """
-    f, amp = _spectrum(acc, dt) if _spec is None else _spec
-    return float(np.sum((100.0 * amp * sperling_weighting(f)) ** 3) ** 0.1)
-
-
-def sperling_wz_rms(acc, dt: float, *, _spec=None) -> float:
-    """Wz from the B_v-weighted RMS acceleration: Wz = (100 sqrt(2) a_w,rms)^0.3, a_w,rms in m/s^2.
-
-    Equal to :func:`sperling_wz` for one sine (a_w,rms = a B / sqrt 2): the "2nd power,
-    6.67th root" form, i.e. Wz = 4.42 a_w,rms^0.3.
-    """
-    f, amp = _spectrum(acc, dt) if _spec is None else _spec
-    aw_rms = np.sqrt(np.sum((amp * sperling_weighting(f)) ** 2) / 2)
-    return float((100.0 * np.sqrt(2.0) * aw_rms) ** 0.3)
-
-
-# ---------------------------------------------------------------------------------------------
-# Writing a ride's results
-# ---------------------------------------------------------------------------------------------
-
-def write_ride(result: RideResult, track, out_dir, *, companion: RideResult | None = None) -> dict:
-    """Write ride.csv, k1c1.csv, track.csv, summary.json and the plots into ``out_dir``.
-
-    ride.csv: the kept samples (the output rate); k1c1.csv: one row per k1/c1 update (the values
-    in force from then on); track.csv: the rail at the output spacing V/rate (at least
-    :data:`~leafspring.vehicle.track.GRID_SPACING`). ``companion``: the linear ride on the same
-    track, overlaid in the Fig. 23-like plot. Returns the summary written.
-    """
-    from pathlib import Path
-
-    from leafspring.io import write_csv, write_json
-
-    from . import plots
-    from .track import GRID_SPACING
-
-    out = Path(out_dir)
-    r = result
-    cols = ["t_s"] + [f"{k}_accel_m_per_s2" for k in list(r.outputs)[:5]] + \
-        [f"{k}_m" for k in list(r.outputs)[5:]]
-    write_csv(out / "ride.csv", cols, [r.t] + list(r.outputs.values()))
-    uk = r.update_k1 if r.update_k1 is not None else r.k1
-    uc = r.update_c1 if r.update_c1 is not None else r.c1
-    ut = r.update_t if r.update_k1 is not None else r.t
-    write_csv(out / "k1c1.csv", ["t_s"] + [f"k1_axle{a + 1}_N_per_m" for a in range(4)]
-              + [f"c1_axle{a + 1}_N_s_per_m" for a in range(4)],
-              [ut] + [uk[:, a] for a in range(4)] + [uc[:, a] for a in range(4)])
-    spacing = GRID_SPACING
-    if r.t.size > 1:
-        spacing = max(GRID_SPACING, r.config.speed * float(r.t[1] - r.t[0]))
-    x = np.arange(0.0, track.length, spacing)
-    write_csv(out / "track.csv", ["x_m", "irregularity_m"], [x, track.profile(x)])
-    summary = dict(r.summary)
-    summary["config"] = asdict(r.config)
-    summary["track"] = describe_track(track)
-    if companion is not None:
-        summary["linear_companion"] = {k: companion.summary[k] for k in
-                                       ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz")}
-    write_json(out / "summary.json", summary)
-    plots.ride_figures(r, track, out, companion=companion)
-    return summary
-
-
-def describe_track(track) -> dict:
-    d = {"type": type(track).__name__, "length_m": float(track.length)}
-    for k in ("track_class", "seed", "convention", "constants", "method", "height", "bump_length", "position", "amplitude", "wavelength"):
-        if hasattr(track, k):
-            d[k] = getattr(track, k)
-    if hasattr(track, "amplitudes"):
-        d["n_lines"] = int(track.amplitudes.size)
-        d["band_cycles_per_m"] = [float(track.frequencies[0]), float(track.frequencies[-1])]
-    return d
-
-
-def run_ride(track, config: RideConfig, surfaces=None, out_dir=None):
-    """simulate (and, in the nonlinear mode, its linear companion); write if ``out_dir``.
+def simulate_with_companion(track, config: RideConfig, surfaces=None):
+    """simulate, and in the nonlinear mode its linear companion on the same rail: (result, companion or None).
 
     The companion runs on a second thread at the same time (the kernels release the GIL), so on a
     machine with a free core the pair takes about the time of one ride.
@@ -581,6 +409,4 @@ def run_ride(track, config: RideConfig, surfaces=None, out_dir=None):
                 comp = fut.result()
     else:
         res = simulate(track, config, surfaces)
-    if out_dir is not None:
-        write_ride(res, track, out_dir, companion=comp)
     return res, comp
