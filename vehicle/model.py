@@ -46,7 +46,8 @@ from .bondgraph import BondGraph
 log = logging.getLogger(__name__)
 
 __all__ = ["WagonParams", "WagonModel", "build_bond_graph", "DEFAULT_K1", "DEFAULT_C1",
-           "PIVOT_STIFFNESS", "PIVOT_DAMPING", "GRAVITY", "N_AXLES", "STATE_NAMES"]
+           "PIVOT_STIFFNESS", "PIVOT_DAMPING", "GRAVITY", "N_AXLES", "STATE_NAMES", "N_STATES", "N_MOMENTA",
+           "P_BODY_BOUNCE", "P_BODY_PITCH", "P_BOGIE_BOUNCE", "P_BOGIE_PITCH", "Q_AXLE"]
 
 GRAVITY = 9.81  # m/s^2
 N_AXLES = 4
@@ -60,6 +61,14 @@ PIVOT_DAMPING = 1.0e5    # N s/m, damping ratio ~0.07 of the bogie-on-link mode 
 STATE_NAMES = ("p_body_bounce", "p_body_pitch", "p_bogie1_bounce", "p_bogie1_pitch", "p_bogie2_bounce",
                "p_bogie2_pitch", "q_pivot1", "q_pivot2", "q_torsion1", "q_torsion2",
                "q_axle1", "q_axle2", "q_axle3", "q_axle4")
+# The state layout (module docstring), by name: WagonModel checks it against the bond graph's state order.
+N_STATES = len(STATE_NAMES)                                    # 14
+N_MOMENTA = 6                                                  # momenta first, then the 8 spring displacements
+P_BODY_BOUNCE = STATE_NAMES.index("p_body_bounce")             # 0: body bounce momentum [kg m/s]
+P_BODY_PITCH = STATE_NAMES.index("p_body_pitch")               # 1: body pitch angular momentum [kg m^2/s]
+P_BOGIE_BOUNCE = tuple(STATE_NAMES.index(f"p_bogie{i}_bounce") for i in (1, 2))   # (2, 4)
+P_BOGIE_PITCH = tuple(STATE_NAMES.index(f"p_bogie{i}_pitch") for i in (1, 2))     # (3, 5)
+Q_AXLE = tuple(STATE_NAMES.index(f"q_axle{a + 1}") for a in range(N_AXLES))       # (10, 11, 12, 13): extensions [m]
 
 
 @dataclass(frozen=True)
@@ -227,6 +236,7 @@ class WagonModel:
             Ac.append(se.A - base.A)
             Bc.append(se.B[:, 1:] - base.B[:, 1:])
         assert base.inputs == ("g",) + tuple(f"rail_velocity{j + 1}" for j in range(N_AXLES)), base.inputs
+        assert tuple(s.replace(":I_", "_").replace(":C_", "_") for s in base.states) == STATE_NAMES, base.states
         return base, np.array(Ak), np.array(Ac), np.array(Bc)
 
     @property
@@ -293,17 +303,18 @@ class WagonModel:
 
         def accelerations(M):
             """Rows of the output accelerations from the body/bogie momentum-rate rows of M (A or B)."""
+            b1, b2 = P_BOGIE_BOUNCE
             return {
-                "body_centre": M[0] / p.body_mass,
-                "body_pivot1": M[0] / p.body_mass + lw * M[1] / p.body_inertia,
-                "body_pivot2": M[0] / p.body_mass - lw * M[1] / p.body_inertia,
-                "bogie1": M[2] / p.bogie_mass,
-                "bogie2": M[4] / p.bogie_mass,
+                "body_centre": M[P_BODY_BOUNCE] / p.body_mass,
+                "body_pivot1": M[P_BODY_BOUNCE] / p.body_mass + lw * M[P_BODY_PITCH] / p.body_inertia,
+                "body_pivot2": M[P_BODY_BOUNCE] / p.body_mass - lw * M[P_BODY_PITCH] / p.body_inertia,
+                "bogie1": M[b1] / p.bogie_mass,
+                "bogie2": M[b2] / p.bogie_mass,
             }
 
         rows, drows = accelerations(A), accelerations(B)
         names = list(rows) + [f"deflection_axle{j + 1}" for j in range(N_AXLES)]
-        C = np.vstack(list(rows.values()) + [np.eye(14)[10 + j] for j in range(N_AXLES)])
+        C = np.vstack(list(rows.values()) + [np.eye(N_STATES)[Q_AXLE[j]] for j in range(N_AXLES)])
         D = np.vstack(list(drows.values()) + [np.zeros(N_AXLES)] * N_AXLES)
         return names, C, D
 
@@ -317,10 +328,11 @@ class WagonModel:
         """
         p = self.params
         masses = np.array([p.body_mass, p.body_inertia, p.bogie_mass, p.bogie_inertia, p.bogie_mass, p.bogie_inertia])
-        G = self.A0[6:, :6] * masses[None, :]          # pure kinematics: entries 0, +-1, +-lever arms
+        nm = N_MOMENTA
+        G = self.A0[nm:, :nm] * masses[None, :]        # pure kinematics: entries 0, +-1, +-lever arms
         _, _, vt = np.linalg.svd(G.T)
-        W = np.zeros((2, 14))
-        W[:, 6:] = vt[-2:]
+        W = np.zeros((2, N_STATES))
+        W[:, nm:] = vt[-2:]
         return W
 
     def static_equilibrium(self, k1=None, c1=None, g: float = GRAVITY) -> np.ndarray:
@@ -333,10 +345,11 @@ class WagonModel:
         A = self.A(k1, c1)
         W = self.invariants()
         # at rest the momenta vanish; the 6 momentum rows and the 2 invariants fix the 8 displacements
-        M = np.vstack([A[:6, 6:], W[:, 6:] * np.abs(A[:6, 6:]).max()])
-        rhs = np.concatenate([-self.B_gravity[:6] * g, np.zeros(2)])
-        x = np.zeros(14)
-        x[6:] = np.linalg.solve(M, rhs)
+        nm = N_MOMENTA
+        M = np.vstack([A[:nm, nm:], W[:, nm:] * np.abs(A[:nm, nm:]).max()])
+        rhs = np.concatenate([-self.B_gravity[:nm] * g, np.zeros(2)])
+        x = np.zeros(N_STATES)
+        x[nm:] = np.linalg.solve(M, rhs)
         return x
 
     def modes(self, k1=None, c1=None):

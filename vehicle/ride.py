@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .comfort import ride_comfort
-from .model import N_AXLES, WagonModel, WagonParams
+from .model import N_AXLES, N_STATES, P_BODY_BOUNCE, P_BODY_PITCH, P_BOGIE_BOUNCE, Q_AXLE, WagonModel, WagonParams
 from .tracker import SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
 
 log = logging.getLogger(__name__)
@@ -224,22 +224,23 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     tab = table if table is not None else constant_table(k_lin, c_lin)
     sched_k = np.full((n_upd, N_AXLES), float(k_lin))
     sched_c = np.full((n_upd, N_AXLES), float(c_lin))
-    x0 = np.zeros(14) if x0 is None else np.asarray(x0, dtype=float)
-    idx = np.array([10, 11, 12, 13], dtype=np.int64)
+    x0 = np.zeros(N_STATES) if x0 is None else np.asarray(x0, dtype=float)
+    idx = np.array(Q_AXLE, dtype=np.int64)
     chunk = max(1, int(chunk_steps))
     lw = p.body_half_pivot_distance
     names = list(model.output_matrices(k_lin, c_lin)[0])
 
     def outputs_of(xs, xd):
+        b1, b2 = P_BOGIE_BOUNCE
         out = {
-            "body_centre": xd[:, 0] / p.body_mass,
-            "body_pivot1": xd[:, 0] / p.body_mass + lw * xd[:, 1] / p.body_inertia,
-            "body_pivot2": xd[:, 0] / p.body_mass - lw * xd[:, 1] / p.body_inertia,
-            "bogie1": xd[:, 2] / p.bogie_mass,
-            "bogie2": xd[:, 4] / p.bogie_mass,
+            "body_centre": xd[:, P_BODY_BOUNCE] / p.body_mass,
+            "body_pivot1": xd[:, P_BODY_BOUNCE] / p.body_mass + lw * xd[:, P_BODY_PITCH] / p.body_inertia,
+            "body_pivot2": xd[:, P_BODY_BOUNCE] / p.body_mass - lw * xd[:, P_BODY_PITCH] / p.body_inertia,
+            "bogie1": xd[:, b1] / p.bogie_mass,
+            "bogie2": xd[:, b2] / p.bogie_mass,
         }
         for a in range(N_AXLES):
-            out[f"deflection_axle{a + 1}"] = xs[:, 10 + a]
+            out[f"deflection_axle{a + 1}"] = xs[:, Q_AXLE[a]]
         return out
 
     kernel_time = [0.0, 0.0]   # wall, CPU of this thread
@@ -249,7 +250,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     fast_rail = isinstance(track, RandomTrack)
     if fast_rail:
         grid = track._samples()
-    out_coef = np.array([p.body_mass, lw, p.body_inertia, p.bogie_mass, 2.0, 4.0])
+    out_coef = np.array([p.body_mass, lw, p.body_inertia, p.bogie_mass, *P_BOGIE_BOUNCE], dtype=float)
     delays = np.ascontiguousarray(p.axle_delays, dtype=float)
 
     def run(online, sk, sc, n=n, timed=True):
@@ -262,8 +263,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         out_dec[0] = x[idx]
         ok[0], oc[0], oa[0], of[0] = k, c, np.nan, np.nan
         m_out = n // stride + 1
-        keep_x = np.empty((m_out, 14))
-        keep_xd = np.empty((m_out, 14))
+        keep_x = np.empty((m_out, N_STATES))
+        keep_xd = np.empty((m_out, N_STATES))
         body = np.empty(n + 1)                       # body-centre acceleration at every step (Sperling)
         peak = np.zeros(5 + N_AXLES)
         u_half = np.empty((2 * min(chunk, max(n, 0)) + 1, N_AXLES))
