@@ -4,13 +4,33 @@ Public wrappers: :func:`leafspring.vehicle.track.RandomTrack.evaluate_grid` (rai
 through :func:`czt_combine`) and
 :func:`leafspring.vehicle.ride.simulate` (ride integration). Plain-NumPy twins live in
 ``tests/test_vehicle.py``.
+
+The ride kernel :func:`ride_rk4` takes its inputs in named bundles (namedtuples, defined here at
+module level so that numba caches the kernel): :class:`RideSystem` (the state equations and the
+state layout), :class:`RideTracker` (the STFT tracker), :class:`SurfaceGrid` (k1, c1 on the
+surfaces' grid), :class:`RideSchedule` (online tracking or a given k1, c1 schedule),
+:class:`RideState` (the carried state, updated chunk after chunk) and :class:`RideOutputs` (output
+coefficients and the whole-ride output arrays).
 """
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 RESEED = 256  # samples between exact re-evaluations of cos/sin in the rotation recurrence (bounds round-off drift)
+
+# The bundles of ride_rk4 (its docstring gives shapes and units).
+RideSystem = namedtuple("RideSystem", ["A0", "Ak", "Ac", "B0", "Bc", "rowptr", "cols", "browptr", "bcols",
+                                       "axle_states"])
+RideTracker = namedtuple("RideTracker", ["dec", "hop", "nwin", "win_cos", "win_sin", "kmin", "kmax", "df", "band"])
+SurfaceGrid = namedtuple("SurfaceGrid", ["amplitudes", "frequencies", "k1", "c1"])
+RideSchedule = namedtuple("RideSchedule", ["online", "k1", "c1"])
+RideState = namedtuple("RideState", ["x", "k1", "c1", "acc"])
+RideOutputs = namedtuple("RideOutputs", ["stride", "body_mass", "half_pivot_distance", "body_inertia", "bogie_mass",
+                                         "output_states", "x", "xdot", "body", "peak", "dec", "k1", "c1", "amp",
+                                         "freq"])
 
 
 @njit(cache=True)
@@ -222,46 +242,55 @@ def window_amplitude_frequency(y, col, i_end, nwin, win_cos, win_sin, kmin, kmax
 
 
 @njit(cache=True, nogil=True)
-def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, step0, n_steps, idx_defl,
-             dec, hop, nwin, win_cos, win_sin, kmin, kmax, df, band,
-             amp_nodes, freq_nodes, k_tab, c_tab, online, sched_k, sched_c, k, c, acc,
-             stride, out_coef, out_x, out_xdot, out_body, out_peak, out_dec, out_k, out_c, out_amp, out_freq):
+def ride_rk4(system, tracker, surfaces, schedule, state, out, u_half, dt, step0, n_steps):
     """Fixed-step RK4 of dx/dt = A(k1, c1) x + B(c1) u with k1, c1 per axle updated every hop,
     over one chunk: steps step0 .. step0 + n_steps of a ride (called chunk after chunk).
 
-    Inputs (n_axles = 4, n_x = 14)
-    ------
-    A0 (n_x, n_x); Ak, Ac (n_axles, n_x, n_x); B0 (n_x, n_axles); Bc (n_axles, n_x, n_axles)
-    rowptr, cols / browptr, bcols : int arrays, compressed-row pattern of the entries of A / B
-        that can be nonzero
-    x : (n_x,) state at step step0; **updated** to the state at step0 + n_steps
-    u_half : (2 n_steps + 1, n_axles), rail velocities [m/s] at t = (2 step0 + i) dt / 2
-    idx_defl : (n_axles,) int, state index of each axle spring's extension
-    dec : fine steps per tracker sample; the tracker sample is the mean of the last dec steps'
-        extensions (a boxcar anti-alias filter), sample 0 is the initial state (set by the caller)
-    hop : tracker samples between updates of k1, c1; nwin: window length [samples]
-    win_cos, win_sin, kmin, kmax, df, band : see :func:`window_amplitude_frequency`
-    amp_nodes, freq_nodes, k_tab, c_tab : surfaces on their grid (bilinear, clamped)
-    online : if True, update u = m >= 1 uses the trailing window ending at tracker sample
-        m*hop once it holds nwin samples (before that the values of sched_*[0]); if False,
-        update m uses sched_k[m], sched_c[m]
-    sched_k, sched_c : (n_upd, n_axles), n_upd = n_total // (dec*hop) + 1
-    k, c : (n_axles,) k1, c1 in force at step0; **updated**
-    acc : (n_axles,) sum of the extensions since the last tracker sample; **updated**
-
-    stride : steps per kept sample; out_coef (6,): m_body, lw (half pivot distance), I_body, m_bogie
-        and the state indices of the two bogies' momenta (as floats), for the outputs below
-
-    Outputs (whole-ride arrays, indexed by global step / sample / update; the caller fills row 0
-    of out_dec, out_k, out_c, out_amp, out_freq)
+    Bundles (namedtuples of this module; n_axles = 4, n_x = 14)
     -------
-    out_x, out_xdot (n_total // stride + 1, n_x): state and dx/dt (k1, c1 in force there) at the
-    kept steps 0, stride, 2 stride, ...; out_body (n_total + 1,): body-centre acceleration at every
-    step; out_peak (5 + n_axles,): running max |.| of body centre, pivot 1, pivot 2, bogie 1,
-    bogie 2 accelerations and the axle springs' extensions (updated); out_dec (n_total//dec + 1,
-    n_axles); out_k, out_c, out_amp, out_freq (n_upd, n_axles): values in force from update m on
-    (amp/freq NaN where not tracked)
+    system : RideSystem
+        A0 (n_x, n_x); Ak, Ac (n_axles, n_x, n_x); B0 (n_x, n_axles); Bc (n_axles, n_x, n_axles);
+        rowptr, cols / browptr, bcols : int arrays, compressed-row pattern of the entries of A / B
+        that can be nonzero; axle_states : (n_axles,) int, state index of each axle spring's extension
+    tracker : RideTracker
+        dec : fine steps per tracker sample; the tracker sample is the mean of the last dec steps'
+        extensions (a boxcar anti-alias filter), sample 0 is the initial state (set by the caller);
+        hop : tracker samples between updates of k1, c1; nwin: window length [samples];
+        win_cos, win_sin, kmin, kmax, df, band : see :func:`window_amplitude_frequency`
+    surfaces : SurfaceGrid
+        amplitudes, frequencies : the grid axes; k1, c1 : the surfaces on it (bilinear, clamped)
+    schedule : RideSchedule
+        online : if True, update u = m >= 1 uses the trailing window ending at tracker sample
+        m*hop once it holds nwin samples (before that the values of k1[0], c1[0]); if False,
+        update m uses k1[m], c1[m]; k1, c1 : (n_upd, n_axles), n_upd = n_total // (dec*hop) + 1
+    state : RideState, **updated**
+        x : (n_x,) state at step step0, on return at step0 + n_steps; k1, c1 : (n_axles,) in force;
+        acc : (n_axles,) sum of the extensions since the last tracker sample
+    out : RideOutputs
+        stride : steps per kept sample; body_mass, half_pivot_distance (lw), body_inertia, bogie_mass
+        and output_states (4,) int: the state indices of the body bounce and pitch momenta and of the
+        two bogies' bounce momenta, for the outputs below. Whole-ride arrays, indexed by global step /
+        sample / update (the caller fills row 0 of dec, k1, c1, amp, freq):
+        x, xdot (n_total // stride + 1, n_x): state and dx/dt (k1, c1 in force there) at the
+        kept steps 0, stride, 2 stride, ...; body (n_total + 1,): body-centre acceleration at every
+        step; peak (5 + n_axles,): running max |.| of body centre, pivot 1, pivot 2, bogie 1,
+        bogie 2 accelerations and the axle springs' extensions (updated); dec (n_total//dec + 1,
+        n_axles); k1, c1, amp, freq (n_upd, n_axles): values in force from update m on
+        (amp/freq NaN where not tracked)
+
+    Chunk
+    -----
+    u_half : (2 n_steps + 1, n_axles), rail velocities [m/s] at t = (2 step0 + i) dt / 2
+    dt [s]; step0, n_steps : the chunk's first global step and its number of steps
     """
+    A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, idx_defl = system
+    dec, hop, nwin, win_cos, win_sin, kmin, kmax, df, band = tracker
+    amp_nodes, freq_nodes, k_tab, c_tab = surfaces
+    online, sched_k, sched_c = schedule
+    x, k, c, acc = state
+    stride = out.stride
+    out_x, out_xdot, out_body, out_peak = out.x, out.xdot, out.body, out.peak
+    out_dec, out_k, out_c, out_amp, out_freq = out.dec, out.k1, out.c1, out.amp, out.freq
     nx = x.size
     na = idx_defl.size
     A = np.empty((nx, nx))
@@ -279,14 +308,14 @@ def ride_rk4(A0, Ak, Ac, B0, Bc, rowptr, cols, browptr, bcols, x, u_half, dt, st
     power = np.empty(kmax + 1)
     per_update = dec * hop
     h2 = 0.5 * dt
-    m_body, lw, i_body, m_bogie = out_coef[0], out_coef[1], out_coef[2], out_coef[3]
-    ib1, ib2 = int(out_coef[4]), int(out_coef[5])
+    m_body, lw, i_body, m_bogie = out.body_mass, out.half_pivot_distance, out.body_inertia, out.bogie_mass
+    iz, ith, ib1, ib2 = out.output_states[0], out.output_states[1], out.output_states[2], out.output_states[3]
     for n in range(n_steps + 1):
         _deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u_half[2 * n], k1v)
         g = step0 + n                       # the outputs of step g (x and dx/dt with the k1, c1 in force)
-        body = k1v[0] / m_body             # the same arithmetic as the outputs of ride.simulate
+        body = k1v[iz] / m_body            # the same arithmetic as the outputs of ride.simulate
         out_body[g] = body
-        pitch = lw * k1v[1] / i_body
+        pitch = lw * k1v[ith] / i_body
         _peak(out_peak, 0, body)
         _peak(out_peak, 1, body + pitch)
         _peak(out_peak, 2, body - pitch)

@@ -30,7 +30,7 @@ import numpy as np
 
 from .comfort import ride_comfort
 from .model import N_AXLES, N_STATES, P_BODY_BOUNCE, P_BODY_PITCH, P_BOGIE_BOUNCE, Q_AXLE, WagonModel, WagonParams
-from .tracker import SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
+from .tracker import PEAK_BAND, SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
 
 log = logging.getLogger(__name__)
 
@@ -120,7 +120,10 @@ class RideResult:
 
 @functools.lru_cache(maxsize=8)
 def _model(params: WagonParams):
-    """The generated model and the sparsity pattern of A, B (cached: generation takes ~30 ms)."""
+    """The generated model and its kernel bundle :class:`~leafspring.vehicle._kernels.RideSystem`: the
+    matrices, the sparsity pattern of A, B and the axle springs' state indices (cached: generation takes ~30 ms)."""
+    from ._kernels import RideSystem
+
     m = WagonModel(params)
     pa = (m.A0 != 0) | np.any(m.Ak != 0, axis=0) | np.any(m.Ac != 0, axis=0)
     pb = (m.B0 != 0) | np.any(m.Bc != 0, axis=0)
@@ -129,8 +132,7 @@ def _model(params: WagonParams):
         rowptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=mask.shape[0]))])
         return rowptr.astype(np.int64), cols.astype(np.int64)
 
-    object.__setattr__(m, "pattern", (*csr(pa), *csr(pb)))
-    return m
+    return m, RideSystem(m.A0, m.Ak, m.Ac, m.B0, m.Bc, *csr(pa), *csr(pb), np.array(Q_AXLE, dtype=np.int64))
 
 
 def _as_table(surfaces) -> SurfaceTable | None:
@@ -196,14 +198,14 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     -------
     RideResult
     """
-    from ._kernels import rail_velocity_half_steps, ride_rk4
+    from ._kernels import RideOutputs, RideSchedule, RideState, RideTracker, SurfaceGrid, rail_velocity_half_steps, ride_rk4
     from .track import GRID_SPACING, RandomTrack
 
     import scipy.fft  # noqa: F401  (one-time imports stay out of the timings)
 
     track.slope(np.array([0.0]))   # the rail's samples are the track's, not the ride's, cost: build them first
     wc, ws = config.tracker.window_tables(config.dt)
-    model = _model(config.params)   # generated from the bond graph once per parameter set (cached)
+    model, system = _model(config.params)   # generated from the bond graph once per parameter set (cached)
     t_wall, t_cpu = time.perf_counter(), time.thread_time()
     table = _as_table(surfaces)
     p = config.params
@@ -225,7 +227,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     sched_k = np.full((n_upd, N_AXLES), float(k_lin))
     sched_c = np.full((n_upd, N_AXLES), float(c_lin))
     x0 = np.zeros(N_STATES) if x0 is None else np.asarray(x0, dtype=float)
-    idx = np.array(Q_AXLE, dtype=np.int64)
+    idx = system.axle_states
     chunk = max(1, int(chunk_steps))
     lw = p.body_half_pivot_distance
     names = list(model.output_matrices(k_lin, c_lin)[0])
@@ -250,7 +252,9 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     fast_rail = isinstance(track, RandomTrack)
     if fast_rail:
         grid = track._samples()
-    out_coef = np.array([p.body_mass, lw, p.body_inertia, p.bogie_mass, *P_BOGIE_BOUNCE], dtype=float)
+    out_states = np.array([P_BODY_BOUNCE, P_BODY_PITCH, *P_BOGIE_BOUNCE], dtype=np.int64)
+    tracker = RideTracker(dec, hop, nwin, wc, ws, kmin, kmax, df, PEAK_BAND)
+    grid_k1c1 = SurfaceGrid(tab.amplitudes, tab.frequencies, tab.k1, tab.c1)
     delays = np.ascontiguousarray(p.axle_delays, dtype=float)
 
     def run(online, sk, sc, n=n, timed=True):
@@ -268,6 +272,10 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         body = np.empty(n + 1)                       # body-centre acceleration at every step (Sperling)
         peak = np.zeros(5 + N_AXLES)
         u_half = np.empty((2 * min(chunk, max(n, 0)) + 1, N_AXLES))
+        schedule = RideSchedule(online, sk, sc)
+        state = RideState(x, k, c, acc)
+        outs = RideOutputs(stride, p.body_mass, lw, p.body_inertia, p.bogie_mass, out_states, keep_x, keep_xd, body,
+                           peak, out_dec, ok, oc, oa, of)
         for g0 in range(0, n, chunk) if n > 0 else [0]:
             nc = min(chunk, n - g0)
             uh = u_half[:2 * nc + 1]
@@ -279,9 +287,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
             if not np.all(np.isfinite(uh)):
                 raise ValueError("rail slope not finite along the run (track shorter than the run?)")
             t_k, c_k = time.perf_counter(), time.thread_time()
-            ride_rk4(model.A0, model.Ak, model.Ac, model.B0, model.Bc, *model.pattern, x, uh, dt, g0, nc, idx,
-                     dec, hop, nwin, wc, ws, kmin, kmax, df, 2, tab.amplitudes, tab.frequencies, tab.k1, tab.c1,
-                     online, sk, sc, k, c, acc, stride, out_coef, keep_x, keep_xd, body, peak, out_dec, ok, oc, oa, of)
+            ride_rk4(system, tracker, grid_k1c1, schedule, state, outs, uh, dt, g0, nc)
             if timed:
                 kernel_time[0] += time.perf_counter() - t_k
                 kernel_time[1] += time.thread_time() - c_k
