@@ -184,7 +184,7 @@ def _cell(grid, v):
 
 
 @njit(cache=True)
-def _interp2(xn, yn, tab, x, y):
+def bilinear_clamped(xn, yn, tab, x, y):
     """Bilinear interpolation on a regular grid with clamping to its edges."""
     nxg = xn.size
     nyg = yn.size
@@ -357,8 +357,8 @@ def ride_rk4(system, tracker, surfaces, schedule, state, out, u_half, dt, step0,
                         if m + 1 >= nwin:
                             amp, fr = window_amplitude_frequency(out_dec, a, m, nwin, win_cos, win_sin, kmin, kmax,
                                                                  df, band, power)
-                            k[a] = _interp2(amp_nodes, freq_nodes, k_tab, amp, fr)
-                            c[a] = _interp2(amp_nodes, freq_nodes, c_tab, amp, fr)
+                            k[a] = bilinear_clamped(amp_nodes, freq_nodes, k_tab, amp, fr)
+                            c[a] = bilinear_clamped(amp_nodes, freq_nodes, c_tab, amp, fr)
                             out_amp[u, a] = amp
                             out_freq[u, a] = fr
                             changed = True

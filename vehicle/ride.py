@@ -251,7 +251,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
 
     fast_rail = isinstance(track, RandomTrack)
     if fast_rail:
-        grid = track._samples()
+        grid = track.samples()
     out_states = np.array([P_BODY_BOUNCE, P_BODY_PITCH, *P_BOGIE_BOUNCE], dtype=np.int64)
     tracker = RideTracker(dec, hop, nwin, wc, ws, kmin, kmax, df, PEAK_BAND)
     grid_k1c1 = SurfaceGrid(tab.amplitudes, tab.frequencies, tab.k1, tab.c1)

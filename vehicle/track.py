@@ -189,8 +189,9 @@ class RandomTrack(_Track):
             d1[s:s + 2048] = -np.sin(arg) @ (self.amplitudes * kap)
         return r, d1
 
-    def _samples(self):
-        """r, r', r'' on the grid x = -GRID_SPACING + i GRID_SPACING covering [0, length] (computed once)."""
+    def samples(self) -> dict:
+        """The stored samples: dict x0 [m] and r, r', r'' on the grid x = x0 + i GRID_SPACING,
+        x0 = -GRID_SPACING, covering [0, length] (computed once; the ride kernel reads r', r'')."""
         if not self._grid:
             n = int(math.ceil(self.length / GRID_SPACING)) + 3
             x0 = -GRID_SPACING
@@ -198,10 +199,12 @@ class RandomTrack(_Track):
             self._grid.update(x0=x0, r=r, d1=d1, d2=d2)
         return self._grid
 
+    _samples = samples   # the former private name (tests/test_vehicle.py reads the samples by it)
+
     def _interp(self, x, f, df):
         from ._kernels import hermite_uniform
 
-        g = self._samples()
+        g = self.samples()
         xq = np.ascontiguousarray(np.asarray(x, dtype=float))
         out = np.empty_like(xq)
         hermite_uniform(g["x0"], GRID_SPACING, g[f], g[df], xq, out)

@@ -97,12 +97,13 @@ class SurfaceTable:
 
     def lookup(self, amplitude, frequency):
         """(k1, c1) at (A, f), clamped to the grid (NumPy; same rule as the kernel)."""
-        from ._kernels import _interp2
+        from ._kernels import bilinear_clamped
 
         A = np.atleast_1d(np.asarray(amplitude, float))
         f = np.atleast_1d(np.asarray(frequency, float))
-        k = np.array([_interp2(self.amplitudes, self.frequencies, self.k1, a, b) for a, b in zip(A.ravel(), f.ravel())])
-        c = np.array([_interp2(self.amplitudes, self.frequencies, self.c1, a, b) for a, b in zip(A.ravel(), f.ravel())])
+        pts = list(zip(A.ravel(), f.ravel()))
+        k = np.array([bilinear_clamped(self.amplitudes, self.frequencies, self.k1, a, b) for a, b in pts])
+        c = np.array([bilinear_clamped(self.amplitudes, self.frequencies, self.c1, a, b) for a, b in pts])
         return k.reshape(A.shape), c.reshape(A.shape)
 
     def outside(self, amplitude, frequency) -> np.ndarray:
