@@ -12,6 +12,7 @@ import numpy as np
 
 from leafspring.io import write_csv, write_json
 
+from .model import N_AXLES
 from .ride import RideResult
 from .track import GRID_SPACING
 
@@ -30,15 +31,15 @@ def write_ride(result: RideResult, track, out_dir, *, companion: RideResult | No
 
     out = Path(out_dir)
     r = result
-    cols = ["t_s"] + [f"{k}_accel_m_per_s2" for k in list(r.outputs)[:5]] + \
-        [f"{k}_m" for k in list(r.outputs)[5:]]
+    # the outputs (model.output_matrices): accelerations [m/s^2], then the axle springs' extensions [m]
+    cols = ["t_s"] + [f"{k}_m" if k.startswith("deflection_") else f"{k}_accel_m_per_s2" for k in r.outputs]
     write_csv(out / "ride.csv", cols, [r.t] + list(r.outputs.values()))
     uk = r.update_k1 if r.update_k1 is not None else r.k1
     uc = r.update_c1 if r.update_c1 is not None else r.c1
     ut = r.update_t if r.update_k1 is not None else r.t
-    write_csv(out / "k1c1.csv", ["t_s"] + [f"k1_axle{a + 1}_N_per_m" for a in range(4)]
-              + [f"c1_axle{a + 1}_N_s_per_m" for a in range(4)],
-              [ut] + [uk[:, a] for a in range(4)] + [uc[:, a] for a in range(4)])
+    write_csv(out / "k1c1.csv", ["t_s"] + [f"k1_axle{a + 1}_N_per_m" for a in range(N_AXLES)]
+              + [f"c1_axle{a + 1}_N_s_per_m" for a in range(N_AXLES)],
+              [ut] + [uk[:, a] for a in range(N_AXLES)] + [uc[:, a] for a in range(N_AXLES)])
     spacing = GRID_SPACING
     if r.t.size > 1:
         spacing = max(GRID_SPACING, r.config.speed * float(r.t[1] - r.t[0]))

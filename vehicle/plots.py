@@ -7,6 +7,8 @@ import numpy as np
 
 from leafspring.io import save_figure
 
+from .model import N_AXLES
+
 
 def _plt():
     import matplotlib
@@ -150,7 +152,7 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     for name in ("bogie1", "bogie2"):
         plot_long(axes[1], t, r.outputs[name], lw=0.7, label=name, alpha=0.8)
     axes[1].set_ylabel("bogies [m/s$^2$]")
-    for a in range(4):
+    for a in range(N_AXLES):
         plot_long(axes[2], t, 1e3 * r.outputs[f"deflection_axle{a + 1}"], lw=0.7, label=f"axle {a + 1}", alpha=0.6)
     axes[2].set_ylabel("spring extension [mm]")
     axes[2].set_xlabel("t [s]")
@@ -182,7 +184,7 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     uk = r.update_k1 if r.update_k1 is not None else r.k1
     uc = r.update_c1 if r.update_c1 is not None else r.c1
     ut = r.update_t if r.update_k1 is not None else t
-    for a in range(4):
+    for a in range(N_AXLES):
         plot_long(a1, ut, uk[:, a] / 1e6, lw=0.8, drawstyle="steps-post", label=f"axle {a + 1}", alpha=0.7)
         plot_long(a2, ut, uc[:, a] / 1e3, lw=0.8, drawstyle="steps-post", alpha=0.7)
     a1.set_ylabel("k1 [MN/m]")

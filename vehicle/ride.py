@@ -368,7 +368,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         "bogie1_accel_max_m_per_s2": peak["bogie1"],
         "bogie2_accel_max_m_per_s2": peak["bogie2"],
         "body_pivot_accel_max_m_per_s2": max(peak["body_pivot1"], peak["body_pivot2"]),
-        "deflection_max_m": max(peak[f"deflection_axle{a + 1}"] for a in range(4)),
+        "deflection_max_m": max(peak[f"deflection_axle{a + 1}"] for a in range(N_AXLES)),
         "k1_linear_N_per_m": float(k_lin),
         "c1_linear_N_s_per_m": float(c_lin),
         "k1_mean_N_per_m": float(np.mean(weight @ ok) / (n + 1)),
