@@ -135,6 +135,8 @@ def sperling_wz_rms(acc, dt: float, *, _spec=None) -> float:
 
 
 def ride_comfort(acc, dt: float) -> dict:
-    """``sperling_wz`` and ``sperling_wz_rms_form`` of the record ``acc`` [m/s^2] at step ``dt`` [s], from one spectrum."""
+    """``sperling_wz`` and ``sperling_wz_rms_form`` of the record ``acc`` [m/s^2] at step ``dt`` [s]
+    (the summary of a ride), both from one spectrum."""
     spec = _spectrum(acc, dt)
-    return {"sperling_wz": sperling_wz(acc, dt, _spec=spec), "sperling_wz_rms_form": sperling_wz_rms(acc, dt, _spec=spec)}
+    return {"sperling_wz": sperling_wz(acc, dt, _spec=spec),
+            "sperling_wz_rms_form": sperling_wz_rms(acc, dt, _spec=spec)}

@@ -59,7 +59,8 @@ def write_ride(result: RideResult, track, out_dir, *, companion: RideResult | No
 def describe_track(track) -> dict:
     """The track's type, length and defining parameters (class, seed, bump shape, ...) for summary.json."""
     d = {"type": type(track).__name__, "length_m": float(track.length)}
-    for k in ("track_class", "seed", "convention", "constants", "method", "height", "bump_length", "position", "amplitude", "wavelength"):
+    for k in ("track_class", "seed", "convention", "constants", "method", "height", "bump_length", "position",
+              "amplitude", "wavelength"):
         if hasattr(track, k):
             d[k] = getattr(track, k)
     if hasattr(track, "amplitudes"):

@@ -136,7 +136,8 @@ def _model(params: WagonParams):
 
 
 def _as_table(surfaces) -> SurfaceTable | None:
-    """``surfaces`` (a :class:`leafspring.fem.surfaces.Surfaces`) as the kernel's :class:`SurfaceTable` (None stays None)."""
+    """``surfaces`` (a :class:`leafspring.fem.surfaces.Surfaces`) as the kernel's :class:`SurfaceTable`
+    (a SurfaceTable or None as given)."""
     if surfaces is None or isinstance(surfaces, SurfaceTable):
         return surfaces
     return SurfaceTable.from_surfaces(surfaces)
@@ -198,7 +199,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     -------
     RideResult
     """
-    from ._kernels import RideOutputs, RideSchedule, RideState, RideTracker, SurfaceGrid, rail_velocity_half_steps, ride_rk4
+    from ._kernels import (RideOutputs, RideSchedule, RideState, RideTracker, SurfaceGrid, rail_velocity_half_steps,
+                           ride_rk4)
     from .track import GRID_SPACING, RandomTrack
 
     import scipy.fft  # noqa: F401  (one-time imports stay out of the timings)
