@@ -41,6 +41,8 @@ from functools import cached_property
 
 import numpy as np
 
+from leafspring.constants import GRAVITY  # the project's one standard gravity, 9.80665 m/s^2 (re-exported here)
+
 from .bondgraph import BondGraph
 
 log = logging.getLogger(__name__)
@@ -49,7 +51,6 @@ __all__ = ["WagonParams", "WagonModel", "build_bond_graph", "DEFAULT_K1", "DEFAU
            "PIVOT_STIFFNESS", "PIVOT_DAMPING", "GRAVITY", "N_AXLES", "STATE_NAMES", "N_STATES", "N_MOMENTA",
            "P_BODY_BOUNCE", "P_BODY_PITCH", "P_BOGIE_BOUNCE", "P_BOGIE_PITCH", "Q_AXLE"]
 
-GRAVITY = 9.81  # m/s^2
 N_AXLES = 4
 # Default primary suspension per spring (used when no surfaces are given):
 DEFAULT_K1 = 2.3e6   # N/m, the reference spring's stiffness about its preload (leafspring/data/reference-spring.toml)
