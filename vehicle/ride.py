@@ -14,7 +14,9 @@ Ride outputs
 ------------
 Body vertical acceleration at the centre and above each pivot, bogie vertical
 accelerations [m/s^2], spring extensions [m], k1/c1 per axle. ``summary``: RMS and max |.|
-of the body centre acceleration and Sperling's Wz (:func:`sperling_wz`).
+of the body centre acceleration and Sperling's Wz (:mod:`leafspring.vehicle.comfort`).
+:func:`simulate_with_companion` runs a nonlinear ride and its linear companion on the same
+rail; :mod:`leafspring.vehicle.outputs` writes a ride's files.
 """
 from __future__ import annotations
 
@@ -22,17 +24,18 @@ import functools
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .model import N_AXLES, WagonModel, WagonParams
-from .tracker import SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
+from .comfort import ride_comfort
+from .model import N_AXLES, N_STATES, P_BODY_BOUNCE, P_BODY_PITCH, P_BOGIE_BOUNCE, Q_AXLE, WagonModel, WagonParams
+from .tracker import PEAK_BAND, SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RideConfig", "RideResult", "RideDiverged", "simulate", "output_stride", "DEFAULT_OUTPUT_RATE", "sperling_wz", "sperling_weighting", "sperling_wz_rms",
-           "DEFAULT_DT", "run_ride"]
+__all__ = ["RideConfig", "RideResult", "RideDiverged", "simulate", "simulate_with_companion", "output_stride",
+           "DEFAULT_OUTPUT_RATE", "DEFAULT_DT"]
 
 DEFAULT_DT = 1.0e-3       # s, RK4 step (module docstring)
 FIXED_POINT_TOL = 1e-2    # RMS relative change of the k1, c1 schedules at which the offline iteration stops
@@ -40,7 +43,6 @@ FIXED_POINT_TOL = 1e-2    # RMS relative change of the k1, c1 schedules at which
 FIXED_POINT_MAX_ITER = 30
 FIXED_POINT_RELAXATION = 0.5  # under-relaxation: the peak bin can switch between two close lines, which makes
 #                               the plain map jump back and forth (a 2-cycle); halving each step damps that
-SPERLING_BAND = (0.5, 30.0)  # Hz, range of Sperling's weighting
 CHUNK_STEPS = 1 << 15     # RK4 steps per kernel call of a streamed ride (buffers of 2 x 3.7 MB)
 RK4_REAL_LIMIT = 2.78    # |lambda| dt at which RK4 turns unstable on the negative real axis
 DIVERGED_EXTENSION = 1.0  # m: a spring extension beyond this means the integration blew up
@@ -118,7 +120,10 @@ class RideResult:
 
 @functools.lru_cache(maxsize=8)
 def _model(params: WagonParams):
-    """The generated model and the sparsity pattern of A, B (cached: generation takes ~30 ms)."""
+    """The generated model and its kernel bundle :class:`~leafspring.vehicle._kernels.RideSystem`: the
+    matrices, the sparsity pattern of A, B and the axle springs' state indices (cached: generation takes ~30 ms)."""
+    from ._kernels import RideSystem
+
     m = WagonModel(params)
     pa = (m.A0 != 0) | np.any(m.Ak != 0, axis=0) | np.any(m.Ac != 0, axis=0)
     pb = (m.B0 != 0) | np.any(m.Bc != 0, axis=0)
@@ -127,11 +132,12 @@ def _model(params: WagonParams):
         rowptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=mask.shape[0]))])
         return rowptr.astype(np.int64), cols.astype(np.int64)
 
-    object.__setattr__(m, "pattern", (*csr(pa), *csr(pb)))
-    return m
+    return m, RideSystem(m.A0, m.Ak, m.Ac, m.B0, m.Bc, *csr(pa), *csr(pb), np.array(Q_AXLE, dtype=np.int64))
 
 
 def _as_table(surfaces) -> SurfaceTable | None:
+    """``surfaces`` (a :class:`leafspring.fem.surfaces.Surfaces`) as the kernel's :class:`SurfaceTable`
+    (a SurfaceTable or None as given)."""
     if surfaces is None or isinstance(surfaces, SurfaceTable):
         return surfaces
     return SurfaceTable.from_surfaces(surfaces)
@@ -193,14 +199,15 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     -------
     RideResult
     """
-    from ._kernels import rail_velocity_half_steps, ride_rk4
+    from ._kernels import (RideOutputs, RideSchedule, RideState, RideTracker, SurfaceGrid, rail_velocity_half_steps,
+                           ride_rk4)
     from .track import GRID_SPACING, RandomTrack
 
     import scipy.fft  # noqa: F401  (one-time imports stay out of the timings)
 
     track.slope(np.array([0.0]))   # the rail's samples are the track's, not the ride's, cost: build them first
     wc, ws = config.tracker.window_tables(config.dt)
-    model = _model(config.params)   # generated from the bond graph once per parameter set (cached)
+    model, system = _model(config.params)   # generated from the bond graph once per parameter set (cached)
     t_wall, t_cpu = time.perf_counter(), time.thread_time()
     table = _as_table(surfaces)
     p = config.params
@@ -221,22 +228,23 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
     tab = table if table is not None else constant_table(k_lin, c_lin)
     sched_k = np.full((n_upd, N_AXLES), float(k_lin))
     sched_c = np.full((n_upd, N_AXLES), float(c_lin))
-    x0 = np.zeros(14) if x0 is None else np.asarray(x0, dtype=float)
-    idx = np.array([10, 11, 12, 13], dtype=np.int64)
+    x0 = np.zeros(N_STATES) if x0 is None else np.asarray(x0, dtype=float)
+    idx = system.axle_states
     chunk = max(1, int(chunk_steps))
     lw = p.body_half_pivot_distance
     names = list(model.output_matrices(k_lin, c_lin)[0])
 
     def outputs_of(xs, xd):
+        b1, b2 = P_BOGIE_BOUNCE
         out = {
-            "body_centre": xd[:, 0] / p.body_mass,
-            "body_pivot1": xd[:, 0] / p.body_mass + lw * xd[:, 1] / p.body_inertia,
-            "body_pivot2": xd[:, 0] / p.body_mass - lw * xd[:, 1] / p.body_inertia,
-            "bogie1": xd[:, 2] / p.bogie_mass,
-            "bogie2": xd[:, 4] / p.bogie_mass,
+            "body_centre": xd[:, P_BODY_BOUNCE] / p.body_mass,
+            "body_pivot1": xd[:, P_BODY_BOUNCE] / p.body_mass + lw * xd[:, P_BODY_PITCH] / p.body_inertia,
+            "body_pivot2": xd[:, P_BODY_BOUNCE] / p.body_mass - lw * xd[:, P_BODY_PITCH] / p.body_inertia,
+            "bogie1": xd[:, b1] / p.bogie_mass,
+            "bogie2": xd[:, b2] / p.bogie_mass,
         }
         for a in range(N_AXLES):
-            out[f"deflection_axle{a + 1}"] = xs[:, 10 + a]
+            out[f"deflection_axle{a + 1}"] = xs[:, Q_AXLE[a]]
         return out
 
     kernel_time = [0.0, 0.0]   # wall, CPU of this thread
@@ -245,8 +253,10 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
 
     fast_rail = isinstance(track, RandomTrack)
     if fast_rail:
-        grid = track._samples()
-    out_coef = np.array([p.body_mass, lw, p.body_inertia, p.bogie_mass, 2.0, 4.0])
+        grid = track.samples()
+    out_states = np.array([P_BODY_BOUNCE, P_BODY_PITCH, *P_BOGIE_BOUNCE], dtype=np.int64)
+    tracker = RideTracker(dec, hop, nwin, wc, ws, kmin, kmax, df, PEAK_BAND)
+    grid_k1c1 = SurfaceGrid(tab.amplitudes, tab.frequencies, tab.k1, tab.c1)
     delays = np.ascontiguousarray(p.axle_delays, dtype=float)
 
     def run(online, sk, sc, n=n, timed=True):
@@ -259,11 +269,15 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         out_dec[0] = x[idx]
         ok[0], oc[0], oa[0], of[0] = k, c, np.nan, np.nan
         m_out = n // stride + 1
-        keep_x = np.empty((m_out, 14))
-        keep_xd = np.empty((m_out, 14))
+        keep_x = np.empty((m_out, N_STATES))
+        keep_xd = np.empty((m_out, N_STATES))
         body = np.empty(n + 1)                       # body-centre acceleration at every step (Sperling)
         peak = np.zeros(5 + N_AXLES)
         u_half = np.empty((2 * min(chunk, max(n, 0)) + 1, N_AXLES))
+        schedule = RideSchedule(online, sk, sc)
+        state = RideState(x, k, c, acc)
+        outs = RideOutputs(stride, p.body_mass, lw, p.body_inertia, p.bogie_mass, out_states, keep_x, keep_xd, body,
+                           peak, out_dec, ok, oc, oa, of)
         for g0 in range(0, n, chunk) if n > 0 else [0]:
             nc = min(chunk, n - g0)
             uh = u_half[:2 * nc + 1]
@@ -275,9 +289,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
             if not np.all(np.isfinite(uh)):
                 raise ValueError("rail slope not finite along the run (track shorter than the run?)")
             t_k, c_k = time.perf_counter(), time.thread_time()
-            ride_rk4(model.A0, model.Ak, model.Ac, model.B0, model.Bc, *model.pattern, x, uh, dt, g0, nc, idx,
-                     dec, hop, nwin, wc, ws, kmin, kmax, df, 2, tab.amplitudes, tab.frequencies, tab.k1, tab.c1,
-                     online, sk, sc, k, c, acc, stride, out_coef, keep_x, keep_xd, body, peak, out_dec, ok, oc, oa, of)
+            ride_rk4(system, tracker, grid_k1c1, schedule, state, outs, uh, dt, g0, nc)
             if timed:
                 kernel_time[0] += time.perf_counter() - t_k
                 kernel_time[1] += time.thread_time() - c_k
@@ -340,7 +352,7 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
                 "advice": None}
     if online:
         coverage = grid_coverage(tab.amplitudes, tab.frequencies, oa, of)
-    spec = _spectrum(body, dt)
+    comfort = ride_comfort(body, dt)
     sim_wall, sim_cpu = time.perf_counter() - t_wall, time.thread_time() - t_cpu
     duration_s = float(dt * n)
     summary = {
@@ -353,12 +365,12 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         "output_samples": int(t.size),
         "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body**2))),
         "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
-        "sperling_wz": sperling_wz(body, dt, _spec=spec),
-        "sperling_wz_rms_form": sperling_wz_rms(body, dt, _spec=spec),
+        "sperling_wz": comfort["sperling_wz"],
+        "sperling_wz_rms_form": comfort["sperling_wz_rms_form"],
         "bogie1_accel_max_m_per_s2": peak["bogie1"],
         "bogie2_accel_max_m_per_s2": peak["bogie2"],
         "body_pivot_accel_max_m_per_s2": max(peak["body_pivot1"], peak["body_pivot2"]),
-        "deflection_max_m": max(peak[f"deflection_axle{a + 1}"] for a in range(4)),
+        "deflection_max_m": max(peak[f"deflection_axle{a + 1}"] for a in range(N_AXLES)),
         "k1_linear_N_per_m": float(k_lin),
         "c1_linear_N_s_per_m": float(c_lin),
         "k1_mean_N_per_m": float(np.mean(weight @ ok) / (n + 1)),
@@ -386,183 +398,8 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
                       update_k1=ok, update_c1=oc)
 
 
-# ---------------------------------------------------------------------------------------------
-# Sperling's ride index
-# ---------------------------------------------------------------------------------------------
-
-def sperling_weighting(f) -> np.ndarray:
-    """Sperling's vertical frequency weighting B_v(f) (dimensionless), f in Hz.
-
-    B_v(f) = 0.588 * sqrt[(1.911 f^2 + (0.25 f^2)^2) / ((1 - 0.277 f^2)^2 + (1.563 f - 0.0368 f^3)^2)]
-
-    (Sperling & Betzhold 1956; in this form in V. K. Garg & R. V. Dukkipati, *Dynamics of
-    Railway Vehicle Systems*, Academic Press 1984, ch. 11 "ride index"). It is the smooth
-    form of the piecewise correction F(f) of the single-frequency formula
-    Wz = 0.896 (a^3 F(f) / f)^(1/10) (F = 0.325 f^2 below 5.9 Hz, 400/f^2 to 20 Hz, 1 above):
-    B = (0.896^10 F / f)^(1/3) within 3 % over 1-8 Hz and within 20 % up to 20 Hz (the F form is
-    piecewise, with a corner at 5.9 Hz).
-    """
-    f = np.asarray(f, dtype=float)
-    f2 = f * f
-    num = 1.911 * f2 + (0.25 * f2) ** 2
-    den = (1 - 0.277 * f2) ** 2 + (1.563 * f - 0.0368 * f2 * f) ** 2
-    return 0.588 * np.sqrt(num / den)
-
-
-SPECTRUM_RFFT_MAX = 1 << 20   # records up to this length: one rfft; longer: the band's lines by a chirp-z transform
-
-
-def _spectrum(acc, dt):
-    """Frequencies [Hz] and one-sided sine amplitudes of the record's DFT lines in SPERLING_BAND.
-
-    Records longer than :data:`SPECTRUM_RFFT_MAX` get the same lines from a chirp-z transform
-    of the band alone (:func:`_band_dft`): a plain rfft of a length with a large prime factor
-    falls back to a Bluestein transform ~6x the record in memory and seconds of time.
-    """
-    a = np.asarray(acc, dtype=float)
-    a = a - a.mean()
-    n = a.size
-    f_all = None
-    if n <= SPECTRUM_RFFT_MAX:
-        from scipy.fft import rfft
-
-        X = rfft(a)
-        f_all = np.fft.rfftfreq(n, dt)
-        sel = (f_all >= SPERLING_BAND[0]) & (f_all <= SPERLING_BAND[1])
-        k = np.nonzero(sel)[0]
-        X = X[sel]
-    else:
-        k0 = int(math.ceil(SPERLING_BAND[0] * n * dt - 1e-9))
-        k1 = min(n // 2, int(math.floor(SPERLING_BAND[1] * n * dt + 1e-9)))
-        k = np.arange(k0, k1 + 1)
-        keep = (k / (n * dt) >= SPERLING_BAND[0]) & (k / (n * dt) <= SPERLING_BAND[1])
-        k = k[keep]
-        X = _band_dft(a, int(k[0]), int(k.size)) if k.size else np.zeros(0, complex)
-    amp = 2.0 * np.abs(X) / n          # one-sided sine amplitudes of the spectral lines
-    if n % 2 == 0:
-        amp[k == n // 2] /= 2
-    f = k * (1.0 / (n * dt)) if f_all is None else f_all[k]     # as rfftfreq computes them
-    return f, amp
-
-
-def _band_dft(a, k0: int, m: int) -> np.ndarray:
-    """X_k = sum_n a_n exp(-2 pi i k n / N), k = k0 .. k0 + m - 1, by one Bluestein convolution.
-
-    n k = (n^2 + k^2 - (k - n)^2) / 2 with the chirp phases pi (j^2 mod 2N) / N reduced exactly
-    in integers, so the lines equal the rfft's to ~1e-15 of the largest.
-    """
-    from scipy.fft import fft, ifft
-
-    N = a.size
-    nn = np.arange(N, dtype=np.int64)
-    fb, L = _band_kernel(N, m)
-    # a_n W^(n k0) W^(n^2/2) = a_n exp(-i pi (n (n + 2 k0) mod 2N) / N)
-    x = np.zeros(L, dtype=complex)
-    x[:N] = a * np.exp((-1j * np.pi / N) * ((nn * (nn + 2 * k0)) % (2 * N)))
-    fx = fft(x, overwrite_x=True)
-    fx *= fb
-    y = ifft(fx, overwrite_x=True)[N - 1:N - 1 + m]
-    j = np.arange(m, dtype=np.int64)
-    return y * np.exp((-1j * np.pi / N) * ((j * j) % (2 * N)))
-
-
-@functools.lru_cache(maxsize=1)
-def _band_kernel(N: int, m: int):
-    """FFT of the chirp exp(+i pi j^2 / N), j = -(N-1) .. L-N, and L (kept for the companion ride)."""
-    from scipy.fft import fft, next_fast_len
-
-    L = next_fast_len(N + m - 1)
-    j = np.arange(-(N - 1), L - N + 1, dtype=np.int64)
-    fb = fft(np.exp((1j * np.pi / N) * ((j * j) % (2 * N))), overwrite_x=True)
-    fb.setflags(write=False)
-    return fb, L
-
-
-def sperling_wz(acc, dt: float, *, _spec=None) -> float:
-    """Sperling's ride index Wz, vertical, spectral form (3rd power, 10th root).
-
-    Wz = [ sum_i (a_i B_v(f_i))^3 ]^(1/10), a_i in **cm/s^2**: the sine amplitudes of the
-    spectral lines of the acceleration record (rectangular-window FFT of the whole record,
-    mean removed), over 0.5-30 Hz. For one sine of amplitude a this is the classical
-    Wz = (a^3 B^3)^(1/10) (Sperling & Betzhold 1956; Garg & Dukkipati 1984, ch. 11; the
-    spectral sum as in M. Dumitriu & D. I. Stanica, Appl. Sci. 11 (2021) 3953). Note the sum
-    of cubes depends on the record's line spacing for a broadband signal (longer records give
-    smaller Wz); :func:`sperling_wz_rms` is the record-length-independent 2nd-power form.
-    """
-    f, amp = _spectrum(acc, dt) if _spec is None else _spec
-    return float(np.sum((100.0 * amp * sperling_weighting(f)) ** 3) ** 0.1)
-
-
-def sperling_wz_rms(acc, dt: float, *, _spec=None) -> float:
-    """Wz from the B_v-weighted RMS acceleration: Wz = (100 sqrt(2) a_w,rms)^0.3, a_w,rms in m/s^2.
-
-    Equal to :func:`sperling_wz` for one sine (a_w,rms = a B / sqrt 2): the "2nd power,
-    6.67th root" form, i.e. Wz = 4.42 a_w,rms^0.3.
-    """
-    f, amp = _spectrum(acc, dt) if _spec is None else _spec
-    aw_rms = np.sqrt(np.sum((amp * sperling_weighting(f)) ** 2) / 2)
-    return float((100.0 * np.sqrt(2.0) * aw_rms) ** 0.3)
-
-
-# ---------------------------------------------------------------------------------------------
-# Writing a ride's results
-# ---------------------------------------------------------------------------------------------
-
-def write_ride(result: RideResult, track, out_dir, *, companion: RideResult | None = None) -> dict:
-    """Write ride.csv, k1c1.csv, track.csv, summary.json and the plots into ``out_dir``.
-
-    ride.csv: the kept samples (the output rate); k1c1.csv: one row per k1/c1 update (the values
-    in force from then on); track.csv: the rail at the output spacing V/rate (at least
-    :data:`~leafspring.vehicle.track.GRID_SPACING`). ``companion``: the linear ride on the same
-    track, overlaid in the Fig. 23-like plot. Returns the summary written.
-    """
-    from pathlib import Path
-
-    from leafspring.io import write_csv, write_json
-
-    from . import plots
-    from .track import GRID_SPACING
-
-    out = Path(out_dir)
-    r = result
-    cols = ["t_s"] + [f"{k}_accel_m_per_s2" for k in list(r.outputs)[:5]] + \
-        [f"{k}_m" for k in list(r.outputs)[5:]]
-    write_csv(out / "ride.csv", cols, [r.t] + list(r.outputs.values()))
-    uk = r.update_k1 if r.update_k1 is not None else r.k1
-    uc = r.update_c1 if r.update_c1 is not None else r.c1
-    ut = r.update_t if r.update_k1 is not None else r.t
-    write_csv(out / "k1c1.csv", ["t_s"] + [f"k1_axle{a + 1}_N_per_m" for a in range(4)]
-              + [f"c1_axle{a + 1}_N_s_per_m" for a in range(4)],
-              [ut] + [uk[:, a] for a in range(4)] + [uc[:, a] for a in range(4)])
-    spacing = GRID_SPACING
-    if r.t.size > 1:
-        spacing = max(GRID_SPACING, r.config.speed * float(r.t[1] - r.t[0]))
-    x = np.arange(0.0, track.length, spacing)
-    write_csv(out / "track.csv", ["x_m", "irregularity_m"], [x, track.profile(x)])
-    summary = dict(r.summary)
-    summary["config"] = asdict(r.config)
-    summary["track"] = describe_track(track)
-    if companion is not None:
-        summary["linear_companion"] = {k: companion.summary[k] for k in
-                                       ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz")}
-    write_json(out / "summary.json", summary)
-    plots.ride_figures(r, track, out, companion=companion)
-    return summary
-
-
-def describe_track(track) -> dict:
-    d = {"type": type(track).__name__, "length_m": float(track.length)}
-    for k in ("track_class", "seed", "convention", "constants", "method", "height", "bump_length", "position", "amplitude", "wavelength"):
-        if hasattr(track, k):
-            d[k] = getattr(track, k)
-    if hasattr(track, "amplitudes"):
-        d["n_lines"] = int(track.amplitudes.size)
-        d["band_cycles_per_m"] = [float(track.frequencies[0]), float(track.frequencies[-1])]
-    return d
-
-
-def run_ride(track, config: RideConfig, surfaces=None, out_dir=None):
-    """simulate (and, in the nonlinear mode, its linear companion); write if ``out_dir``.
+def simulate_with_companion(track, config: RideConfig, surfaces=None):
+    """simulate, and in the nonlinear mode its linear companion on the same rail: (result, companion or None).
 
     The companion runs on a second thread at the same time (the kernels release the GIL), so on a
     machine with a free core the pair takes about the time of one ride.
@@ -581,6 +418,4 @@ def run_ride(track, config: RideConfig, surfaces=None, out_dir=None):
                 comp = fut.result()
     else:
         res = simulate(track, config, surfaces)
-    if out_dir is not None:
-        write_ride(res, track, out_dir, companion=comp)
     return res, comp
