@@ -121,7 +121,7 @@ def test_rail_kernel_matches_naive_sum_and_interpolation():
     xq = np.random.default_rng(0).uniform(0, 290, 500)
     from scipy.interpolate import CubicHermiteSpline
 
-    g = tr._samples()
+    g = tr.samples()
     xg = g["x0"] + T.GRID_SPACING * np.arange(g["r"].size)
     assert np.allclose(tr.slope(xq), CubicHermiteSpline(xg, g["d1"], g["d2"])(xq), rtol=1e-12, atol=1e-15)
     assert np.allclose(tr.profile(xq), CubicHermiteSpline(xg, g["r"], g["d1"])(xq), rtol=1e-12, atol=1e-15)

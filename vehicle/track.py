@@ -199,8 +199,6 @@ class RandomTrack(_Track):
             self._grid.update(x0=x0, r=r, d1=d1, d2=d2)
         return self._grid
 
-    _samples = samples   # the former private name (tests/test_vehicle.py reads the samples by it)
-
     def _interp(self, x, f, df):
         from ._kernels import hermite_uniform
 
