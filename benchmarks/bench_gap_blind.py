@@ -119,14 +119,15 @@ def plan(stream: str, n_per_effect=N_PER_EFFECT, n_none=N_NONE, n_drift=N_DRIFT)
 def oracle_visibility(camp_dir, clean_dir, rig, surrogate):
     """RMS and max z of the noise-free campaign against the model, with the noisy data's feature noise."""
     from leafspring.gap.campaign import read_campaign
-    from leafspring.gap.diagnose import Problem, _feats
+    from leafspring.gap.features import record_features
+    from leafspring.gap.predict import Problem
 
     pb = Problem(read_campaign(camp_dir), rig, surrogate)
     clean = read_campaign(clean_dir)
     zs = []
     for i, c in enumerate(pb.cases):
         t = clean.test(c.test.name)
-        c.meas = _feats(t.kind, t, c.cond)
+        c.meas = record_features(t.kind, t, c.cond)
         zs.append(pb.z(i, pb.base_feats[i]))
     z = np.concatenate(zs)
     return float(np.sqrt(np.mean(z ** 2))), float(np.max(np.abs(z)))

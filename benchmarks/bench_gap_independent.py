@@ -198,7 +198,7 @@ def budget_md(b, command):
 def visibility(pb, clean_dir, ref_dir):
     """RMS / max z of the noise-free campaign against the noise-free effect-free reference (mu 0.3)."""
     from leafspring.gap.campaign import read_campaign
-    from leafspring.gap.diagnose import _feats
+    from leafspring.gap.features import record_features
     from leafspring.gap.features import FEATURES
 
     clean, ref = read_campaign(clean_dir), read_campaign(ref_dir)
@@ -208,8 +208,8 @@ def visibility(pb, clean_dir, ref_dir):
         if c.test.name not in names:
             continue
         t, r = clean.test(c.test.name), ref.test(c.test.name)
-        c_meas, c.meas = c.meas, _feats(t.kind, t, c.cond)
-        fr = _feats(r.kind, r, c.cond)
+        c_meas, c.meas = c.meas, record_features(t.kind, t, c.cond)
+        fr = record_features(r.kind, r, c.cond)
         zs.append(np.array([(c.meas[k] - fr[k]) / c.sigma[k] if np.isfinite(c.meas[k] - fr[k]) else 0.0
                             for k in FEATURES[c.test.kind]]))
         c.meas = c_meas
@@ -303,10 +303,10 @@ def main(argv=None) -> int:
                "ranking": [{k: r[k] for k in ("effect", "parameters", "gap_after_heldout", "shrink", "zmax_after",
                                               "gap_after_heldout_noise_only", "plausibility", "parameter_uncertainty")}
                            for r in rep["ranking"]], "ties": rep["ties"], "elapsed_s": dt,
-               "worst_after": rep["localization"]["summary"], "tests": [c.test.name for c in rep["_problem"].cases]}
+               "worst_after": rep["localization"]["summary"], "tests": [c.test.name for c in rep.problem.cases]}
         # --- scoring only from here on: the label is read after the diagnosis is stored ---
         label = json.loads((ldir / f"{it['id']}.json").read_text())
-        vr, vz = visibility(rep["_problem"], out / "clean" / it["id"], ref_dir)
+        vr, vz = visibility(rep.problem, out / "clean" / it["id"], ref_dir)
         row.update({"truth": label["effect"], "truth_params": label["parameters"], "noise": label["noise_m_N"],
                     "base": label["base"], "visible_rms": vr, "visible_zmax": vz,
                     "visible": not within_floor(vr, vz),

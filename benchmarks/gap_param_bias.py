@@ -59,7 +59,8 @@ def main(argv=None) -> int:
     from leafspring.fem.spring import load_spring
     from leafspring.gap.budget import load_budget
     from leafspring.gap.campaign import read_campaign
-    from leafspring.gap.diagnose import Problem, _conditions, parameter_uncertainty
+    from leafspring.gap.fit import parameter_uncertainty
+    from leafspring.gap.predict import Problem
     from leafspring.gap.model import fitted_surrogate, make_rig
 
     spring = load_spring()
@@ -86,7 +87,7 @@ def main(argv=None) -> int:
             cdir = B.build_campaign(Path(args.work) / f"{iid}-x{scale:g}", recs, eff, params,
                                     (B.NOISE_X * nf, B.NOISE_F * nf), it["seed"])
             camp = read_campaign(cdir)
-            sur, _ = fitted_surrogate(fe, _conditions(camp))
+            sur, _ = fitted_surrogate(fe, camp.conditions())
             fits, unc = {}, None
             for name, rig in (("fe", fe), ("reference", ref)):
                 pb = Problem(camp, rig, sur, budget=budget)

@@ -2,7 +2,7 @@
 
 Noise is not the only reason a model and rig data differ: the FE itself has a known form error (a
 beam model of a continuum, a penalty contact, a mesh). The budget is that error per feature, as a
-fraction of the feature's scale (the scales of ``gap.diagnose``), from three measured parts:
+fraction of the feature's scale (``gap.features.feature_scales``), from three measured parts:
 
 * ``reference``: ``|feature_FE - feature_ref|`` where an independent reference exists (for the
   reference spring: the CalculiX 2-D plane-stress continuum of ``benchmarks/calculix/``);
@@ -112,17 +112,16 @@ def measure_budget(rig, references, source: str = "", mesh_rig=None, penalty_rig
     ``penalty_rigs`` (optional): the same FE with other contact penalties. Each part is per test and
     feature |difference| / scale; they combine as a root sum of squares (module docstring). Returns the
     budget dict."""
-    from .diagnose import _feats, _scales
-    from .features import FEATURES
+    from .features import FEATURES, feature_scales, record_features
 
     per_test, rel, by_amp = {}, {}, {}
     comp_max = {c: {} for c in COMPONENTS}
     for cond, ref in references:
         kind = cond["kind"]
         n = ref.time.size
-        fe = _feats(kind, _resampled(rig.record(cond), n), cond)
-        fr = _feats(kind, ref, cond)
-        scale = _scales(kind, dict(fe, _P=cond.get("preload")))
+        fe = record_features(kind, _resampled(rig.record(cond), n), cond)
+        fr = record_features(kind, ref, cond)
+        scale = feature_scales(kind, dict(fe, _P=cond.get("preload")))
         signed, parts = {}, {c: {} for c in COMPONENTS}
         for k in FEATURES[kind]:
             if scale.get(k) and np.isfinite(fe.get(k, np.nan)) and np.isfinite(fr.get(k, np.nan)):
@@ -130,7 +129,7 @@ def measure_budget(rig, references, source: str = "", mesh_rig=None, penalty_rig
                 parts["reference"][k] = abs(signed[k])
         others = ([("mesh", mesh_rig)] if mesh_rig is not None else []) + [("penalty", r) for r in penalty_rigs]
         for comp, other in others:
-            fo = _feats(kind, _resampled(other.record(cond), n), cond)
+            fo = record_features(kind, _resampled(other.record(cond), n), cond)
             for k in signed:
                 if np.isfinite(fo.get(k, np.nan)):
                     parts[comp][k] = max(parts[comp].get(k, 0.0), abs(float((fo[k] - fe[k]) / scale[k])))

@@ -86,6 +86,17 @@ class Campaign:
                 return t
         raise KeyError(name)
 
+    def conditions(self) -> list[dict]:
+        """Every test's conditions in manifest order (what a virtual rig needs to repeat it), a static test
+        without a preload at the spring's."""
+        conds = []
+        for t in self.tests:
+            c = t.conditions()
+            if t.kind == "static" and c.get("preload") is None:
+                c["preload"] = self.spring.preload
+            conds.append(c)
+        return conds
+
 
 def _number(value, where, key, *, positive=False):
     try:

@@ -119,7 +119,7 @@ def validate_params(name: str, params: dict) -> dict:
 
 def transform_record(rec, name: str, params: dict):
     """Apply a transform effect to a static/cyclic record (``Record`` or ``RigTest``); returns a Record."""
-    from .surrogate import Record, _kelvin_deflection
+    from .surrogate import Record, kelvin_deflection
 
     t, x, f = rec.time, np.asarray(rec.displacement, float), np.asarray(rec.force, float)
     if name in ("friction_coefficient", "stribeck_friction", None, "none"):
@@ -127,7 +127,7 @@ def transform_record(rec, name: str, params: dict):
     if name == "series_compliance":
         x = x + f / params["stiffness"]
     elif name == "bushing_viscoelastic":
-        x = x + _kelvin_deflection(f, t, params["stiffness"], params["damping"])
+        x = x + kelvin_deflection(f, t, params["stiffness"], params["damping"])
     elif name == "viscous_damping":
         f = f + params["damping"] * np.gradient(x, t)
     elif name == "added_mass":

@@ -8,14 +8,14 @@ of the force's first harmonic against the displacement's, and the drift of the m
 displacement. Impact: natural frequency, equivalent damping ratio (log decrement of the
 peaks) and accelerance (peak acceleration per peak hammer force).
 
-Each feature has a *scale* used to express gaps relatively (``FEATURE_SCALES``).
+Each feature has a *scale* used to express gaps relatively (:func:`feature_scales`).
 """
 from __future__ import annotations
 
 import numpy as np
 
 __all__ = ["static_features", "cyclic_features", "impact_features", "fold_loop", "noise_sigma",
-           "features_of", "FEATURES"]
+           "features_of", "record_features", "feature_scales", "monotone_branches", "FEATURES"]
 
 N_PHASE = 256  # phase bins of a folded loop
 N_HARMONICS = 15  # harmonics kept when smoothing a folded loop (resolves the reversal corners)
@@ -59,7 +59,7 @@ def _smooth(y, w):
     return np.convolve(pad, k, mode="same")[w:-w]
 
 
-def _branches(x):
+def monotone_branches(x):
     """Monotone segments (start, stop, direction) of a noisy quasi-static displacement record."""
     xs = _smooth(x, max(x.size // 60, 1))
     span = np.ptp(xs) + 1e-300
@@ -99,7 +99,7 @@ def static_features(t, x, f, preload=None) -> dict:
     F_load - F_unload at x(P), and x_top = x(1.4 P) on the load branch.
     """
     x, f = np.asarray(x, float), np.asarray(f, float)
-    segs = _branches(x)
+    segs = monotone_branches(x)
     nan = {k: np.nan for k in FEATURES["static"]}
     load = next((s for s in segs if s[2] > 0), None)
     if load is None:
@@ -256,3 +256,28 @@ def features_of(kind, t, x=None, f=None, a=None, h=None, frequency=None, preload
     if kind == "cyclic":
         return cyclic_features(t, x, f, frequency)
     return impact_features(t, a, h)
+
+
+def record_features(kind, rec, cond) -> dict:
+    """Features of a record (measured ``RigTest`` or predicted ``Record``) of a test with conditions ``cond``."""
+    return features_of(kind, rec.time, getattr(rec, "displacement", None), getattr(rec, "force", None),
+                       getattr(rec, "acceleration", None), getattr(rec, "hammer_force", None),
+                       cond.get("frequency"), cond.get("preload"))
+
+
+def feature_scales(kind, f) -> dict:
+    """The scale of each feature of a test kind, from its (predicted) features ``f`` (``_P``: the preload,
+    ``_F0``, ``_x0``: the loop's force and displacement amplitudes): gaps are expressed relative to it."""
+    if kind == "static":
+        k = abs(f.get("k_secant", np.nan))
+        return {"k_secant": k, "k_tangent_load": k, "k_unload": abs(f.get("k_unload", np.nan)),
+                "width_mid": abs(f.get("_P", np.nan)),
+                "x_top": abs(f.get("x_top", np.nan))}
+    if kind == "cyclic":
+        F0 = abs(f.get("_F0", np.nan))
+        return {"S": abs(f["S"]), "E": abs(f["E"]), "D": abs(f["D"]), "width_mid": F0, "F_top": F0, "F_bottom": F0,
+                "k_reversal": abs(f["k_reversal"]), "phase": 0.1, "x_drift": abs(f.get("_x0", np.nan))}
+    return {"natural_frequency_Hz": abs(f["natural_frequency_Hz"]),
+            "damping_ratio": max(abs(f.get("damping_ratio", 0.0) or 0.0), 0.01),
+            "accelerance": abs(f.get("accelerance", np.nan))}
+

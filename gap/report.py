@@ -1,4 +1,5 @@
-"""``report.md`` (for an engineer, with plots) and ``report.json`` of a diagnosis."""
+"""``report.md`` (for an engineer, with plots) and ``report.json`` of a diagnosis (a
+:class:`~leafspring.gap.diagnose.DiagnosisResult`)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from .effects import EFFECTS
-from .features import FEATURES, fold_loop
+from .features import FEATURES
+from .localize import aligned_loop
 
 __all__ = ["write_report"]
 
@@ -21,7 +23,7 @@ def _fmt(v, nd=3):
     return str(v)
 
 
-def _plots(rep, out: Path, figures: bool):
+def _plots(result, out: Path, figures: bool):
     from leafspring.io import save_figure
 
     if not figures:
@@ -31,7 +33,7 @@ def _plots(rep, out: Path, figures: bool):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pb, best = rep["_problem"], rep["_best"]
+    rep, pb, best = result.report, result.problem, result.best
     made = []
     # heat map of z-scores, tests x features (before / after the best candidate, held out)
     loc = rep["localization"]["per_test"]
@@ -40,7 +42,7 @@ def _plots(rep, out: Path, figures: bool):
     for kind in ("static", "cyclic", "impact"):
         cols += [f"{kind}.{k}" for k in FEATURES[kind]]
     fig, axes = plt.subplots(1, 2, figsize=(14, 0.35 * len(names) + 2.5), sharey=True)
-    for ax, key, title in ((axes[0], "z_before", "model"), (axes[1], "z_after", f"with {best['effect']} (held out)")):
+    for ax, key, title in ((axes[0], "z_before", "model"), (axes[1], "z_after", f"with {best.effect} (held out)")):
         M = np.full((len(names), len(cols)), np.nan)
         for i, n in enumerate(names):
             d = loc[n].get(key) or {}
@@ -61,8 +63,6 @@ def _plots(rep, out: Path, figures: bool):
     save_figure(fig, out / "heatmap.png")
     made.append("heatmap.png")
     # loop overlays: data, model, model + best candidate
-    from .diagnose import _aligned_loop
-
     cyc = [i for i, c in enumerate(pb.cases) if c.test.kind == "cyclic"]
     pick = sorted(cyc, key=lambda i: -loc[pb.cases[i].test.name]["gap_before"])[:4]
     if pick:
@@ -71,13 +71,13 @@ def _plots(rep, out: Path, figures: bool):
             c = pb.cases[i]
             f = c.cond["frequency"]
             for rec, lab, st in ((c.test, "rig data", "k-"), (c.base, "model", "C0--")):
-                xl, fl = _aligned_loop(rec, f)
+                xl, fl = aligned_loop(rec, f)
                 ax.plot(np.append(xl, xl[0]) * 1e3, np.append(fl, fl[0]) / 1e3, st, lw=1.2, label=lab)
             cand = _candidate_record(pb, i, best)
             if cand is not None:
-                xl, fl = _aligned_loop(cand, f)
+                xl, fl = aligned_loop(cand, f)
                 ax.plot(np.append(xl, xl[0]) * 1e3, np.append(fl, fl[0]) / 1e3, "C3:", lw=1.5,
-                        label=f"+ {best['effect']}")
+                        label=f"+ {best.effect}")
             ax.set_title(c.test.name, fontsize=9)
             ax.set_xlabel("displacement [mm]")
             ax.tick_params(labelsize=7)
@@ -116,7 +116,7 @@ def _candidate_record(pb, i, best):
     from .surrogate import Record
 
     c = pb.cases[i]
-    e, p = best["effect"], best["parameters"]
+    e, p = best.effect, best.row["parameters"]
     if e in ("friction_coefficient", "stribeck_friction"):
         s0 = pb.surrogate.run(c.cond)
         s1 = surrogate_with(pb.surrogate, e, p).run(c.cond)
@@ -126,14 +126,16 @@ def _candidate_record(pb, i, best):
     return transform_record(c.base, e, p)
 
 
-def write_report(rep: dict, out, figures: bool = True) -> dict:
-    """Write report.json and report.md (and plots) into ``out``; returns the JSON dict."""
+def write_report(result, out, figures: bool = True) -> dict:
+    """Write report.json and report.md (and plots) of a :class:`~leafspring.gap.diagnose.DiagnosisResult`
+    into ``out``; returns the JSON dict."""
     from leafspring.io import atomic_write, write_json
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    made = _plots(rep, out, figures)
-    js = {k: v for k, v in rep.items() if not k.startswith("_")}
+    made = _plots(result, out, figures)
+    rep = result.report
+    js = dict(rep)
     js["figures"] = made
     write_json(out / "report.json", js)
 

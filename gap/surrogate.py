@@ -30,7 +30,7 @@ from . import _kernels as K
 log = logging.getLogger(__name__)
 
 __all__ = ["Surrogate", "Record", "HAMMER_PEAK", "HAMMER_DURATION", "IMPACT_DURATION", "fit_surrogate",
-           "surrogate_error"]
+           "surrogate_error", "kelvin_deflection"]
 
 HAMMER_PEAK = 5000.0  # N, half-sine hammer pulse peak (as fem.rig.HAMMER_PEAK)
 HAMMER_DURATION = 1.0e-3  # s, default hammer contact time (as fem.rig.HAMMER_DURATION)
@@ -172,7 +172,7 @@ class Surrogate:
         K.hysteretic_force(x, v, p, K.SHARES, z, out, x_p)
         f = out + self.mass * a + self.damping * v
         if self.series_stiffness > 0:
-            x = x + _kelvin_deflection(f, t, self.series_stiffness, self.series_damping)
+            x = x + kelvin_deflection(f, t, self.series_stiffness, self.series_damping)
         return Record("cyclic", t, displacement=x, force=f)
 
     def impact_test(self, preload: float, hammer_peak: float = HAMMER_PEAK,
@@ -201,7 +201,7 @@ class Surrogate:
                                                            if k in conditions})
 
 
-def _kelvin_deflection(force, t, k, c):
+def kelvin_deflection(force, t, k, c):
     """Deflection of a series Kelvin element k x + c x' = F(t) (exact for piecewise-linear F)."""
     force = np.asarray(force, float)
     if c <= 0:

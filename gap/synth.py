@@ -135,10 +135,7 @@ def make_campaign(spring, out, rig, surrogate, effect: str | None = None, params
 def simulate_campaign(campaign, rig, out, progress=None) -> Path:
     """Repeat every test of a campaign on the virtual rig and write the predicted campaign."""
     tests = []
-    for t in campaign.tests:
-        cond = t.conditions()
-        if t.kind == "static" and cond.get("preload") is None:
-            cond["preload"] = campaign.spring.preload
+    for t, cond in zip(campaign.tests, campaign.conditions()):
         r = rig.record(cond)
         kw = ({"acceleration": r.acceleration, "hammer_force": r.hammer_force} if t.kind == "impact"
               else {"displacement": r.displacement, "force": r.force})

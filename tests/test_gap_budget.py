@@ -10,11 +10,12 @@ from leafspring.cli import main
 from leafspring.fem.spring import load_spring
 from leafspring.gap.budget import budget_path, load_budget, measure_budget, write_budget
 from leafspring.gap.campaign import read_campaign
-from leafspring.gap.diagnose import calibration, diagnose, plausibility
+from leafspring.gap.diagnose import calibration, diagnose
 from leafspring.gap.features import cyclic_features, static_features
 from leafspring.gap.model import SurrogateRig
 from leafspring.gap.reference import loop_record, static_record
 from leafspring.gap.synth import make_campaign
+from leafspring.gap.verdict import plausibility
 
 EFFECTS = ("series_compliance", "friction_coefficient", "force_gain")
 
@@ -233,7 +234,7 @@ def test_stale_budget_is_used_with_a_note_and_replaced_by_a_current_one(tmp_path
 
 
 def test_floor_is_the_verdict_rule():
-    from leafspring.gap.diagnose import DEFAULTS, within_floor
+    from leafspring.gap.verdict import DEFAULTS, within_floor
 
     assert within_floor(DEFAULTS["none_rms"], DEFAULTS["none_zmax"])
     assert not within_floor(DEFAULTS["none_rms"] + 0.01, 1.0)
@@ -248,7 +249,8 @@ def test_floor_is_the_verdict_rule():
 
 
 def test_parameter_interval_covers_the_truth_and_grows_with_the_budget(tmp_path, rig):
-    from leafspring.gap.diagnose import Problem, parameter_uncertainty
+    from leafspring.gap.fit import parameter_uncertainty
+    from leafspring.gap.predict import Problem
 
     out = tmp_path / "c"
     make_campaign(rig.spring, out, rig, rig.surrogate, effect="signal_delay", params={"delay": 4e-4}, noise=0.0005,

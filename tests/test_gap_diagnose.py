@@ -123,7 +123,7 @@ def test_bridged_friction_prediction_uncertainty(tmp_path):
     """Leave-one-anchor-out: a model that the surrogate bridges exactly gives no prediction
     uncertainty; an accelerance that jumps with the friction law gives one of the jumps' size, on
     that feature only, and only for the friction candidates."""
-    from leafspring.gap.diagnose import Problem
+    from leafspring.gap.predict import Problem
 
     spring = load_spring()
     smooth, erratic = _AnchoredRig(spring), _AnchoredRig(spring, erratic=0.4)
@@ -133,18 +133,18 @@ def test_bridged_friction_prediction_uncertainty(tmp_path):
     pb = Problem(camp, smooth, smooth.surrogate)
     for eff, params in (("friction_coefficient", {"mu": 0.28}), ("stribeck_friction", law)):
         for i in range(len(pb.cases)):
-            assert max(pb._pred_sigma(i, eff, params).values()) < 1e-9 * max(pb.cases[i].scale.values())
+            assert max(pb.prediction_sigma(i, eff, params).values()) < 1e-9 * max(pb.cases[i].scale.values())
     pb = Problem(camp, erratic, erratic.surrogate)
     imp = [i for i, c in enumerate(pb.cases) if c.test.kind == "impact"]
     rest = [i for i, c in enumerate(pb.cases) if c.test.kind != "impact"]
     assert imp and rest
-    rel = [pb._pred_sigma(i, "stribeck_friction", law)["accelerance"] / pb.base_feats[i]["accelerance"] for i in imp]
+    rel = [pb.prediction_sigma(i, "stribeck_friction", law)["accelerance"] / pb.base_feats[i]["accelerance"] for i in imp]
     # the jumps have a standard deviation 0.4 / sqrt 2 = 0.28; a prediction misses the jump at the law and
     # the blended jumps of the anchors: sqrt(1 + sum w^2) x 0.28 in [0.28, 0.40]; a 13-anchor estimate is rough
     assert all(0.1 < r < 0.6 for r in rel), rel
     for i in rest:
-        assert max(pb._pred_sigma(i, "stribeck_friction", law).values()) < 1e-9 * max(pb.cases[i].scale.values())
-    assert pb._pred_sigma(imp[0], "series_compliance", {"stiffness": 1e8}) == {}
+        assert max(pb.prediction_sigma(i, "stribeck_friction", law).values()) < 1e-9 * max(pb.cases[i].scale.values())
+    assert pb.prediction_sigma(imp[0], "series_compliance", {"stiffness": 1e8}) == {}
     # the candidate's z-scores carry it: the erratic feature's |z| can only shrink
     for i in imp:
         z_plain = pb.z(i, pb.predict(i, "stribeck_friction", law))

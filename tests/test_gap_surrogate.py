@@ -7,7 +7,7 @@ import pytest
 from leafspring.fem.spring import load_spring
 from leafspring.gap import _kernels as K
 from leafspring.gap.features import cyclic_features, impact_features
-from leafspring.gap.surrogate import Surrogate, _kelvin_deflection
+from leafspring.gap.surrogate import Surrogate, kelvin_deflection
 
 
 def naive_hysteretic_force(x, v, p, z, x_start):
@@ -80,9 +80,9 @@ def test_kelvin_deflection_ramp():
     k, c, r = 1e7, 2e4, 1e5
     tau = c / k
     t = np.linspace(0, 0.02, 300)
-    x = _kelvin_deflection(r * t, t, k, c)
+    x = kelvin_deflection(r * t, t, k, c)
     np.testing.assert_allclose(x, r / k * (t - tau * (1 - np.exp(-t / tau))), rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(_kelvin_deflection(r * t, t, k, 0.0), r * t / k)
+    np.testing.assert_allclose(kelvin_deflection(r * t, t, k, 0.0), r * t / k)
 
 
 def test_cyclic_features_of_spring_and_damper():
