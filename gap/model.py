@@ -118,31 +118,27 @@ class FERig:
 
     def prefetch(self, jobs, workers: int | None = None, progress=None) -> int:
         """Compute the records of ``jobs`` (``(conditions, friction)`` pairs) that are not cached yet,
-        on ``workers`` local processes (default: all cores); returns how many were computed. Each
-        record is cached atomically as it finishes, so an interrupted prefetch loses none."""
+        on ``workers`` local processes (default: all cores; :func:`leafspring.executor.run_tasks`, the
+        executor of the sweep and the ride study); returns how many were computed. Each record is cached
+        atomically as it finishes, so an interrupted prefetch loses none."""
+        from leafspring.executor import default_workers, run_tasks
+
         todo = self.missing(jobs)
         if progress is not None and not progress.total:
             progress.total = len(todo)
-        n = min(int(workers or os.cpu_count() or 1), len(todo))
-        if n <= 1:
-            for cond, friction in todo:
-                self.record(cond, friction)
-                if progress:
-                    progress.update(1, f"{cond['kind']} {cond.get('name', '')}")
-            return len(todo)
-        from contextlib import closing
-
-        from leafspring.parallel import map_unordered
-
+        if not todo:
+            return 0
         args = (self.spring, self.settings, str(self.cache_dir), self.max_cycles)
-        jobs = [(*args, cond, friction) for cond, friction in todo]
-        with closing(map_unordered(_prefetch_one, jobs, n)) as outcomes:
-            for o in outcomes:
-                o.result()
-                self.misses += 1
-                if progress:
-                    cond = todo[o.index][0]
-                    progress.update(1, f"{cond['kind']} {cond.get('name', '')}")
+
+        def finished(job, outcome):
+            outcome()
+            self.misses += 1
+            if progress:
+                cond = job[0]
+                progress.update(1, f"{cond['kind']} {cond.get('name', '')}")
+
+        run_tasks([(job, _prefetch_one, (*args, *job), None) for job in todo], finished,
+                  workers=min(int(workers or default_workers()), len(todo)))
         return len(todo)
 
     def record(self, cond: dict, friction: dict | None = None, fixture_mass: float = 0.0) -> Record:
