@@ -18,6 +18,8 @@ The kernels write into arrays passed in; the friction state ``z`` is updated in 
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
@@ -25,6 +27,11 @@ N_PARAMS = 12
 N_ELEM = 6  # Jenkins elements: enough for a smooth reversal, few enough to stay cheap
 # Graded slip-limit shares A_i proportional to i (i = 1..N): the weakest slips first.
 SHARES = np.arange(1, N_ELEM + 1, dtype=np.float64) / (N_ELEM * (N_ELEM + 1) / 2)
+
+# Bundles of the impact kernel: the hammer's half-sine pulse (floats) and the output samples (float64
+# arrays of one length, written in place).
+HammerPulse = namedtuple("HammerPulse", ("start", "duration", "peak"))  # [s], [s], [N]
+ImpactSamples = namedtuple("ImpactSamples", ("time", "acceleration", "hammer_force"))  # [s], [m/s^2], [N]
 
 
 @njit(cache=True)
@@ -130,15 +137,18 @@ def _solve_series(xc, xs0, xb_old, dt, p, shares, z):
 
 
 @njit(cache=True)
-def impact(p, shares, preload, xs0, t_hit, t_pulse, hammer_peak, t_end, dt, z, out_t, out_a, out_h, every):
-    """Preloaded clamp hit by a half-sine hammer pulse; semi-implicit Euler in time.
+def impact(p, shares, preload, xs0, pulse, t_end, dt, every, z, out):
+    """Preloaded clamp hit by a half-sine hammer pulse (a :data:`HammerPulse`); semi-implicit Euler in time.
 
     m xc'' = P + H(t) - F_spring(xs) - c xc',  F_spring(xs) = k_b (xc - xs) + c_b (xc - xs)'
     (series Kelvin element between the spring's supports and ground; k_b <= 0: xs = xc).
     The state starts in static equilibrium reached by loading 0 -> P (z is that state, xs0 the
-    spring's deflection there). Writes every ``every``-th step; returns the number of samples.
+    spring's deflection there). Writes every ``every``-th step into ``out`` (an :data:`ImpactSamples`);
+    returns the number of samples.
     """
-    m, c, kb, cb = p[8], p[9], p[10], p[11]
+    t_hit, t_pulse, hammer_peak = pulse.start, pulse.duration, pulse.peak
+    out_t, out_a, out_h = out.time, out.acceleration, out.hammer_force
+    m, c, kb = p[8], p[9], p[10]
     series = kb > 0.0
     xs = xs0
     zz = z

@@ -150,7 +150,7 @@ def write_report(result, out, figures: bool = True) -> dict:
     b0 = rep["ranking"][0] if rep["ranking"] else None
     lines += [f"- gap beyond noise: {rep.get('gap_before_noise_only', rep['gap_before']):.2f} "
               f"(largest feature {rep.get('zmax_before_noise_only', rep['zmax_before']):.1f} sigma)",
-              f"- gap beyond noise and model accuracy: "
+              "- gap beyond noise and model accuracy: "
               + (f"{rep['gap_before']:.2f} (largest feature {rep['zmax_before']:.1f} sigma)" if mb else
                  "not measured (no model-form budget stored for this spring and solver settings: noise only)")]
     if b0 is not None:

@@ -185,10 +185,10 @@ class Surrogate:
         every = max(int(round(1.0 / IMPACT_RATE / dt)), 1)
         dt = 1.0 / IMPACT_RATE / every
         n_out = int(duration * IMPACT_RATE) + 2
-        ot, oa, oh = np.empty(n_out), np.empty(n_out), np.empty(n_out)
-        n = K.impact(p, K.SHARES, preload, x_p, HAMMER_TIME, hammer_duration, hammer_peak, duration, dt,
-                     z, ot, oa, oh, every)
-        return Record("impact", ot[:n], acceleration=oa[:n], hammer_force=oh[:n])
+        out = K.ImpactSamples(np.empty(n_out), np.empty(n_out), np.empty(n_out))
+        n = K.impact(p, K.SHARES, preload, x_p, K.HammerPulse(HAMMER_TIME, hammer_duration, hammer_peak), duration,
+                     dt, every, z, out)
+        return Record("impact", out.time[:n], acceleration=out.acceleration[:n], hammer_force=out.hammer_force[:n])
 
     def run(self, conditions: dict) -> Record:
         """Repeat a test from its manifest conditions (kind, preload, amplitude, frequency)."""

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from leafspring.constants import GRAVITY
+
 from .campaign import RigTest, write_campaign
 from .effects import EFFECTS, IMPACT_NEUTRAL, OUTSIDE, surrogate_with, transform_record, validate_params
 from .surrogate import Record
@@ -22,7 +24,7 @@ log = logging.getLogger(__name__)
 __all__ = ["campaign_grid", "make_campaign", "simulate_campaign", "friction_of", "impact_with_effect",
            "label_path_for", "GRIDS"]
 
-TONNE = 9806.65  # N per tonne-force
+TONNE = 1000.0 * GRAVITY  # N per tonne-force (= 9806.65 exactly in float64)
 GRIDS = {
     # amplitudes [m], frequencies [Hz] (source paper: 5-15 mm, 2-15 Hz), impact preloads [t] (paper: 2-5 t)
     "full": ((0.005, 0.010, 0.015), (2.0, 5.0, 10.0, 15.0), (2.0, 3.0, 4.0, 5.0)),
