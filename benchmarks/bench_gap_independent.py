@@ -198,8 +198,7 @@ def budget_md(b, command):
 def visibility(pb, clean_dir, ref_dir):
     """RMS / max z of the noise-free campaign against the noise-free effect-free reference (mu 0.3)."""
     from leafspring.gap.campaign import read_campaign
-    from leafspring.gap.features import record_features
-    from leafspring.gap.features import FEATURES
+    from leafspring.gap.features import FEATURES, record_features
 
     clean, ref = read_campaign(clean_dir), read_campaign(ref_dir)
     names = {t.name for t in ref.tests}
