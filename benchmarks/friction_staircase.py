@@ -5,7 +5,7 @@
 Runs the static rig test of the reference spring (default mesh) at each mu and tabulates the features
 the gap diagnosis compares (``leafspring.gap.features.static_features``) with their step-to-step change.
 The unload (stick) stiffness moves in steps set by which contact points stick at the reversal; the
-secant stiffness and the loop width move smoothly. ``gap.diagnose.FLOOR_REL["k_unload"]`` comes from here.
+secant stiffness and the loop width move smoothly. ``gap.predict.FLOOR_REL["k_unload"]`` comes from here.
 """
 from __future__ import annotations
 

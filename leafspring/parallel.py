@@ -1,8 +1,9 @@
 """Local worker processes that never outlive the process that started them.
 
 :func:`map_unordered` runs ``fn(*args)`` for every argument tuple on ``workers`` fresh Python
-processes and yields an :class:`Outcome` per task as tasks finish. It serves every local fan-out
-of leafspring (``sweep``, ``diagnose``'s FE prefetch, ``ride-study``).
+processes and yields an :class:`Outcome` per task as tasks finish. It is the local half of
+:func:`leafspring.executor.run_tasks`, through which every fan-out of leafspring runs (``sweep``,
+``diagnose``'s FE prefetch, ``ride-study``).
 
 Why not :class:`concurrent.futures.ProcessPoolExecutor`: when its parent is killed with SIGKILL
 its workers stay alive (re-parented, blocked on a pipe) and its semaphores are reported leaked.
