@@ -1,12 +1,14 @@
 """Contact configuration as frozen records, penalty stiffness sizing and penetration reporting.
 
 The public layer around :mod:`leafspring.contact.kernels`: it validates and converts the arrays
-once, allocates the per-slave state, and calls the kernel. The FE's time loop may call
-:func:`leafspring.contact.kernels.contact_forces` directly with ``ContactSet.kernel_args(...)``.
+once, allocates the per-slave state, and calls the kernel. The FE's time loop takes a contact problem as
+one :class:`ContactArgs` bundle (``ContactSet.kernel_bundle``; :func:`no_contact` is the contact-free case)
+and calls :func:`leafspring.contact.kernels.contact_forces` with its fields.
 """
 from __future__ import annotations
 
 import logging
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +18,20 @@ from .kernels import contact_forces
 log = logging.getLogger(__name__)
 
 N_ENERGY = 4  # energy_out slots: stored normal, stored tangential, friction loss, damping loss
+
+# The arguments of contact_forces (after X0, q, v, dt) as one bundle for a numba time loop, fields named as
+# the kernel's parameters (energy = its energy_out); a module-level namedtuple, so numba types it field by
+# field and caches the loop that takes it.
+ContactArgs = namedtuple("ContactArgs", ("sp_node", "sp_off", "sp_chain", "sp_kn", "sp_kt", "sp_cn", "mp_node",
+                                         "mp_off", "chain_ptr", "mu_static", "mu_kinetic", "v_stribeck",
+                                         "sp_seg", "sp_T", "sp_gap", "sp_xi", "sp_status", "energy", "sp_mu"))
+
+
+def no_contact() -> ContactArgs:
+    """The contact-free case: no slave points, a single-entry chain pointer, the kernel's dtypes."""
+    z, zi = np.zeros(0), np.zeros(0, dtype=np.int64)
+    return ContactArgs(zi, np.zeros((0, 2)), zi, z, z, z, zi, np.zeros((0, 2)), np.zeros(1, np.int64),
+                       0.0, 0.0, 0.0, zi, z, z, z, np.zeros(0, np.int8), np.zeros(N_ENERGY), np.ones(0))
 
 
 def _as(a, dtype, shape_tail, name):
@@ -206,6 +222,10 @@ class ContactSet:
         return (self.sp_node, self.sp_off, self.sp_chain, self.sp_kn, self.sp_kt, self.sp_cn,
                 self.mp_node, self.mp_off, self.chain_ptr, *law.kernel_args(),
                 state.seg, state.T, state.gap, state.xi, state.status)
+
+    def kernel_bundle(self, law: FrictionLaw, state: ContactState) -> ContactArgs:
+        """:meth:`kernel_args` plus ``state.energy`` and ``sp_mu``, as one named bundle (see :class:`ContactArgs`)."""
+        return ContactArgs(*self.kernel_args(law, state), state.energy, self.sp_mu)
 
     def forces(self, X0, q, v, dt, law: FrictionLaw, state: ContactState, f_out=None) -> np.ndarray:
         """Validate, then compute the contact forces on the nodes (see the kernel for conventions).

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,7 +32,7 @@ from numba import njit
 # NOTE numba's on-disk cache (cache=True) does not notice edits of the kernels _run calls: after changing
 # contact/kernels.py or fem/beam.py, delete fem/__pycache__/explicit._run-* (a fresh clone compiles anew).
 from leafspring.contact.kernels import contact_forces
-from leafspring.contact.model import FrictionLaw
+from leafspring.contact.model import FrictionLaw, no_contact
 
 from .beam import element_frames, internal_forces_relative, local_stiffness
 
@@ -47,6 +48,18 @@ STATUS_OK, STATUS_NAN, STATUS_CONVERGED, STATUS_MAXITER = 0, 1, 2, 3
 # energy slots of the accumulator array
 E_KIN, E_STRAIN, E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_CONTACT_DAMP, E_VISCOUS, E_EXTERNAL, E_MAX = range(9)
 N_ENERGY = 9
+
+
+# The time loop's inputs as named bundles. Module-level namedtuples: numba types them field by field and
+# caches _run with them (cache=True); the contact bundle is leafspring.contact.model.ContactArgs.
+Steps = namedtuple("Steps", ("n_steps", "dt", "t0", "sample_every", "dr_tol", "kinetic_damping"))
+Beam = namedtuple("Beam", ("X0", "conn", "l0", "c0", "s0", "EA", "EI", "GAs"))  # mesh and sections
+Inertia = namedtuple("Inertia", ("mass", "alpha", "beta", "beta_a", "damp_ref", "d_f"))  # masses and damping
+Rig = namedtuple("Rig", ("fixed", "group", "group_mass", "mode", "drive", "f_ext", "load"))  # supports, clamp, loads
+Fields = namedtuple("Fields", ("q", "v", "energy", "f_int", "f_net", "eint", "f_c"))  # state and work arrays
+Samples = namedtuple("Samples", ("t", "u", "f", "a"))  # per-sample outputs (time, clamp uy, force, acceleration)
+# dynamic relaxation's incremental friction: the converged state it starts from (on=False: not used)
+QuasiStaticFriction = namedtuple("QuasiStaticFriction", ("on", "q_conv", "T_conv", "e_conv", "v_rel", "cn_zero"))
 
 
 class SimulationError(RuntimeError):
@@ -162,13 +175,14 @@ def critical_time_step(model: Model, contact_omega2=None) -> float:
 
 
 @njit(cache=True)
-def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixed, group, group_mass,
-         mode, drive, f_ext_pat, load, q, v, f_int, f_net, eint, energy, sample_every, out_t, out_u, out_f,
-         out_a, t0, dr_tol, kinetic_damping,
-         sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off, chain_ptr, mu_s, mu_k, v_s,
-         sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, qs_friction, q_conv, T_conv, e_conv, v_rel, cn_zero,
-         damp_ref, sp_mu, beta_a, d_f):
-    """Advance ``n_steps`` central-difference steps in place (see module docstring).
+def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
+    """Advance ``steps.n_steps`` central-difference steps in place (see module docstring).
+
+    The inputs come as named bundles (module-level namedtuples): ``steps`` (:class:`Steps`), ``beam``
+    (:class:`Beam`), ``inertia`` (:class:`Inertia`), ``rig`` (:class:`Rig`), ``fields`` (:class:`Fields`, the
+    state and work arrays, updated in place), ``out`` (:class:`Samples`, written), ``contact``
+    (``leafspring.contact.model.ContactArgs``; ``no_contact()``: none) and ``qsf``
+    (:class:`QuasiStaticFriction`).
 
     mode 0: clamp group displacement-driven, ``drive[k]`` = group displacement (uy) at step k+1;
     mode 1: clamp group force-driven, ``drive[k]`` = applied group force (y) at step k.
@@ -182,12 +196,26 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
     convergence test (max |residual| at free DOFs below dr_tol stops the loop).
     Outputs per sample (averaged over the sample's steps): time, group displacement, actuator
     force on the group (y), group acceleration. Returns (status, steps done, n_samples).
-    The ``sp_*``/``mp_*`` arrays are a contact set (``leafspring.contact``; ``sp_mu`` its per-slave friction
+    The contact bundle is a contact set (``leafspring.contact``; ``sp_mu`` its per-slave friction
     factors); no slave points, no contact.
     qs_friction (dynamic relaxation): friction is evaluated incrementally from the last converged state
     (``q_conv``, ``T_conv``, ``e_conv``) at every pseudo-iteration, as an implicit code would, so the
     fictitious dynamics of the relaxation neither slip nor dissipate: only the converged increment does.
     """
+    n_steps, dt, t0, sample_every, dr_tol, kinetic_damping = (steps.n_steps, steps.dt, steps.t0,
+                                                              steps.sample_every, steps.dr_tol,
+                                                              steps.kinetic_damping)
+    X0, conn, l0, c0, s0, EA, EI, GAs = beam.X0, beam.conn, beam.l0, beam.c0, beam.s0, beam.EA, beam.EI, beam.GAs
+    mass, alpha, beta, beta_a, damp_ref, d_f = (inertia.mass, inertia.alpha, inertia.beta, inertia.beta_a,
+                                                inertia.damp_ref, inertia.d_f)
+    fixed, group, group_mass, mode, drive, f_ext_pat, load = (rig.fixed, rig.group, rig.group_mass, rig.mode,
+                                                              rig.drive, rig.f_ext, rig.load)
+    q, v, energy, f_int, f_net, eint, f_c = (fields.q, fields.v, fields.energy, fields.f_int, fields.f_net,
+                                             fields.eint, fields.f_c)
+    out_t, out_u, out_f, out_a = out.t, out.u, out.f, out.a
+    c = contact
+    sp_node, sp_T, e_c = c.sp_node, c.sp_T, c.energy
+    qs_friction, q_conv, T_conv, e_conv, v_rel = qsf.on, qsf.q_conv, qsf.T_conv, qsf.e_conv, qsf.v_rel
     ndof = q.shape[0]
     ng = group.shape[0]
     is_free = np.ones(ndof, dtype=np.bool_)
@@ -217,14 +245,15 @@ def _run(n_steps, dt, X0, conn, l0, c0, s0, EA, EI, GAs, beta, alpha, mass, fixe
                 e_c[i] = e_conv[i]
             for i in range(ndof):
                 v_rel[i] = q[i] - q_conv[i]
-            contact_forces(X0, q, v_rel, 1.0, sp_node, sp_off, sp_chain, sp_kn, sp_kt, cn_zero, mp_node,
-                           mp_off, chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c,
-                           sp_mu)
+            contact_forces(X0, q, v_rel, 1.0, sp_node, c.sp_off, c.sp_chain, c.sp_kn, c.sp_kt, qsf.cn_zero,
+                           c.mp_node, c.mp_off, c.chain_ptr, c.mu_static, c.mu_kinetic, c.v_stribeck, c.sp_seg,
+                           sp_T, c.sp_gap, c.sp_xi, c.sp_status, f_c, e_c, c.sp_mu)
             for i in range(ndof):
                 f_int[i] -= f_c[i]
         elif sp_node.shape[0] > 0:
-            contact_forces(X0, q, v, dt, sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off,
-                           chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, sp_mu)
+            contact_forces(X0, q, v, dt, sp_node, c.sp_off, c.sp_chain, c.sp_kn, c.sp_kt, c.sp_cn, c.mp_node,
+                           c.mp_off, c.chain_ptr, c.mu_static, c.mu_kinetic, c.v_stribeck, c.sp_seg, sp_T,
+                           c.sp_gap, c.sp_xi, c.sp_status, f_c, e_c, c.sp_mu)
             for i in range(ndof):
                 f_int[i] -= f_c[i]
         lk = load[k]
@@ -447,35 +476,27 @@ class ExplicitSolver:
         self._f_net = np.zeros(n)
         self._eint = np.zeros(2)
         self._f_c = np.zeros(n)
-        self._sp_mu = np.ones(0) if model.contact is None else model.contact.sp_mu
-        if model.contact is None:
-            z = np.zeros(0)
-            zi = np.zeros(0, dtype=np.int64)
-            self._no_contact = (zi, np.zeros((0, 2)), zi, z, z, z, zi, np.zeros((0, 2)), np.zeros(1, np.int64),
-                                0.0, 0.0, 0.0, zi, z, z, z, np.zeros(0, np.int8))
-            self._no_contact_energy = np.zeros(4)
+        self._beam = Beam(model.X0, model.conn, model.l0, model.c0, model.s0, model.EA, model.EI, model.GAs)
+        self._no_contact = no_contact() if model.contact is None else None
 
     @property
     def last_net_force(self) -> np.ndarray:
         """Net nodal force (external + contact - internal - damping) of the last step computed, (3n,)."""
         return self._f_net
 
-    def _qs_args(self, state, on):
-        """Arguments of the quasi-static friction mode (converged state = the state at entry)."""
+    def _qs_friction(self, state, on):
+        """The quasi-static friction bundle (converged state = the state at entry)."""
         if self.model.contact is None or not on:
             z = np.zeros(0)
-            return False, z, z, z, z, z
+            return QuasiStaticFriction(False, z, z, z, z, z)
         cs = state.contact
-        return (True, state.q.copy(), cs.T.copy(), cs.energy.copy(), np.zeros(self.model.n_dof),
-                np.zeros(self.model.contact.n_slaves))
+        return QuasiStaticFriction(True, state.q.copy(), cs.T.copy(), cs.energy.copy(), np.zeros(self.model.n_dof),
+                                   np.zeros(self.model.contact.n_slaves))
 
-    def _contact_args(self, state):
+    def _contact(self, state):
         if self.model.contact is None:
             return self._no_contact
-        return self.model.contact.kernel_args(self.model.friction, state.contact)
-
-    def _e_c(self, state):
-        return self._no_contact_energy if self.model.contact is None else state.contact.energy
+        return self.model.contact.kernel_bundle(self.model.friction, state.contact)
 
     def run(self, state: State, n_steps: int, *, mode=0, drive=None, f_ext=None, load=None, sample_every=1,
             dr_tol=0.0, kinetic_damping=False, dt=None, mass=None, check_energy=True):
@@ -495,6 +516,8 @@ class ExplicitSolver:
         n_out = 0
         done = 0
         status = STATUS_OK
+        fields = Fields(state.q, state.v, state.energy, self._f_int, self._f_net, self._eint, self._f_c)
+        contact = self._contact(state)
         while done < n_steps:
             k = min(self.CHUNK - self.CHUNK % sample_every or sample_every, n_steps - done)
             t = state.t + dt * np.arange(k + 1)
@@ -505,14 +528,12 @@ class ExplicitSolver:
             else:
                 dv = np.asarray(drive(t[:-1]), dtype=float)
             lv = np.asarray(load(t[:-1]), dtype=float) if load is not None else np.zeros(k)
-            views = [o[n_out:] for o in out]
-            status, steps, ns = _run(k, dt, m.X0, m.conn, m.l0, m.c0, m.s0, m.EA, m.EI, m.GAs, self.beta,
-                                     self.alpha, mass, m.fixed, m.group, m.group_mass, mode, dv, f_pat, lv,
-                                     state.q, state.v, self._f_int, self._f_net, self._eint, state.energy,
-                                     sample_every, *views, state.t, dr_tol, kinetic_damping,
-                                     *self._contact_args(state), self._f_c, self._e_c(state),
-                                     *self._qs_args(state, dr_tol > 0.0), self.damping_reference,
-                                     self._sp_mu, self._beta_weight(dt), self._d_f)
+            status, steps, ns = _run(Steps(k, dt, state.t, sample_every, dr_tol, kinetic_damping), self._beam,
+                                     Inertia(mass, self.alpha, self.beta, self._beta_weight(dt),
+                                             self.damping_reference, self._d_f),
+                                     Rig(m.fixed, m.group, m.group_mass, mode, dv, f_pat, lv), fields,
+                                     Samples(*(o[n_out:] for o in out)), contact,
+                                     self._qs_friction(state, dr_tol > 0.0))
             n_out += ns
             done += steps
             state.t += steps * dt
