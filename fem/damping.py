@@ -152,7 +152,7 @@ def identify_record(path) -> dict:
     ``hammer_force_N``; read by ``leafspring.gap.campaign.read_csv_columns``, which names file, row and column
     of any bad cell). The free decay starts one pulse length after the blow ends (from ``hammer_force_N``:
     the last sample above 1 % of its peak), or, without a force column, at the largest acceleration;
-    f_n and xi come from :func:`leafspring.fem.rig.identify_decay` on the decay.
+    f_n and xi come from :func:`leafspring.fem.decay.identify_decay` on the decay.
 
     Returns
     -------
@@ -167,7 +167,7 @@ def identify_record(path) -> dict:
 
     from leafspring.gap.campaign import CampaignError, read_csv_columns
 
-    from .rig import identify_decay
+    from .decay import identify_decay
 
     p = Path(path)
     cols = read_csv_columns(p, IMPACT_COLUMNS, ("hammer_force_N",))

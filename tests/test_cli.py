@@ -230,10 +230,10 @@ def test_help_pages_describe_the_outputs(command, outputs):
 
 
 def test_a_cyclic_run_failing_mid_way_keeps_its_finished_cycles(work, capsys, monkeypatch):
-    from leafspring.fem import rig
+    from leafspring.fem import cyclic as rig
     from leafspring.fem.explicit import SimulationError
 
-    real, calls = rig._run_with_frames, []
+    real, calls = rig.run_in_pieces, []
 
     def third_cycle_blows_up(*a, **k):
         calls.append(1)
@@ -241,7 +241,7 @@ def test_a_cyclic_run_failing_mid_way_keeps_its_finished_cycles(work, capsys, mo
             raise SimulationError("NaN in the state at step 123 (t = 0.1 s) [injected by the test]")
         return real(*a, **k)
 
-    monkeypatch.setattr(rig, "_run_with_frames", third_cycle_blows_up)
+    monkeypatch.setattr(rig, "run_in_pieces", third_cycle_blows_up)
     out = work / "cyclic-fail"
     code, _, err = run(capsys, ["cyclic", "--element-size", "0.04", "--amplitude", "0.005", "--frequency", "15",
                                 "--cycles", "4", "--out", str(out)])

@@ -99,7 +99,7 @@ def _rayleigh_frequency(spec, P, settings, delta):
     sqrt(k / m_eff) with k the quasi-static stiffness of a small step ``delta`` from the preload and
     m_eff the model's masses weighted by that step's deflection shape (clamp mass included)."""
     from leafspring.fem.assemble import assemble
-    from leafspring.fem.rig import QuasiStatic, _preload
+    from leafspring.fem.quasistatic import QuasiStatic, preload_to as _preload
 
     asm = assemble(spec, settings)
     qs = QuasiStatic(asm)

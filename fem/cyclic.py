@@ -1,0 +1,153 @@
+"""The preloaded cyclic rig test (paper eq. 1) until the loop is steady.
+
+Conventions (displacement down positive from the assembled free state, actuator force down positive,
+full-spring forces) are those of :mod:`leafspring.fem.quasistatic`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from leafspring.constants import GRAVITY
+
+from .assemble import SolverSettings, assemble
+from .dynamic_run import dynamic_start, run_in_pieces
+from .explicit import E_FRICTION, ExplicitSolver, SimulationError
+from .quasistatic import QuasiStatic, assembly_view, check_preload, preload_to
+from .spring import SpringSpec
+
+SAMPLES_PER_CYCLE = 400  # recorded samples per excitation period (each the mean over its steps)
+FRAMES_PER_CYCLE = 50  # the run goes in this many pieces per cycle (a VTK frame after each, if asked)
+
+
+@dataclass(frozen=True)
+class CyclicResult:
+    """Preloaded cyclic test: full record (preload hold and transient included) and summary."""
+
+    time: np.ndarray
+    displacement: np.ndarray
+    force: np.ndarray
+    cycle_start: np.ndarray  # [s] start time of each recorded cycle
+    summary: dict
+    cycles: list
+    assembly: dict = field(repr=False, default=None, compare=False)  # fem.plots.plot_assembly's input
+
+
+
+def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload: float | None = None,
+                max_cycles: int = 6, min_cycles: int = 3, settings: SolverSettings | None = None,
+                progress=None, frames=None, force_cutoff: float | None = None) -> CyclicResult:
+    """Preload quasi-statically, then x(t) = x_pre + A sin(2 pi f t) (paper eq. 1) until the loop is steady.
+
+    The first period is a run-in: the amplitude rises smoothly from 0 (see ``drive``); it counts as a cycle.
+
+    Steady: the cycle-to-cycle change of S and D below 1 % (``fem.loops.is_steady``), at least
+    ``min_cycles`` cycles, at most ``max_cycles``. The summary holds the loop metrics of the last cycle
+    (``fem.loops.loop_metrics``: S = F0/x0 paper eq. 2, D = E/(F0 x0) eq. 3 after Berg 1998, loss factor
+    D/pi, c_eq = E/(pi omega x0^2), xi of eq. 9 with m = preload/g), ``energy_balance_error``, ``cycles``,
+    ``steady``, ``cycle_scatter`` (``fem.loops.cycle_scatter`` of the last two cycles), the preload
+    displacement and the time step.
+    ``frames`` (optional callable(t, q)) receives the state about 50 times per cycle (VTK export).
+    The loop metrics are taken on the force low-passed at ``force_cutoff`` [Hz] (default
+    ``fem.loops.FORCE_CUTOFF``, the rig's force channel filter; see ``fem.loops``); the summary also gives the
+    unfiltered ``stiffness_unfiltered_N_per_m`` of the last cycle. The records hold the unfiltered force.
+    """
+    from . import loops
+
+    force_cutoff = loops.FORCE_CUTOFF if force_cutoff is None else float(force_cutoff)
+
+    if not (amplitude > 0 and math.isfinite(amplitude)):
+        raise ValueError(f"amplitude = {amplitude!r} m must be a positive length (e.g. 0.010)")
+    if not (frequency > 0 and math.isfinite(frequency)):
+        raise ValueError(f"frequency = {frequency!r} Hz must be positive (e.g. 5.0)")
+    if int(max_cycles) < 1:
+        raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
+    settings = settings or SolverSettings()
+    P = spec.preload if preload is None else float(preload)
+    check_preload(P)
+    asm = assemble(spec, settings)
+    qs = QuasiStatic(asm)
+    d_pre, _, _ = preload_to(qs, P)
+    if amplitude >= d_pre:
+        raise ValueError(f"amplitude {amplitude} m is not below the preload deflection {d_pre:.4g} m: the "
+                         f"clamp would lift off the spring; lower the amplitude or raise the preload")
+    st = dynamic_start(qs)
+    from .damping import solver_damping
+
+    # the rig's imposed motion is measured from the assembled free state
+    q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
+    solver = ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, q_rig, asm.model.group, driven=True, beta=settings.beta))
+    dt = solver.dt
+    period = 1.0 / frequency
+    n_cycle = int(math.ceil(period / dt))
+    dt = period / n_cycle  # an integer number of steps per cycle (below the stable step)
+    sample_every = max(1, n_cycle // SAMPLES_PER_CYCLE)
+    n_cycle -= n_cycle % sample_every
+    dt = period / n_cycle
+    w = 2.0 * math.pi * frequency
+    def drive(t):
+        """Clamp uy (down is negative y): x_pre + A e(t) sin(w t), the envelope e rising smoothly from 0 to 1
+        over the first period (e = (1 - cos(pi t / T)) / 2), so the clamp starts from rest instead of with a
+        velocity jump A w that would ring the leaves' bending modes."""
+        e = np.where(t < period, 0.5 * (1.0 - np.cos(np.pi * t / period)), 1.0)
+        return qs.clamp_uy(d_pre + amplitude * e * np.sin(w * t))
+
+    m_ref = P / GRAVITY
+    ts, xs, Fs, starts, metrics = [], [], [], [], []
+    steady = False
+    balance = friction = math.nan
+
+    def result():
+        summary = metrics[-1].as_dict()
+        raw = loops.loop_metrics(xs[-1], Fs[-1], frequency)
+        summary["stiffness_unfiltered_N_per_m"] = raw.stiffness
+        summary["force_cutoff_Hz"] = force_cutoff
+        summary.update({
+            "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
+            "preload_displacement_m": float(d_pre), "energy_balance_error": balance,
+            "cycles": len(metrics), "steady": bool(steady), "cycle_scatter": loops.cycle_scatter(metrics),
+            "time_step_s": float(dt),
+            "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": friction,
+            "structural_damping_ratio": float(spec.damping_ratio),
+            "structural_damping_frequency_Hz": float(spec.damping_frequency),
+            "structural_damping_upper_frequency_Hz": float(spec.damping_upper_frequency),
+            "interleaf_preload_N": qs.interleaf_preload,
+        })
+        return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
+                            [m.as_dict() for m in metrics], assembly=assembly_view(asm, qs))
+
+    for c in range(max_cycles):
+        try:
+            # always in the same pieces, with or without frames: identical arithmetic, identical results
+            t_start = st.t
+            rec = run_in_pieces(solver, st, n_cycle, pieces=FRAMES_PER_CYCLE, mode=0, drive=drive,
+                                sample_every=sample_every, dt=dt, frames=frames)
+        except SimulationError as exc:
+            if not metrics:
+                raise
+            raise CyclicRunError(f"cycle {c + 1}: {exc}", result()) from exc
+        starts.append(t_start)
+        x = qs.rig_displacement(rec.group_u)
+        F = -qs.factor * rec.group_force
+        ts.append(rec.time), xs.append(x), Fs.append(F)
+        metrics.append(loops.loop_metrics(x, F, frequency, mass=m_ref, force_cutoff=force_cutoff))
+        balance, friction = float(st.energy_balance_error()), qs.factor * float(st.energy[E_FRICTION])
+        if progress:
+            progress(c + 1, max_cycles)
+        if c + 1 >= min_cycles and loops.is_steady(metrics):
+            steady = True
+            break
+    return result()
+
+
+
+class CyclicRunError(SimulationError):
+    """A cyclic test failed after some cycles finished; ``partial`` is the :class:`CyclicResult` of
+    those cycles (``summary["steady"]`` False unless they were already steady)."""
+
+    def __init__(self, message, partial):
+        super().__init__(message)
+        self.partial = partial

@@ -1,0 +1,42 @@
+"""The dynamic part of a rig test: from the relaxed preload state to a time record, in pieces.
+
+Every dynamic test (cyclic, impact) starts from the quasi-static preload state (:func:`dynamic_start`) and
+runs the explicit solver in fixed pieces, handing the state to an optional frame writer between them
+(:func:`run_in_pieces`, the one frame-collecting loop).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .explicit import ExplicitSolver, Record, State
+
+
+def dynamic_start(qs) -> State:
+    """Turn the relaxed preload state of ``qs`` (a :class:`~leafspring.fem.quasistatic.QuasiStatic`) into the
+    initial state of a dynamic run (real masses): at rest, at t = 0."""
+    st = qs.state
+    st.v[:] = 0.0
+    # relax() credited the quasi-static path's work (stored + dissipated) to the external work, so the
+    # energy balance carries over into the dynamic run
+    st.t = 0.0
+    return st
+
+
+def run_in_pieces(solver: ExplicitSolver, st: State, n_steps: int, *, pieces: int, mode: int, drive,
+                  sample_every: int, dt: float, frames=None) -> Record:
+    """Run ``n_steps`` steps in about ``pieces`` pieces (whole samples each), handing the state to ``frames``
+    (callable(t, q), if given) after each; returns one merged :class:`~leafspring.fem.explicit.Record`.
+
+    The pieces do not depend on ``frames``, so a run with a VTK export is bit for bit the run without."""
+    piece = max(sample_every, n_steps // pieces // sample_every * sample_every)
+    recs = []
+    done = 0
+    while done < n_steps:
+        k = min(piece, n_steps - done)
+        rec, _ = solver.run(st, k, mode=mode, drive=drive, sample_every=sample_every, dt=dt)
+        recs.append(rec)
+        done += k
+        if frames is not None:
+            frames(st.t, st.q)
+    return Record(*(np.concatenate([getattr(r, f) for r in recs]) for f in ("time", "group_u", "group_force", "group_acc")),
+                  dt=dt, n_steps=done, energy_balance_error=recs[-1].energy_balance_error)
