@@ -47,11 +47,13 @@ def identify_decay(t, a, t_start=0.0):
     The clamp acceleration carries the spring-on-clamp mode and, stronger in acceleration (weighted by
     omega^2), the leaves' own bending modes. The natural frequency is therefore taken where the clamp
     *displacement* spectrum |A(f)| / (2 pi f)^2 peaks (above IDENT_MIN_FREQUENCY; parabolic interpolation of
-    the peak) to pick the band, then refined from the spacing of the filtered peaks; the damping ratio from the acceleration low-passed above it
-    (4th-order Butterworth at 2 f_n, zero phase; a band-pass rings too long for a short record): a damped sine A exp(-sigma t) cos(omega_d t + phi) fitted by
-    least squares over up to 12 periods, starting IDENT_SKIP_PEAKS peaks after the largest (start values
-    from the peaks' envelope and spacing); xi = sigma / sqrt(sigma^2 + omega_d^2), f_n = omega_d / (2 pi
-    sqrt(1 - xi^2)) (e.g. Inman, *Engineering Vibration*, sec. 1.6). With Coulomb friction the decay is not exponential; xi is then an equivalent value.
+    the peak; :func:`first_mode_frequency`) to pick the band, then refined from the spacing of the filtered
+    peaks; the damping ratio from the acceleration low-passed above it (4th-order Butterworth at 2 f_n, zero
+    phase; a band-pass rings too long for a short record): a damped sine A exp(-sigma t) cos(omega_d t + phi)
+    fitted by least squares over up to 12 periods, starting IDENT_SKIP_PEAKS peaks after the largest (start
+    values from the peaks' envelope and spacing); xi = sigma / sqrt(sigma^2 + omega_d^2), f_n = omega_d / (2 pi
+    sqrt(1 - xi^2)) (e.g. Inman, *Engineering Vibration*, sec. 1.6). With Coulomb friction the decay is not
+    exponential; xi is then an equivalent value.
     """
     from scipy.optimize import curve_fit
     from scipy.signal import butter, detrend, find_peaks, sosfiltfilt

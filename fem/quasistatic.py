@@ -19,7 +19,8 @@ import numpy as np
 from leafspring.contact.model import max_penetration
 
 from .assemble import Assembly, contact_dr_stiffness
-from .explicit import E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_STRAIN, ExplicitSolver, SimulationError, State, dr_masses, relax
+from .explicit import (E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_STRAIN, ExplicitSolver, SimulationError, State,
+                       dr_masses, relax)
 
 log = logging.getLogger(__name__)
 

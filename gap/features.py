@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from leafspring.fem.decay import first_mode_frequency
+
 __all__ = ["static_features", "cyclic_features", "impact_features", "fold_loop", "noise_sigma",
            "features_of", "FEATURES"]
 
@@ -214,18 +216,8 @@ def impact_features(t, a, h=None) -> dict:
     if y.size < 16:
         return out
     nfft = 4 * int(2 ** np.ceil(np.log2(y.size)))  # zero padding: finer bins for the peak fit
-    fr = np.fft.rfftfreq(nfft, dt)
-    # first mode: peak of the *displacement* spectrum |A(f)| / f^2 above IMPACT_F_MIN (the acceleration
-    # spectrum of a multi-mode structure is dominated by its higher modes)
-    spec = np.abs(np.fft.rfft(y * np.hanning(y.size), n=nfft)) / np.maximum(fr, 1.0) ** 2
-    band = (fr > IMPACT_F_MIN) & (fr < 0.4 / dt)
-    i = int(np.argmax(np.where(band, spec, 0)))
-    if 0 < i < spec.size - 1:  # parabolic peak interpolation on log magnitude
-        l0, l1, l2 = np.log(spec[i - 1: i + 2] + 1e-300)
-        d = 0.5 * (l0 - l2) / (l0 - 2 * l1 + l2) if (l0 - 2 * l1 + l2) != 0 else 0.0
-        fn = float(fr[i] + d * (fr[1] - fr[0]))
-    else:
-        fn = float(fr[i])
+    # first mode: peak of the displacement spectrum in [IMPACT_F_MIN, 0.4 / dt) (the FE rig's identification)
+    fn, _ = first_mode_frequency(y, dt, f_min=IMPACT_F_MIN, nfft=nfft, f_max=0.4 / dt)
     out["natural_frequency_Hz"] = fn
     # damping: band-pass the free response around fn (zero phase), log-linear decay of its peaks
     from scipy.signal import butter, sosfiltfilt
