@@ -23,13 +23,14 @@ from .spring import SpringSpec
 
 CONTACT_DT_SHRINK = 0.9  # contact springs may lower the stable time step to this fraction (issue 3)
 CONTACT_DAMPING_RATIO = 0.1  # fraction of the contact spring's critical damping (damps contact chatter)
+LEGACY_SAFETY = 0.9  # the removed SolverSettings.safety field's value, kept in cache keys (SolverSettings.cache_fields)
 
 
 @dataclass(frozen=True)
 class SolverSettings:
     """Numerical settings of every FE run (frozen; part of every result and cache key).
 
-    element_size [m]; safety: fraction of the stable time step; rotary_scaling: selective mass scaling
+    element_size [m]; rotary_scaling: selective mass scaling
     of rotary inertia; stiffness_damping_ratio: Rayleigh beta as a damping ratio at ``damping_frequency``
     [Hz] (beta = 2 xi / omega); contact_damping_ratio of the contact springs; dr_tol: dynamic-relaxation
     residual as a fraction of the preload; mu_static/mu_kinetic/v_stribeck override the spring's
@@ -38,7 +39,6 @@ class SolverSettings:
     """
 
     element_size: float = 0.020  # [m] = fem.mesh.DEFAULT_ELEMENT_SIZE
-    safety: float = 0.9
     rotary_scaling: bool = True
     stiffness_damping_ratio: float = 0.0
     damping_frequency: float = 100.0
@@ -52,6 +52,14 @@ class SolverSettings:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    def cache_fields(self) -> dict:
+        """The settings as they key stored results (the gap's FE record cache, model budgets, surrogate fits).
+
+        :meth:`as_dict` plus the historical ``"safety": 0.9``: the settings once had a ``safety`` field (a
+        time-step fraction nothing read; ``fem.explicit.SAFETY`` sets the step) and every key written before
+        its removal holds it, so it stays in the key and the stored results stay valid."""
+        return {**asdict(self), "safety": LEGACY_SAFETY}
 
     def friction_law(self, spec: SpringSpec) -> FrictionLaw:
         if self.mu_kinetic is None and self.mu_static is None:

@@ -166,11 +166,11 @@ class _Frames:
         import meshio
         import numpy as np
 
-        from .mesh import _full_geometry
+        from .mesh import full_geometry
 
         from .mesh import write_xdmf_atomic
 
-        pts, cells, thick, leaf = _full_geometry(mesh)
+        pts, cells, thick, leaf = full_geometry(mesh)
         pts3 = np.column_stack([pts, np.zeros(len(pts))])
 
         def write(tmp):

@@ -259,7 +259,7 @@ def write_mesh(mesh: LeafMesh, path, displacements=None) -> Path:
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    pts, cells, thick, leaf = _full_geometry(mesh, displacements)
+    pts, cells, thick, leaf = full_geometry(mesh, displacements)
     m = meshio.Mesh(np.column_stack([pts, np.zeros(len(pts))]), [("line", cells)],
                     cell_data={"thickness": [thick], "leaf": [leaf]})
     fmt = "xdmf" if path.suffix == ".xdmf" else "vtu"
@@ -294,7 +294,7 @@ def write_xdmf_atomic(path, write):
         shutil.rmtree(tmpdir, ignore_errors=True)
 
 
-def _full_geometry(mesh: LeafMesh, q=None):
+def full_geometry(mesh: LeafMesh, q=None):
     """Mirror the half model about x = 0: points (2n, 2), line cells, thickness, leaf id.
 
     A whole-spring mesh is written as it is, with each leaf's two clamp-edge nodes joined."""

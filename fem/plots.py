@@ -98,10 +98,10 @@ def plot_assembly(view, path):
     drawn as their top and bottom faces in the assembled state (half model: mirrored to the whole spring);
     each interface's closed contact points are marked and its summed normal force written beside it.
     """
-    from .mesh import _full_geometry
+    from .mesh import full_geometry
 
     mesh, q, forces = view["mesh"], view["q"], view["interleaf_preload_N"]
-    pts, cells, thick, leaf = _full_geometry(mesh, q)
+    pts, cells, thick, leaf = full_geometry(mesh, q)
     fig, ax = plt.subplots(figsize=(10, 4))
     for (i, j), lid in zip(cells, leaf):
         ax.plot(pts[[i, j], 0] * 1e3, pts[[i, j], 1] * 1e3, color=f"C{max(lid - 1, 0) % 10}" if lid > 0 else "0.4",

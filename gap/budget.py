@@ -38,7 +38,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +53,7 @@ PENALTY_FACTORS = (2.0, 0.5)  # contact penalty x2 (stiffer) and x0.5 (softer) f
 
 
 def _key(settings, version) -> str:
-    return hashlib.sha256(json.dumps({"v": version, "settings": asdict(settings)}, sort_keys=True,
+    return hashlib.sha256(json.dumps({"v": version, "settings": settings.cache_fields()}, sort_keys=True,
                                      default=str).encode()).hexdigest()[:16]
 
 

@@ -93,10 +93,10 @@ class FERig:
         self.misses = 0
 
     def describe(self) -> dict:
-        return {"model": "fe", "settings": asdict(self.settings), "spring_hash": self.spring.content_hash()}
+        return {"model": "fe", "settings": self.settings.cache_fields(), "spring_hash": self.spring.content_hash()}
 
     def _key(self, cond, friction, fixture_mass=0.0):
-        payload = {"v": CACHE_VERSION, "spring": self.spring.content_hash(), "settings": asdict(self.settings),
+        payload = {"v": CACHE_VERSION, "spring": self.spring.content_hash(), "settings": self.settings.cache_fields(),
                    "test": _cond_key(cond), "friction": friction or None, "max_cycles": self.max_cycles}
         if fixture_mass:
             payload["fixture_mass"] = float(fixture_mass)
