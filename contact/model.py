@@ -7,15 +7,12 @@ and calls :func:`leafspring.contact.kernels.contact_forces` with its fields.
 """
 from __future__ import annotations
 
-import logging
 from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 
 from .kernels import contact_forces
-
-log = logging.getLogger(__name__)
 
 N_ENERGY = 4  # energy_out slots: stored normal, stored tangential, friction loss, damping loss
 

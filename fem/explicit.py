@@ -21,7 +21,6 @@ which makes the half-step kinetic energy balance exact for central difference.
 """
 from __future__ import annotations
 
-import logging
 import math
 from collections import namedtuple
 from dataclasses import dataclass, field
@@ -36,14 +35,12 @@ from leafspring.contact.model import FrictionLaw, no_contact
 
 from .beam import element_frames, internal_forces_relative, local_stiffness
 
-log = logging.getLogger(__name__)
-
 SAFETY = 0.9  # fraction of the element-eigenvalue stability bound used as time step (geometric stiffening margin)
 BLOWUP_FACTOR = 0.5  # energy-balance error (fraction of the largest energy) that stops a run as unstable
 BLOWUP_MIN_ENERGY = 1e-9  # [J] below this no energy check is meaningful
 DR_MASS_MARGIN = 2.5  # DR masses x Gershgorin bound: with kinetic damping a reset every step is gradient descent, stable only for dt^2 lambda < 2
 
-STATUS_OK, STATUS_NAN, STATUS_CONVERGED, STATUS_MAXITER = 0, 1, 2, 3
+STATUS_OK, STATUS_NAN, STATUS_CONVERGED = 0, 1, 2  # what _run returns
 
 # energy slots of the accumulator array
 E_KIN, E_STRAIN, E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_CONTACT_DAMP, E_VISCOUS, E_EXTERNAL, E_MAX = range(9)

@@ -11,7 +11,6 @@ penetration of a relaxed state and the assembly view the result plots take.
 """
 from __future__ import annotations
 
-import logging
 import math
 
 import numpy as np
@@ -21,8 +20,6 @@ from leafspring.contact.model import max_penetration
 from .assemble import Assembly, contact_dr_stiffness
 from .explicit import (E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_STRAIN, ExplicitSolver, SimulationError, State,
                        dr_masses, relax)
-
-log = logging.getLogger(__name__)
 
 PRELOAD_TOL = 0.002  # the held preload is reached within this fraction
 

@@ -26,6 +26,7 @@ from leafspring.fem.assemble import CONTACT_DT_SHRINK, SolverSettings, assemble,
 from leafspring.fem.beam import internal_forces
 from leafspring.fem.explicit import (E_FRICTION, ExplicitSolver, Model, State, dr_masses, element_max_frequency,
                                      lumped_mass, relax)
+from leafspring.fem.quasistatic import penetration_fraction as _penetration_fraction
 from leafspring.fem.rig import QuasiStatic, static_summary, static_test
 from leafspring.fem.spring import load_spring
 
@@ -277,12 +278,6 @@ def settings(element_size):
 @lru_cache(maxsize=None)
 def static(mu, element_size):
     return static_test(reference_spec(mu), settings(element_size), steps=STEPS)
-
-
-def _penetration_fraction(asm, state):
-    gap = state.contact.gap
-    h = asm.mesh.node_thickness[asm.model.contact.sp_node]
-    return float(np.max(np.clip(-np.where(np.isfinite(gap), gap, np.inf), 0.0, None) / h))
 
 
 @lru_cache(maxsize=None)
