@@ -210,9 +210,15 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     q, v, energy, f_int, f_net, eint, f_c = (fields.q, fields.v, fields.energy, fields.f_int, fields.f_net,
                                              fields.eint, fields.f_c)
     out_t, out_u, out_f, out_a = out.t, out.u, out.f, out.a
+    # every field into a local once: a field read inside the loop takes (and drops) a reference every step
     c = contact
-    sp_node, sp_T, e_c = c.sp_node, c.sp_T, c.energy
+    sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn = c.sp_node, c.sp_off, c.sp_chain, c.sp_kn, c.sp_kt, c.sp_cn
+    mp_node, mp_off, chain_ptr = c.mp_node, c.mp_off, c.chain_ptr
+    mu_s, mu_k, v_s = c.mu_static, c.mu_kinetic, c.v_stribeck
+    sp_seg, sp_T, sp_gap, sp_xi, sp_status = c.sp_seg, c.sp_T, c.sp_gap, c.sp_xi, c.sp_status
+    e_c, sp_mu = c.energy, c.sp_mu
     qs_friction, q_conv, T_conv, e_conv, v_rel = qsf.on, qsf.q_conv, qsf.T_conv, qsf.e_conv, qsf.v_rel
+    cn_zero = qsf.cn_zero
     ndof = q.shape[0]
     ng = group.shape[0]
     is_free = np.ones(ndof, dtype=np.bool_)
@@ -242,15 +248,14 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
                 e_c[i] = e_conv[i]
             for i in range(ndof):
                 v_rel[i] = q[i] - q_conv[i]
-            contact_forces(X0, q, v_rel, 1.0, sp_node, c.sp_off, c.sp_chain, c.sp_kn, c.sp_kt, qsf.cn_zero,
-                           c.mp_node, c.mp_off, c.chain_ptr, c.mu_static, c.mu_kinetic, c.v_stribeck, c.sp_seg,
-                           sp_T, c.sp_gap, c.sp_xi, c.sp_status, f_c, e_c, c.sp_mu)
+            contact_forces(X0, q, v_rel, 1.0, sp_node, sp_off, sp_chain, sp_kn, sp_kt, cn_zero, mp_node,
+                           mp_off, chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c,
+                           sp_mu)
             for i in range(ndof):
                 f_int[i] -= f_c[i]
         elif sp_node.shape[0] > 0:
-            contact_forces(X0, q, v, dt, sp_node, c.sp_off, c.sp_chain, c.sp_kn, c.sp_kt, c.sp_cn, c.mp_node,
-                           c.mp_off, c.chain_ptr, c.mu_static, c.mu_kinetic, c.v_stribeck, c.sp_seg, sp_T,
-                           c.sp_gap, c.sp_xi, c.sp_status, f_c, e_c, c.sp_mu)
+            contact_forces(X0, q, v, dt, sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off,
+                           chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, sp_mu)
             for i in range(ndof):
                 f_int[i] -= f_c[i]
         lk = load[k]
