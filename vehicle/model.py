@@ -140,7 +140,7 @@ def build_bond_graph(p: WagonParams, k1=None, c1=None) -> BondGraph:
     k1 = np.broadcast_to(np.asarray(p.k1 if k1 is None else k1, dtype=float), (N_AXLES,))
     c1 = np.broadcast_to(np.asarray(p.c1 if c1 is None else c1, dtype=float), (N_AXLES,))
     g = BondGraph()
-    lw, lb = p.body_half_pivot_distance, p.bogie_half_length
+    lw = p.body_half_pivot_distance
     # inertias first (state order), then compliances
     g.add("I", "I_body_bounce", p.body_mass)
     g.add("I", "I_body_pitch", p.body_inertia)
