@@ -12,10 +12,10 @@ import numpy as np
 
 from leafspring.constants import GRAVITY
 
-from .assemble import SolverSettings, assemble
-from .dynamic_run import dynamic_start, run_in_pieces
+from .assemble import SolverSettings
+from .dynamic_run import preloaded_start, run_in_pieces
 from .explicit import E_FRICTION, ExplicitSolver, SimulationError
-from .quasistatic import QuasiStatic, assembly_view, check_preload, preload_to
+from .quasistatic import assembly_view
 from .spring import SpringSpec
 
 SAMPLES_PER_CYCLE = 400  # recorded samples per excitation period (each the mean over its steps)
@@ -64,16 +64,10 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"frequency = {frequency!r} Hz must be positive (e.g. 5.0)")
     if int(max_cycles) < 1:
         raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
-    settings = settings or SolverSettings()
-    P = spec.preload if preload is None else float(preload)
-    check_preload(P)
-    asm = assemble(spec, settings)
-    qs = QuasiStatic(asm)
-    d_pre, _, _ = preload_to(qs, P)
+    settings, P, asm, qs, d_pre, _, st = preloaded_start(spec, preload, settings)
     if amplitude >= d_pre:
         raise ValueError(f"amplitude {amplitude} m is not below the preload deflection {d_pre:.4g} m: the "
                          f"clamp would lift off the spring; lower the amplitude or raise the preload")
-    st = dynamic_start(qs)
     from .damping import solver_damping
 
     # the rig's imposed motion is measured from the assembled free state

@@ -1,7 +1,7 @@
 """The dynamic part of a rig test: from the relaxed preload state to a time record, in pieces.
 
-Every dynamic test (cyclic, impact) starts from the quasi-static preload state (:func:`dynamic_start`) and
-runs the explicit solver in fixed pieces, handing the state to an optional frame writer between them
+Every dynamic test (cyclic, impact) starts from the quasi-static preload state (:func:`preloaded_start`,
+:func:`dynamic_start`) and runs the explicit solver in fixed pieces, handing the state to an optional frame writer between them
 (:func:`run_in_pieces`, the one frame-collecting loop).
 """
 from __future__ import annotations
@@ -9,6 +9,25 @@ from __future__ import annotations
 import numpy as np
 
 from .explicit import ExplicitSolver, Record, State
+
+
+def preloaded_start(spec, preload, settings):
+    """Assemble ``spec`` (with ``settings``; None: the defaults), bring it quasi-statically to the preload
+    (``preload`` [N]; None: the spring's) and turn that state into the start of a dynamic run.
+
+    Returns (settings, P, asm, qs, d_pre, F_pre, st): the settings used, the preload, the assembly, its
+    :class:`~leafspring.fem.quasistatic.QuasiStatic` driver, the preload displacement and force, and the
+    dynamic start state (:func:`dynamic_start`)."""
+    from .assemble import SolverSettings, assemble
+    from .quasistatic import QuasiStatic, check_preload, preload_to
+
+    settings = settings or SolverSettings()
+    P = spec.preload if preload is None else float(preload)
+    check_preload(P)
+    asm = assemble(spec, settings)
+    qs = QuasiStatic(asm)
+    d_pre, F_pre, _ = preload_to(qs, P)
+    return settings, P, asm, qs, d_pre, F_pre, dynamic_start(qs)
 
 
 def dynamic_start(qs) -> State:

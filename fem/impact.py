@@ -11,11 +11,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .assemble import SolverSettings, assemble
+from .assemble import SolverSettings
 from .decay import identify_decay
-from .dynamic_run import dynamic_start, run_in_pieces
+from .dynamic_run import preloaded_start, run_in_pieces
 from .explicit import ExplicitSolver
-from .quasistatic import QuasiStatic, assembly_view, check_preload, preload_to
+from .quasistatic import assembly_view
 from .spring import SpringSpec
 
 HAMMER_PEAK = 5000.0  # [N] half-sine hammer pulse peak force (a hand sledge on a 6 t spring)
@@ -44,15 +44,9 @@ def impact_test(spec: SpringSpec, preload: float | None = None, *, settings: Sol
     """
     from dataclasses import replace as dc_replace
 
-    settings = settings or SolverSettings()
-    P = spec.preload if preload is None else float(preload)
-    check_preload(P)
-    asm = assemble(spec, settings)
-    qs = QuasiStatic(asm)
-    d_pre, F_pre, _ = preload_to(qs, P)
+    settings, P, asm, qs, d_pre, F_pre, st = preloaded_start(spec, preload, settings)
     per_model = 0.5 if qs.factor == 2.0 else 1.0 / qs.factor  # the model's share of a full-spring quantity
     model = dc_replace(asm.model, group_mass=asm.model.group_mass + per_model * fixture_mass)
-    st = dynamic_start(qs)
     from .damping import solver_damping
 
     solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2,
