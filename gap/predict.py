@@ -37,9 +37,10 @@ FLOOR = 0.002  # modelling floor on each feature, x its scale: surrogate-delta a
 # relative one (accelerance: the peak of a 1 ms pulse response depends on local contact detail the
 # 1-D surrogate does not model, +-5 %).
 # The static unload (stick) stiffness is a staircase in mu: it is set by which contact points stick at
-# the reversal (FE, reference spring, benchmarks/friction_staircase.py: +0.7 % from mu = 0.300 to 0.305,
-# +4.1 % from 0.315 to 0.320, -0.3 to -0.5 % at three other 0.005 steps; the secant moves +0.06 % per
-# step throughout), so a model at any other friction than the rig's predicts it no better than +-2 %.
+# the reversal (FE, reference spring, benchmarks/friction_staircase.py, steps of 0.005 in mu from 0.27 to
+# 0.33: median 1.0 %, +4.0 % from 0.300 to 0.305 and +3.8 % from 0.280 to 0.285, -0.6 % and -2.0 % at two
+# steps; the secant moves +0.06 % per step throughout), so a model at any other friction than the rig's
+# predicts it no better than +-2 %.
 FLOOR_ABS = {"damping_ratio": 0.002}
 FLOOR_REL = {"accelerance": 0.05, "k_unload": 0.02}
 # Friction anchors: with the FE as the model, the campaign's tests are also run at these multiples of
