@@ -37,7 +37,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 from naive_beam import naive_internal_forces, naive_internal_forces_loop  # noqa: E402
 
 from leafspring.fem.beam import internal_forces  # noqa: E402
-from leafspring.fem.explicit import ExplicitSolver, Model, State, lumped_mass  # noqa: E402
+from leafspring.fem.explicit import ExplicitSolver, State  # noqa: E402
+from leafspring.fem.model import Model, lumped_mass  # noqa: E402
 from _table import emit  # noqa: E402
 
 SIZES = (100, 300, 1000, 3000, 10000)

@@ -1,4 +1,4 @@
-"""From a spring and solver settings to the time stepper's :class:`~leafspring.fem.explicit.Model`.
+"""From a spring and solver settings to the time stepper's :class:`~leafspring.fem.model.Model`.
 
 This module builds the symmetric half model of the reference idealisation; a whole spring (asymmetric,
 own cambers, eyes, pins, shackles, rebound leaves, polymer liners) is built by ``fem.assemble_full``.
@@ -17,7 +17,7 @@ import numpy as np
 
 from leafspring.contact.model import ContactSet, FrictionLaw, penalty_stiffness
 
-from .explicit import Model, element_max_frequency, lumped_mass
+from .model import Model, element_max_frequency, lumped_mass
 from .mesh import LeafMesh, build_mesh, node_normals
 from .spring import SpringSpec
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from leafspring.contact.model import ContactSet, penalty_stiffness
 
-from .explicit import Model, element_max_frequency, lumped_mass
+from .model import Model, element_max_frequency, lumped_mass
 from .fullmesh import POLYMER_POISSON, build_full_mesh
 from .spring import SpringSpec
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .explicit import dr_masses, relax
+from .relaxation import dr_masses, relax
 
 BOLT_STEPS = 10  # increments of the bolt closure (the nip closes a few mm; friction makes it path dependent)
 TARGET_EPS = 1e-12  # [m, rad] clamp targets below this: the free stack is already the bolted one

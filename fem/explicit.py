@@ -1,5 +1,5 @@
-"""Explicit central-difference integration, its stable time step, energy bookkeeping,
-and dynamic relaxation (the quasi-static path) with the same kernels.
+"""Explicit central-difference integration of a :class:`~leafspring.fem.model.Model` and its energy
+bookkeeping (its stable step: ``fem.model``; dynamic relaxation on the same loop: ``fem.relaxation``).
 
 Central difference in the leapfrog form (Belytschko, Liu & Moran, *Nonlinear
 Finite Elements for Continua and Structures*, 2000, box 6.1):
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -31,14 +31,14 @@ from numba import njit
 # NOTE numba's on-disk cache (cache=True) does not notice edits of the kernels _run calls: after changing
 # contact/kernels.py or fem/beam.py, delete fem/__pycache__/explicit._run-* (a fresh clone compiles anew).
 from leafspring.contact.kernels import contact_forces
-from leafspring.contact.model import FrictionLaw, no_contact
+from leafspring.contact.model import no_contact
 
-from .beam import element_frames, internal_forces_relative, local_stiffness
+from .beam import internal_forces_relative
+from .model import Model, critical_time_step
 
 SAFETY = 0.9  # fraction of the element-eigenvalue stability bound used as time step (geometric stiffening margin)
 BLOWUP_FACTOR = 0.5  # energy-balance error (fraction of the largest energy) that stops a run as unstable
 BLOWUP_MIN_ENERGY = 1e-9  # [J] below this no energy check is meaningful
-DR_MASS_MARGIN = 2.5  # DR masses x Gershgorin bound: with kinetic damping a reset every step is gradient descent, stable only for dt^2 lambda < 2
 
 STATUS_OK, STATUS_NAN, STATUS_CONVERGED = 0, 1, 2  # what _run returns
 
@@ -61,114 +61,6 @@ QuasiStaticFriction = namedtuple("QuasiStaticFriction", ("on", "q_conv", "T_conv
 
 class SimulationError(RuntimeError):
     """A run became unstable or invalid; the message names step, time and the likely cause."""
-
-
-@dataclass(frozen=True)
-class Model:
-    """Everything the time stepper needs, as plain arrays (SI units).
-
-    mass : (3n,) lumped translational masses and rotary inertias [kg, kg m^2]
-    fixed : int array of DOFs held at zero; group : int array of the clamp's vertical DOFs;
-    group_mass : extra rigid mass moving with the clamp [kg] (the spring inside the clamp).
-    contact : a ``leafspring.contact.model.ContactSet`` or None.
-    """
-
-    X0: np.ndarray
-    conn: np.ndarray
-    EA: np.ndarray
-    EI: np.ndarray
-    GAs: np.ndarray
-    mass: np.ndarray
-    fixed: np.ndarray
-    group: np.ndarray
-    group_mass: float = 0.0
-    contact: object = None
-    friction: FrictionLaw = FrictionLaw(0.0, 0.0, 0.0)
-    l0: np.ndarray = field(init=False, repr=False)
-    c0: np.ndarray = field(init=False, repr=False)
-    s0: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self):
-        l0, c0, s0 = element_frames(self.X0, self.conn)
-        object.__setattr__(self, "l0", l0)
-        object.__setattr__(self, "c0", c0)
-        object.__setattr__(self, "s0", s0)
-
-    @property
-    def n_dof(self) -> int:
-        return 3 * len(self.X0)
-
-
-def lumped_mass(X0, conn, rhoA, rhoI, rotary_scaling=True):
-    """Lumped nodal masses and rotary inertias, shape (3 n_nodes,).
-
-    Each element gives half its mass rhoA*l0 and half its rotary inertia rhoI*l0 to
-    each node. With ``rotary_scaling`` (selective mass scaling of rotary inertia only;
-    translational mass stays physical) the rotary inertia is raised, where needed,
-    so that no rotational mode of an element is faster than its axial mode: the time
-    step is then the axial one, l0 / c.
-    """
-    l0, _, _ = element_frames(X0, conn)
-    n = len(X0)
-    m = np.zeros(3 * n)
-    mt = 0.5 * rhoA * l0
-    J = 0.5 * rhoI * l0
-    for a in (0, 1):
-        np.add.at(m, 3 * conn[:, a], mt)
-        np.add.at(m, 3 * conn[:, a] + 1, mt)
-    if rotary_scaling:
-        J = np.maximum(J, ROTARY_FLOOR * rhoA * l0**3)
-    for a in (0, 1):
-        np.add.at(m, 3 * conn[:, a] + 2, J)
-    return m
-
-
-ROTARY_FLOOR = 1.0 / 8.0  # J >= rhoA l0^3 / 8 per node keeps the rotational modes below the axial one (checked in tests)
-
-
-def element_max_frequency(model: Model) -> np.ndarray:
-    """Largest natural frequency of every element with its lumped masses [rad/s], shape (n_elem,).
-
-    By the element eigenvalue theorem (Irons 1970; Flanagan & Belytschko 1981) the largest
-    frequency of the assembled mesh is no larger than the largest of these.
-    Each node's assembled mass is split among its elements in proportion to their lengths, the partition
-    of the assembled mass matrix the theorem needs.
-    """
-    K = local_stiffness(model.l0, model.EA, model.EI, model.GAs)
-    m_e = _element_masses(model)
-    d = 1.0 / np.sqrt(m_e)
-    A = K * d[:, :, None] * d[:, None, :]
-    lam = np.linalg.eigvalsh(A)[:, -1]
-    return np.sqrt(np.maximum(lam, 0.0))
-
-
-def _element_masses(model: Model) -> np.ndarray:
-    """Per-element lumped mass diagonals (n_elem, 6) consistent with the assembled ``model.mass``.
-
-    The assembled node mass is split among the node's elements in proportion to their length.
-    """
-    n_nodes = len(model.X0)
-    share = np.zeros(n_nodes)
-    for a in (0, 1):
-        np.add.at(share, model.conn[:, a], model.l0)
-    m = model.mass.reshape(-1, 3)
-    out = np.empty((len(model.conn), 6))
-    for a in (0, 1):
-        w = model.l0 / share[model.conn[:, a]]
-        out[:, 3 * a:3 * a + 3] = m[model.conn[:, a]] * w[:, None]
-    return out
-
-
-def critical_time_step(model: Model, contact_omega2=None) -> float:
-    """Stable time step estimate 2/omega_max [s] (without the safety factor).
-
-    ``contact_omega2`` (n_nodes,) adds the contact springs' k (1/m_s + 1/m_m) bound per node.
-    """
-    w = element_max_frequency(model)
-    wmax2 = float(np.max(w) ** 2)
-    if contact_omega2 is not None and len(contact_omega2):
-        wmax2 = wmax2 + float(np.max(contact_omega2))
-    return 2.0 / math.sqrt(wmax2)
 
 
 @njit(cache=True)
@@ -567,85 +459,3 @@ class ExplicitSolver:
     def _nan_message(self, state, dt):
         return (f"NaN in the state at step {state.n_steps} (t = {state.t:.6g} s). Likely cause: "
                 + self._likely_cause(dt))
-
-
-def dr_masses(model: Model, extra_translational=None, q=None, isotropic=False) -> np.ndarray:
-    """Fictitious nodal masses for dynamic relaxation with dt = 1 (Underwood 1983).
-
-    m_i = DR_MASS_MARGIN * (1/4) * sum_j |K_ij| of the assembled small-strain stiffness (Gershgorin), which
-    makes dt = 1 stable; ``extra_translational`` (3n,) adds stiffness sums of contact springs. The element
-    directions are those of the configuration ``q`` (default: the initial one): the bound is per direction,
-    so it holds while the elements turn little from there; refresh the masses as a path rotates them.
-    ``isotropic`` gives both translational DOFs of a node the larger of the two: rotation invariant, stable
-    for any rotation within the relaxation (large-rotation problems such as the elastica), but slower.
-    """
-    K = local_stiffness(model.l0, model.EA, model.EI, model.GAs)
-    if q is None:
-        c, s = model.c0, model.s0
-    else:
-        x = model.X0 + q.reshape(-1, 3)[:, :2]
-        d = x[model.conn[:, 1]] - x[model.conn[:, 0]]
-        ln = np.hypot(d[:, 0], d[:, 1])
-        c, s = d[:, 0] / ln, d[:, 1] / ln
-    T = np.zeros((len(c), 6, 6))
-    for a in (0, 3):
-        T[:, a, a], T[:, a, a + 1], T[:, a + 1, a], T[:, a + 1, a + 1], T[:, a + 2, a + 2] = c, s, -s, c, 1.0
-    Kg = np.einsum("eki,ekl,elj->eij", T, K, T)
-    rows = np.abs(Kg).sum(axis=2)
-    m = np.zeros(model.n_dof)
-    for a in (0, 1):
-        for d in range(3):
-            np.add.at(m, 3 * model.conn[:, a] + d, rows[:, 3 * a + d])
-    if extra_translational is not None:
-        m += extra_translational
-    if isotropic:
-        mt = np.maximum(m[0::3], m[1::3])
-        m[0::3] = mt
-        m[1::3] = mt
-    return DR_MASS_MARGIN * 0.25 * m
-
-
-def relax(solver: ExplicitSolver, state: State, *, mode=0, drive_value=0.0, f_ext=None, load_value=0.0,
-          tol=1e-3, max_iter=200000, mass=None):
-    """Dynamic relaxation to static equilibrium with the same kernels (kinetic damping, dt = 1).
-
-    Converged when the largest out-of-balance force at the free DOFs is below ``tol`` [N or N m].
-    Returns the number of iterations; raises :class:`SimulationError` if not converged in ``max_iter``.
-    The pseudo-dynamics carry no physical energy: the state's accumulators are restored, the strain and
-    stored contact energy are those of the relaxed state, and the external work is credited with the
-    change of stored energy plus friction loss (a quasi-static path: work in = energy stored + dissipated).
-    """
-    mass = dr_masses(solver.model, q=state.q) if mass is None else mass
-    saved = state.energy.copy()
-    t_saved = state.t
-    state.energy[:] = 0.0
-    state.v[:] = 0.0
-    done = 0
-    status = STATUS_OK
-    try:
-        while done < max_iter:
-            n = min(ExplicitSolver.CHUNK, max_iter - done)
-            rec, status = solver.run(state, n, mode=mode, drive=lambda t: np.full(len(t), drive_value),
-                                     f_ext=f_ext, load=(lambda t: np.full(len(t), load_value)),
-                                     sample_every=n, dr_tol=tol, kinetic_damping=True, dt=1.0, mass=mass,
-                                     check_energy=False)
-            done += rec.n_steps
-            if status == STATUS_CONVERGED:
-                break
-    finally:
-        strain = state.energy[E_STRAIN]
-        before = saved[E_STRAIN] + saved[E_CONTACT_N] + saved[E_CONTACT_T] + saved[E_FRICTION] + saved[E_CONTACT_DAMP]
-        state.energy[:] = saved
-        state.energy[E_STRAIN] = strain
-        if state.contact is not None:  # stored contact energy and friction loss of the relaxed path are real
-            state.energy[E_CONTACT_N:E_CONTACT_DAMP + 1] = state.contact.energy
-        after = (state.energy[E_STRAIN] + state.energy[E_CONTACT_N] + state.energy[E_CONTACT_T]
-                 + state.energy[E_FRICTION] + state.energy[E_CONTACT_DAMP])
-        state.energy[E_EXTERNAL] += after - before
-        state.energy[E_MAX] = max(state.energy[E_MAX], abs(state.energy[E_EXTERNAL]), strain)
-        state.t = t_saved
-        state.v[:] = 0.0
-    if status != STATUS_CONVERGED:
-        raise SimulationError(f"dynamic relaxation did not reach the residual {tol:.3g} in {max_iter} iterations "
-                              f"(clamp value {drive_value:.6g}); refine the load increments or raise max_iter")
-    return done

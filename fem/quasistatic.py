@@ -18,8 +18,8 @@ import numpy as np
 from leafspring.contact.model import max_penetration
 
 from .assemble import Assembly, contact_dr_stiffness
-from .explicit import (E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_STRAIN, ExplicitSolver, SimulationError, State,
-                       dr_masses, relax)
+from .explicit import E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_STRAIN, ExplicitSolver, SimulationError, State
+from .relaxation import dr_masses, relax
 
 PRELOAD_TOL = 0.002  # the held preload is reached within this fraction
 

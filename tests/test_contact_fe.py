@@ -24,8 +24,9 @@ from leafspring.contact.kernels import SLIP, STICK, contact_forces
 from leafspring.contact.model import ContactSet, FrictionLaw, penalty_stiffness
 from leafspring.fem.assemble import CONTACT_DT_SHRINK, SolverSettings, assemble, contact_dr_stiffness
 from leafspring.fem.beam import internal_forces
-from leafspring.fem.explicit import (E_FRICTION, ExplicitSolver, Model, State, dr_masses, element_max_frequency,
-                                     lumped_mass, relax)
+from leafspring.fem.explicit import E_FRICTION, ExplicitSolver, State
+from leafspring.fem.model import Model, element_max_frequency, lumped_mass
+from leafspring.fem.relaxation import dr_masses, relax
 from leafspring.fem.quasistatic import penetration_fraction as _penetration_fraction
 from leafspring.fem.rig import QuasiStatic, static_summary, static_test
 from leafspring.fem.spring import load_spring

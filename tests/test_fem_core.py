@@ -18,8 +18,9 @@ from scipy.optimize import brentq
 
 from leafspring.fem.assemble import SolverSettings
 from leafspring.fem.beam import element_frames, internal_forces, local_stiffness
-from leafspring.fem.explicit import (E_EXTERNAL, E_MAX, E_STRAIN, ExplicitSolver, Model, SimulationError, State,
-                                     critical_time_step, dr_masses, lumped_mass, relax)
+from leafspring.fem.explicit import E_EXTERNAL, E_MAX, E_STRAIN, ExplicitSolver, SimulationError, State
+from leafspring.fem.model import Model, critical_time_step, lumped_mass
+from leafspring.fem.relaxation import dr_masses, relax
 from leafspring.fem.mesh import build_mesh, write_mesh
 from leafspring.fem.rig import static_test
 from leafspring.fem.spring import default_spring_path, load_spring
