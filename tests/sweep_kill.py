@@ -1,4 +1,4 @@
-"""Test helper: run a sweep script in its own process group and SIGKILL it mid-run."""
+"""Test helper: run a sweep script in its own process, to its end or SIGKILLed mid-run."""
 import os
 import signal
 import subprocess
@@ -23,3 +23,10 @@ def kill_sweep_after(script, out_dir, n_points, timeout=300.0):
         proc.wait()
         proc.stderr.close()
     return {p.name: p.read_bytes() for p in points.glob("A*.json")}
+
+
+def run_sweep_script(script, out_dir, timeout=300.0):
+    """Run ``script`` (``python -c``, argv[1] = out_dir) to its end in a process of its own."""
+    proc = subprocess.run([sys.executable, "-c", script, str(out_dir)], stdout=subprocess.DEVNULL,
+                          stderr=subprocess.PIPE, timeout=timeout)
+    assert proc.returncode == 0, f"sweep failed: {proc.stderr.decode()}"

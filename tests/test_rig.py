@@ -10,7 +10,7 @@ from leafspring.fem.assemble import SolverSettings
 from leafspring.fem.rig import cyclic_test, impact_test, quasi_static_loop
 from leafspring.fem.spring import load_spring
 from leafspring.fem.sweep import run_sweep
-from sweep_kill import kill_sweep_after
+from sweep_kill import kill_sweep_after, run_sweep_script
 
 COARSE = SolverSettings(element_size=0.04)
 SPEC = load_spring()
@@ -139,12 +139,19 @@ sweep.run_sweep(None, {amps!r}, {freqs!r}, sys.argv[1], point_fn={fn!r}, point_k
 
 
 def test_fe_sweep_killed_and_rerun_equals_uninterrupted(tmp_path):
+    """Every run is a process of its own that loads the solver kernel from numba's on-disk cache: the code
+    numba JIT-compiles in the process that compiles a kernel and the object code it caches for every later
+    process can differ in fused multiply-adds (the beam kernel's ``contract`` fast-math flag), hence in the
+    last digits. A one-point warm-up run compiles first; the runs compared all load."""
     killed, clean = tmp_path / "killed", tmp_path / "clean"
-    before = kill_sweep_after(_KILLED.format(amps=AMPS, freqs=FQ, fn=FE_POINT, kw=KW), killed, 1)
+    script = _KILLED.format(amps=AMPS, freqs=FQ, fn=FE_POINT, kw=KW)
+    run_sweep_script(_KILLED.format(amps=AMPS[:1], freqs=FQ[:1], fn=FE_POINT, kw=KW), tmp_path / "warm-up")
+    before = kill_sweep_after(script, killed, 1)
     assert 1 <= len(before) < 4
-    resumed = run_sweep(None, AMPS, FQ, killed, point_fn=FE_POINT, point_kwargs=KW, workers=1)
-    assert resumed.metadata["run"]["computed"] == 4 - len(before)
-    run_sweep(None, AMPS, FQ, clean, point_fn=FE_POINT, point_kwargs=KW, workers=1)
+    run_sweep_script(script, killed)  # the rerun resumes
+    resumed = json.loads((killed / "surfaces.json").read_text())
+    assert resumed["run"]["computed"] == 4 - len(before)
+    run_sweep_script(script, clean)
     assert (killed / "surfaces.csv").read_bytes() == (clean / "surfaces.csv").read_bytes()
 
 
