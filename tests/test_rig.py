@@ -158,7 +158,9 @@ def test_fe_sweep_killed_and_rerun_equals_uninterrupted(tmp_path):
 def test_fe_sweep_dask_equals_local(tmp_path):
     distributed = pytest.importorskip("distributed")
     local, dask_out = tmp_path / "local", tmp_path / "dask"
-    run_sweep(None, AMPS[:1], FQ, local, point_fn=FE_POINT, point_kwargs=KW, workers=1)
+    # as above: the local run, too, in a process that loads the kernel from the cache a warm-up run wrote
+    run_sweep_script(_KILLED.format(amps=AMPS[:1], freqs=FQ[:1], fn=FE_POINT, kw=KW), tmp_path / "warm-up")
+    run_sweep_script(_KILLED.format(amps=AMPS[:1], freqs=FQ, fn=FE_POINT, kw=KW), local)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cl:
         run_sweep(None, AMPS[:1], FQ, dask_out, point_fn=FE_POINT, point_kwargs=KW, scheduler=cl.scheduler_address)
     assert (dask_out / "surfaces.csv").read_bytes() == (local / "surfaces.csv").read_bytes()
