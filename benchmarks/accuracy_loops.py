@@ -95,21 +95,25 @@ def _rel(a, b, name=""):
 
 
 def run_all(jobs, workers):
-    """Results of leafspring_loop for each job tuple, in job order, on ``workers`` local processes."""
-    from contextlib import closing
-
-    from leafspring.parallel import map_unordered
+    """Results of leafspring_loop for each job tuple, in job order, on ``workers`` local processes (the
+    project's executor, :func:`leafspring.executor.run_tasks`)."""
+    from leafspring.executor import run_tasks
     from leafspring.progress import Progress
 
     import accuracy_loops  # this script as a module: workers import the task by that name, not as __main__
 
     out = [None] * len(jobs)
     bar = Progress(len(jobs), "loops")
-    with closing(map_unordered(accuracy_loops.leafspring_loop, jobs, workers)) as outcomes:
-        for o in outcomes:
-            out[o.index] = o.result()
-            bar.update(1)
-    bar.close()
+
+    def finished(i, outcome):
+        out[i] = outcome()
+        bar.update(1)
+
+    try:
+        run_tasks([(i, accuracy_loops.leafspring_loop, job, None) for i, job in enumerate(jobs)], finished,
+                  workers=workers)
+    finally:
+        bar.close()
     return out
 
 
