@@ -166,9 +166,7 @@ class _Frames:
         import meshio
         import numpy as np
 
-        from .mesh import full_geometry
-
-        from .mesh import write_xdmf_atomic
+        from .mesh import full_geometry, write_xdmf_atomic
 
         pts, cells, thick, leaf = full_geometry(mesh)
         pts3 = np.column_stack([pts, np.zeros(len(pts))])

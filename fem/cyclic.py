@@ -35,7 +35,6 @@ class CyclicResult:
     assembly: dict = field(repr=False, default=None, compare=False)  # fem.plots.plot_assembly's input
 
 
-
 def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload: float | None = None,
                 max_cycles: int = 6, min_cycles: int = 3, settings: SolverSettings | None = None,
                 progress=None, frames=None, force_cutoff: float | None = None) -> CyclicResult:
@@ -135,7 +134,6 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
             steady = True
             break
     return result()
-
 
 
 class CyclicRunError(SimulationError):

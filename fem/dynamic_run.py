@@ -1,8 +1,8 @@
 """The dynamic part of a rig test: from the relaxed preload state to a time record, in pieces.
 
 Every dynamic test (cyclic, impact) starts from the quasi-static preload state (:func:`preloaded_start`,
-:func:`dynamic_start`) and runs the explicit solver in fixed pieces, handing the state to an optional frame writer between them
-(:func:`run_in_pieces`, the one frame-collecting loop).
+:func:`dynamic_start`) and runs the explicit solver in fixed pieces, handing the state to an optional frame
+writer between them (:func:`run_in_pieces`, the one frame-collecting loop).
 """
 from __future__ import annotations
 
@@ -58,4 +58,5 @@ def run_in_pieces(solver: ExplicitSolver, st: State, n_steps: int, *, pieces: in
         if frames is not None:
             frames(st.t, st.q)
     return Record(*(np.concatenate([getattr(r, f) for r in recs])
-                    for f in ("time", "group_u", "group_force", "group_acc")), dt=dt, n_steps=done, energy_balance_error=recs[-1].energy_balance_error)
+                    for f in ("time", "group_u", "group_force", "group_acc")),
+                  dt=dt, n_steps=done, energy_balance_error=recs[-1].energy_balance_error)

@@ -30,7 +30,7 @@ __all__ = ["SolverSettings", "QuasiStatic", "check_preload", "preload_to", "PREL
            "STATIC_PEAK", "STATIC_UNLOAD", "STATIC_RELOAD", "STATIC_STEPS",
            "CyclicResult", "CyclicRunError", "cyclic_test", "cyclic_point", "SAMPLES_PER_CYCLE",
            "ImpactResult", "impact_test", "HAMMER_PEAK", "HAMMER_DURATION", "IMPACT_RECORD",
-           "identify_decay", "first_mode_frequency", "cyclic_point"]
+           "identify_decay", "first_mode_frequency"]
 
 
 def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, element_size: float | None = None,
