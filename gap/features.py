@@ -272,4 +272,3 @@ def feature_scales(kind, f) -> dict:
     return {"natural_frequency_Hz": abs(f["natural_frequency_Hz"]),
             "damping_ratio": max(abs(f.get("damping_ratio", 0.0) or 0.0), 0.01),
             "accelerance": abs(f.get("accelerance", np.nan))}
-
