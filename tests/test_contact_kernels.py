@@ -581,13 +581,26 @@ def test_kernel_allocates_nothing():
 # skipping open points; chain ends under round-off
 # ---------------------------------------------------------------------------------------------
 
+LIFT = 1e-3  # [m] the lift of the slave nodes off their chains in the skip test
+ITER = 3  # relaxation calls per increment in the skip test's quasi-static mode
+
+
 @pytest.mark.parametrize("mode", ["explicit", "quasi-static"])
 def test_skipping_open_points_changes_nothing_along_a_path(mode):
     """Along a smooth path on which points close, slide and open again, the kernel (which skips
     points whose gap the motion since their last evaluation cannot have closed) equals the twin
     (which evaluates every point every call) at every call. explicit: ``v = (q_k - q_{k-1}) / dt``;
-    quasi-static as the FE's dynamic relaxation: ``v = q_k - q_conv``, ``dt = 1``, the tangential
-    force and the energies reset to the converged state before every call."""
+    quasi-static as the FE's dynamic relaxation: increments, each of ``ITER`` calls about the converged
+    state of the previous increment (``v = q - q_conv``, ``dt = 1``; the tangential force and the energies
+    reset to the converged state before every call, the increment's last call at its target, which becomes
+    the next converged state).
+
+    The situation the skip needs is built, not hoped for: in the middle third of the path the slave nodes
+    are lifted LIFT = 1 mm off their chains (along the chains' common normal, which the 0.27 largest slope
+    tilts by < 4 %) and held there, so that the open points' gaps exceed the motion of a call (< 10 um)
+    a hundredfold, and then lowered back into contact; the test asserts that points were skipped, opened
+    and closed. The margins (gap / motion ~ 100, SKIP_FRACTION 0.5) leave no decision near a tie, so the
+    counts do not depend on the last bits of the arithmetic."""
     case = random_case(8)
     law = (0.35, 0.25, 0.02)
     rng = np.random.default_rng(5)
@@ -597,23 +610,47 @@ def test_skipping_open_points_changes_nothing_along_a_path(mode):
     A[0::3] = rng.normal(0, 2e-4, ndof // 3)
     A[1::3] = rng.normal(0, 2e-4, ndof // 3)
     A[2::3] = rng.normal(0, 3e-3, ndof // 3)
-    n_steps, dt = 300, 1e-5
+    X = case["X0"] + np.c_[q0[0::3], q0[1::3]]
+    last = case["chain_ptr"][1] - 1  # the first chain's ends lie level in its own frame (a symmetric hump)
+    psi = np.arctan2(X[last, 1] - X[0, 1], X[last, 0] - X[0, 0])
+    up = np.array([-np.sin(psi), np.cos(psi)])  # the chains' common normal, towards the slave side
+    L = np.zeros(ndof)
+    for node in case["sp_node"]:
+        L[3 * node:3 * node + 2] = LIFT * up
+    n_steps = 300
+    ramp = 20
+
+    def lift(k):  # 0 in the first and last thirds; up over `ramp` steps, held, down over `ramp` steps
+        a, b = n_steps // 3, 2 * n_steps // 3
+        return float(np.clip(min(k - a, b - k) / ramp, 0.0, 1.0))
+
+    def target(k):
+        return q0 + A * np.sin(2 * np.pi * k / n_steps) + lift(k) * L
+
     st_k, st_n = state_of(case), state_of(case)
     e_k, e_n = np.zeros(4), np.zeros(4)
     call(contact_forces, case, q0, case["v"], case["dt"], law, st_k, e_k)
     call(naive_contact_forces, case, q0, case["v"], case["dt"], law, st_n, e_n)
-    T_conv, e_conv = st_k[1].copy(), e_k.copy()
+    if mode == "explicit":
+        calls = [(target(k), None) for k in range(1, n_steps + 1)]
+    else:  # ITER calls per increment, the last at the increment's target
+        calls, q_prev = [], q0
+        for k in range(1, n_steps // ITER + 1):
+            q_inc = target(ITER * k)
+            calls += [(q_prev + (q_inc - q_prev) * (j / ITER), q_prev) for j in range(1, ITER + 1)]
+            q_prev = q_inc
+    dt = 1e-5
     q = q0
-    skipped, opened, closed = 0, 0, 0
-    for k in range(1, n_steps + 1):
-        q_new = q0 + A * np.sin(2 * np.pi * k / n_steps)
-        if mode == "explicit":
+    conv = [(st_k[1].copy(), e_k.copy()), (st_n[1].copy(), e_n.copy())]
+    skipped, opened, closed, was_lifted_open = 0, 0, 0, False
+    for i, (q_new, q_ref) in enumerate(calls):
+        if q_ref is None:
             v, h = (q_new - q) / dt, dt
         else:
-            v, h = q_new - q0, 1.0
-            for st, e in ((st_k, e_k), (st_n, e_n)):
-                st[1][:] = T_conv
-                e[:] = e_conv
+            v, h = q_new - q_ref, 1.0
+            for (st, e), (T_c, e_c) in zip(((st_k, e_k), (st_n, e_n)), conv):
+                st[1][:] = T_c
+                e[:] = e_c
         status_old = st_n[4].copy()
         f_k = call(contact_forces, case, q_new, v, h, law, st_k, e_k)
         f_n = call(naive_contact_forces, case, q_new, v, h, law, st_n, e_n)
@@ -622,8 +659,12 @@ def test_skipping_open_points_changes_nothing_along_a_path(mode):
         skipped += int(np.sum(is_open & (st_k[3] != st_n[3])))  # skipped: xi of the last evaluation
         opened += int(np.sum((status_old != OPEN) & (st_n[4] == OPEN)))
         closed += int(np.sum((status_old == OPEN) & (st_n[4] != OPEN)))
+        was_lifted_open |= bool(np.sum(is_open & (st_n[2] > 0.5 * LIFT)) >= 4)
+        if q_ref is not None and (i + 1) % ITER == 0:  # end of an increment: the new converged state
+            conv = [(st_k[1].copy(), e_k.copy()), (st_n[1].copy(), e_n.copy())]
         q = q_new
-    assert skipped > 0.2 * n_steps  # the skip was really used
+    assert was_lifted_open  # the lift opened points by more than half of it
+    assert skipped > 0.2 * len(calls)  # the skip was really used
     assert opened > 0 and closed > 0  # and points did open and close along the path
 
 

@@ -59,6 +59,18 @@ def surf(tmp_path_factory):
     return load(d)
 
 
+# The summaries above were recorded on one machine; another CPU (FMA contraction, vector width, numpy's
+# SIMD sin/exp, libm) gives results that differ in the last bits (seen: 1-2 ulp in Sperling Wz and body
+# RMS). So they are compared with a relative tolerance, REL_PREVIOUS: the ride is 15505 RK4 steps of a
+# stable, damped linear system, whose round-off grows at most like n * eps * (a modest amplification) ~ 1e-11;
+# the tracker's discrete choices (its spectral peak bin, the grid cell) sit far from ties on this track, a
+# flip would move the lookups by percent, and the previous implementation differed from this one in the
+# order of its sums (whole-array FFT against a streaming window). 1e-9 is 1e3 above the round-off and
+# 1e6 below any real change of the tracker or of the integration. Counts stay exact.
+REL_PREVIOUS = 1e-9
+COUNTS = ("n", "fixed_point_iterations")
+
+
 @pytest.mark.parametrize("case", list(PREVIOUS))
 def test_tracker_and_sperling_unchanged_against_the_previous_implementation(case, surf):
     tr = T.random_track(3, 400.0, 5, method="direct")
@@ -66,19 +78,23 @@ def test_tracker_and_sperling_unchanged_against_the_previous_implementation(case
     r = simulate(tr, cfg, surf, chunk_steps=4000)          # several chunks
     ref = PREVIOUS[case]
     s = r.summary
-    for key, value in ref.items():
+    got = {}
+    for key in ref:
         if key == "n":
-            assert r.t.size == value
+            got[key] = r.t.size
         elif key == "update_amp_nansum":
-            assert float(np.nansum(r.update_amp)) == value
+            got[key] = float(np.nansum(r.update_amp))
         elif key == "update_freq_nansum":
-            assert float(np.nansum(r.update_freq)) == value
+            got[key] = float(np.nansum(r.update_freq))
         elif key == "k1_at_updates_sum":
-            assert float(r.k1[np.round(r.update_t / cfg.dt).astype(int)].sum()) == value
-        elif key in ("k1_mean_N_per_m", "c1_mean_N_s_per_m"):       # now a weighted sum over the updates
-            assert s[key] == pytest.approx(value, rel=1e-14)
+            got[key] = float(r.k1[np.round(r.update_t / cfg.dt).astype(int)].sum())
         else:
-            assert s[key] == value, key
+            got[key] = s[key]
+    for key, value in ref.items():
+        if key in COUNTS:
+            assert got[key] == value, key
+        else:
+            assert got[key] == pytest.approx(value, rel=REL_PREVIOUS, abs=0.0), key
 
 
 def test_chunks_do_not_change_a_bit(surf):
