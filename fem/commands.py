@@ -77,6 +77,10 @@ def register(sub) -> None:
     p.add_argument("--preload", type=float, default=None, help="preload [N] (default: the spring file's)")
     p.add_argument("--cycles", type=int, default=6, help="most cycles to run (stops earlier once steady)")
     p.add_argument("--export-vtk", action="store_true", help="write the deformed mesh over time (XDMF)")
+    p.add_argument("--force-channel", choices=["actuator", "supports", "compensated"], default="actuator",
+                   help="the force the loop is evaluated on: actuator (default; the clamp force), supports (the "
+                        "force into the frame through the tips) or compensated (actuator less the clamp-side "
+                        "mass times the clamp acceleration); summary.json gives S, D of all three")
     p.set_defaults(func=_cyclic, check=_check_cyclic)
 
     p = sub.add_parser("impact", help="hammer blow on the preloaded clamp: acceleration decay, f_n and damping")
@@ -197,11 +201,12 @@ def _cyclic(args):
 
     spec = _load(args)
     out = Path(args.out)
+    channel = getattr(args, "force_channel", "actuator")
     bar = LazyProgress(args.cycles, "cyclic (cycles)")
     frames = _Frames() if args.export_vtk else None
     try:
         r = cyclic_test(spec, args.amplitude, args.frequency, preload=args.preload, max_cycles=args.cycles,
-                        settings=_settings(args), progress=bar, frames=frames)
+                        settings=_settings(args), progress=bar, frames=frames, force_channel=channel)
     except ValueError as exc:  # found once the preload is known: an amplitude the clamp would lift off at
         raise UserError(str(exc)) from None
     except CyclicRunError as exc:  # keep the cycles that finished
@@ -215,7 +220,13 @@ def _cyclic(args):
         failure = None
     finally:
         bar.close()
-    write_csv(out / "cyclic.csv", ["time_s", "displacement_m", "force_N"], [r.time, r.displacement, r.force])
+    if channel == "actuator":  # the columns as they always were
+        write_csv(out / "cyclic.csv", ["time_s", "displacement_m", "force_N"], [r.time, r.displacement, r.force])
+    else:  # force_N is the channel asked for; the raw channels beside it
+        cf = r.channel_forces
+        write_csv(out / "cyclic.csv", ["time_s", "displacement_m", "force_N", "actuator_force_N", "support_force_N",
+                                       "clamp_acceleration_m_per_s2"],
+                  [r.time, r.displacement, r.force, cf["actuator"], cf["supports"], r.clamp_acceleration])
     write_json(out / "summary.json", {"spring": str(spec.source), "spring_hash": spec.content_hash(),
                                       **r.summary, "per_cycle": r.cycles})
     plot_loop(r, out / "loop.png")
@@ -227,7 +238,8 @@ def _cyclic(args):
         raise RunError(f"{failure}; the {r.summary['cycles']} finished cycle(s) are kept in {out} (cyclic.csv, "
                        f"summary.json, loop.png; not steady)")
     s = r.summary
-    print(f"S = {s['stiffness_N_per_m'] / 1e6:.4f} kN/mm, D = {s['damping_D']:.4f}, E = {s['loop_energy_J']:.2f} J, "
+    print(f"S = {s['stiffness_N_per_m'] / 1e6:.4f} kN/mm, D = {s['damping_D']:.4f}, E = {s['loop_energy_J']:.2f} J"
+          f"{'' if channel == 'actuator' else f' ({channel} force)'}, "
           f"cycles {s['cycles']} (steady: {s['steady']}), energy balance error {s['energy_balance_error']:.2e} -> {out}")
     return 0
 

@@ -1,7 +1,27 @@
-"""The preloaded cyclic rig test (paper eq. 1) until the loop is steady.
+"""The preloaded cyclic rig test (paper eq. 1) until the loop is steady, and its force channels.
 
 Conventions (displacement down positive from the assembled free state, actuator force down positive,
 full-spring forces) are those of :mod:`leafspring.fem.quasistatic`.
+
+Force channels (:data:`FORCE_CHANNELS`): which force the loop is evaluated on.
+
+* ``actuator`` (the default): the force the actuator puts on the clamp. It carries the inertia of everything
+  the clamp moves: the clamp, the spring inside it, and the share of the leaves that follows the clamp.
+* ``supports``: the vertical force the spring puts into the frame through its tips (rollers, pins, shackle
+  pins): the reaction at the fixed vertical DOFs, minus the net force there. The two differ by the rate of
+  change of the spring's vertical momentum (actuator - supports = dP/dt; equal in a relaxed state).
+* ``compensated``: the actuator force less the clamp-side mass times the clamp acceleration, as a rig
+  compensates the moving mass ahead of its load cell: F_act - m_c a_clamp. The clamp-side mass m_c is the
+  kinetic-energy equivalent mass of the spring moving in its preload deflection shape phi (the rig's
+  imposed motion per unit clamp displacement, ``fem.damping.rig_reference``: 1 on the clamp, 0 at the
+  supports), from the model's lumped masses: m_c = m_clamp + sum_i m_i phi_i^2 (all DOFs, full spring;
+  :func:`clamp_side_mass`). A spring moving in that shape at clamp acceleration a has actuator force
+  F_elastic + m_c a by Lagrange's equations, so the compensated channel removes its inertia exactly as far
+  as the motion is that shape.
+
+All three are recorded on every cyclic run (one FE run serves all); the channel chosen decides which force
+the summary's top-level metrics, the record and the plot hold. Steadiness is judged on the actuator force
+(the rig's controlled channel) whichever is chosen, so the same cycles are run for every channel.
 """
 from __future__ import annotations
 
@@ -18,6 +38,7 @@ from .explicit import E_FRICTION, ExplicitSolver, SimulationError
 from .quasistatic import assembly_view
 from .spring import SpringSpec
 
+FORCE_CHANNELS = ("actuator", "supports", "compensated")  # see the module docstring; the first is the default
 SAMPLES_PER_CYCLE = 400  # recorded samples per excitation period (each the mean over its steps)
 FRAMES_PER_CYCLE = 50  # the run goes in this many pieces per cycle (a VTK frame after each, if asked)
 
@@ -33,11 +54,32 @@ class CyclicResult:
     summary: dict
     cycles: list
     assembly: dict = field(repr=False, default=None, compare=False)  # fem.plots.plot_assembly's input
+    # every channel's force [N] (down positive, full spring) and the clamp acceleration [m/s^2] (down positive);
+    # ``force`` is the channel of summary["force_channel"]
+    channel_forces: dict = field(repr=False, default=None, compare=False)
+    clamp_acceleration: np.ndarray = field(repr=False, default=None, compare=False)
+
+
+def check_force_channel(force_channel: str) -> str:
+    """``force_channel`` if it is one of :data:`FORCE_CHANNELS`, else ``ValueError`` naming them."""
+    if force_channel not in FORCE_CHANNELS:
+        raise ValueError(f"force channel {force_channel!r}: choose one of {', '.join(FORCE_CHANNELS)}")
+    return force_channel
+
+
+def clamp_side_mass(model, phi: np.ndarray) -> float:
+    """Clamp-side mass of the model [kg]: m_clamp + sum_i m_i phi_i^2 (see the module docstring).
+
+    ``model`` a :class:`~leafspring.fem.model.Model`; ``phi`` (3n,) its motion per unit clamp displacement
+    (1 on the clamp DOFs). Per model (the half model's value is half the spring's)."""
+    phi = np.asarray(phi, dtype=float)
+    return float(model.group_mass + np.sum(model.mass * phi * phi))
 
 
 def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload: float | None = None,
                 max_cycles: int = 6, min_cycles: int = 3, settings: SolverSettings | None = None,
-                progress=None, frames=None, force_cutoff: float | None = None) -> CyclicResult:
+                progress=None, frames=None, force_cutoff: float | None = None,
+                force_channel: str = "actuator") -> CyclicResult:
     """Preload quasi-statically, then x(t) = x_pre + A sin(2 pi f t) (paper eq. 1) until the loop is steady.
 
     The first period is a run-in: the amplitude rises smoothly from 0 (see ``drive``); it counts as a cycle.
@@ -52,10 +94,16 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     The loop metrics are taken on the force low-passed at ``force_cutoff`` [Hz] (default
     ``fem.loops.FORCE_CUTOFF``, the rig's force channel filter; see ``fem.loops``); the summary also gives the
     unfiltered ``stiffness_unfiltered_N_per_m`` of the last cycle. The records hold the unfiltered force.
+
+    ``force_channel`` (:data:`FORCE_CHANNELS`, see the module docstring) is the force the summary's loop
+    metrics and the record's ``force`` hold; ``summary["channels"]`` gives the last cycle's metrics of every
+    channel (plus its ``cycle_scatter`` and ``stiffness_unfiltered_N_per_m``), ``summary["force_channel"]``
+    the one chosen and ``summary["clamp_side_mass_kg"]`` the compensated channel's mass (full spring).
     """
     from . import loops
 
     force_cutoff = loops.FORCE_CUTOFF if force_cutoff is None else float(force_cutoff)
+    check_force_channel(force_channel)
 
     if not (amplitude > 0 and math.isfinite(amplitude)):
         raise ValueError(f"amplitude = {amplitude!r} m must be a positive length (e.g. 0.010)")
@@ -67,12 +115,13 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     if amplitude >= d_pre:
         raise ValueError(f"amplitude {amplitude} m is not below the preload deflection {d_pre:.4g} m: the "
                          f"clamp would lift off the spring; lower the amplitude or raise the preload")
-    from .damping import solver_damping
+    from .damping import rig_reference, solver_damping
 
     # the rig's imposed motion is measured from the assembled free state
     q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
     solver = ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2,
                             **solver_damping(spec, q_rig, asm.model.group, driven=True, beta=settings.beta))
+    m_clamp = qs.factor * clamp_side_mass(asm.model, rig_reference(q_rig, asm.model.group, driven=True))
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -89,28 +138,43 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         return qs.clamp_uy(d_pre + amplitude * e * np.sin(w * t))
 
     m_ref = P / GRAVITY
-    ts, xs, Fs, starts, metrics = [], [], [], [], []
+    ts, xs, starts, metrics = [], [], [], []
+    forces = {c: [] for c in FORCE_CHANNELS}
+    by_channel = {c: [] for c in FORCE_CHANNELS}
+    accs = []
     steady = False
     balance = friction = math.nan
 
+    def channel_summary(c):
+        out = by_channel[c][-1].as_dict()
+        out["stiffness_unfiltered_N_per_m"] = loops.loop_metrics(xs[-1], forces[c][-1], frequency).stiffness
+        out["cycle_scatter"] = loops.cycle_scatter(by_channel[c])
+        return out
+
     def result():
-        summary = metrics[-1].as_dict()
-        raw = loops.loop_metrics(xs[-1], Fs[-1], frequency)
+        summary = by_channel[force_channel][-1].as_dict()
+        raw = loops.loop_metrics(xs[-1], forces[force_channel][-1], frequency)
         summary["stiffness_unfiltered_N_per_m"] = raw.stiffness
         summary["force_cutoff_Hz"] = force_cutoff
         summary.update({
             "commanded_amplitude_m": float(amplitude), "frequency_Hz": float(frequency), "preload_N": float(P),
             "preload_displacement_m": float(d_pre), "energy_balance_error": balance,
-            "cycles": len(metrics), "steady": bool(steady), "cycle_scatter": loops.cycle_scatter(metrics),
+            "cycles": len(metrics), "steady": bool(steady),
+            "cycle_scatter": loops.cycle_scatter(by_channel[force_channel]),
             "time_step_s": float(dt),
             "n_elements": int(asm.mesh.n_elem), "friction_dissipation_J": friction,
             "structural_damping_ratio": float(spec.damping_ratio),
             "structural_damping_frequency_Hz": float(spec.damping_frequency),
             "structural_damping_upper_frequency_Hz": float(spec.damping_upper_frequency),
             "interleaf_preload_N": qs.interleaf_preload,
+            "force_channel": force_channel, "clamp_side_mass_kg": m_clamp,
+            "channels": {c: channel_summary(c) for c in FORCE_CHANNELS},
         })
-        return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(Fs), np.array(starts), summary,
-                            [m.as_dict() for m in metrics], assembly=assembly_view(asm, qs))
+        return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(forces[force_channel]),
+                            np.array(starts), summary, [m.as_dict() for m in by_channel[force_channel]],
+                            assembly=assembly_view(asm, qs),
+                            channel_forces={c: np.concatenate(forces[c]) for c in FORCE_CHANNELS},
+                            clamp_acceleration=np.concatenate(accs))
 
     for c in range(max_cycles):
         try:
@@ -125,8 +189,15 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         starts.append(t_start)
         x = qs.rig_displacement(rec.group_u)
         F = -qs.factor * rec.group_force
-        ts.append(rec.time), xs.append(x), Fs.append(F)
-        metrics.append(loops.loop_metrics(x, F, frequency, mass=m_ref, force_cutoff=force_cutoff))
+        a = -rec.group_acc  # down positive, as x
+        ts.append(rec.time), xs.append(x), accs.append(a)
+        forces["actuator"].append(F)
+        forces["supports"].append(qs.factor * rec.support_force)
+        forces["compensated"].append(F - m_clamp * a)
+        for ch in FORCE_CHANNELS:
+            by_channel[ch].append(loops.loop_metrics(x, forces[ch][-1], frequency, mass=m_ref,
+                                                     force_cutoff=force_cutoff))
+        metrics.append(by_channel["actuator"][-1])
         balance, friction = float(st.energy_balance_error()), qs.factor * float(st.energy[E_FRICTION])
         if progress:
             progress(c + 1, max_cycles)

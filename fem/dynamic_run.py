@@ -59,4 +59,5 @@ def run_in_pieces(solver: ExplicitSolver, st: State, n_steps: int, *, pieces: in
             frames(st.t, st.q)
     return Record(*(np.concatenate([getattr(r, f) for r in recs])
                     for f in ("time", "group_u", "group_force", "group_acc")),
-                  dt=dt, n_steps=done, energy_balance_error=recs[-1].energy_balance_error)
+                  dt=dt, n_steps=done, energy_balance_error=recs[-1].energy_balance_error,
+                  support_force=np.concatenate([r.support_force for r in recs]))

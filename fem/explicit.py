@@ -54,7 +54,8 @@ Beam = namedtuple("Beam", ("X0", "conn", "l0", "c0", "s0", "EA", "EI", "GAs"))  
 Inertia = namedtuple("Inertia", ("mass", "alpha", "beta", "beta_a", "damp_ref", "d_f"))  # masses and damping
 Rig = namedtuple("Rig", ("fixed", "group", "group_mass", "mode", "drive", "f_ext", "load"))  # supports, clamp, loads
 Fields = namedtuple("Fields", ("q", "v", "energy", "f_int", "f_net", "eint", "f_c"))  # state and work arrays
-Samples = namedtuple("Samples", ("t", "u", "f", "a"))  # per-sample outputs (time, clamp uy, force, acceleration)
+# per-sample outputs: time, clamp uy, actuator force, clamp acceleration, support reaction (all y)
+Samples = namedtuple("Samples", ("t", "u", "f", "a", "r"))
 # dynamic relaxation's incremental friction: the converged state it starts from (on=False: not used)
 QuasiStaticFriction = namedtuple("QuasiStaticFriction", ("on", "q_conv", "T_conv", "e_conv", "v_rel", "cn_zero"))
 
@@ -84,7 +85,10 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     filter state and last damping forces, see ``leafspring.fem.beam``); dr_tol > 0 switches on the dynamic-relaxation
     convergence test (max |residual| at free DOFs below dr_tol stops the loop).
     Outputs per sample (averaged over the sample's steps): time, group displacement, actuator
-    force on the group (y), group acceleration. Returns (status, steps done, n_samples).
+    force on the group (y), group acceleration, and the supports' reaction on the structure (y): the sum
+    over the fixed vertical DOFs of minus the net force there (what holds them still), so that with no
+    external or damping forces actuator + reaction = d/dt (vertical momentum). Returns (status, steps done,
+    n_samples).
     The contact bundle is a contact set (``leafspring.contact``; ``sp_mu`` its per-slave friction
     factors); no slave points, no contact.
     qs_friction (dynamic relaxation): friction is evaluated incrementally from the last converged state
@@ -101,7 +105,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
                                                               rig.drive, rig.f_ext, rig.load)
     q, v, energy, f_int, f_net, eint, f_c = (fields.q, fields.v, fields.energy, fields.f_int, fields.f_net,
                                              fields.eint, fields.f_c)
-    out_t, out_u, out_f, out_a = out.t, out.u, out.f, out.a
+    out_t, out_u, out_f, out_a, out_r = out.t, out.u, out.f, out.a, out.r
     # every field into a local once: a field read inside the loop takes (and drops) a reference every step
     c = contact
     sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn = c.sp_node, c.sp_off, c.sp_chain, c.sp_kn, c.sp_kt, c.sp_cn
@@ -124,6 +128,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     acc_u = 0.0
     acc_f = 0.0
     acc_a = 0.0
+    acc_r = 0.0
     n_acc = 0
     n_out = 0
     ke_old = energy[E_KIN]
@@ -170,6 +175,10 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
                     rmax = abs(r)
         for g in range(ng):
             gsum += f_net[group[g]]
+        react = 0.0  # the supports' vertical reaction: minus the net force at the fixed vertical DOFs
+        for j in range(fixed.shape[0]):
+            if fixed[j] % 3 == 1:
+                react -= f_net[fixed[j]]
         if ng > 0 and alpha > 0.0:
             fd = alpha * group_mass * (1.0 - damp_ref[group[0]]) * v_ref
             gsum -= fd
@@ -221,6 +230,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         acc_u += q[group[0]] if ng > 0 else 0.0
         acc_f += f_act
         acc_a += ag
+        acc_r += react
         dU = 0.0
         for i in range(ndof):
             q[i] += dt * v[i]
@@ -248,11 +258,13 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
             out_u[n_out] = acc_u / n_acc
             out_f[n_out] = acc_f / n_acc
             out_a[n_out] = acc_a / n_acc
+            out_r[n_out] = acc_r / n_acc
             n_out += 1
             acc_t = 0.0
             acc_u = 0.0
             acc_f = 0.0
             acc_a = 0.0
+            acc_r = 0.0
             n_acc = 0
     return STATUS_OK, n_steps, n_out
 
@@ -297,7 +309,11 @@ class State:
 @dataclass(frozen=True)
 class Record:
     """Samples of a run: time [s], clamp displacement uy [m], actuator force on the clamp (y) [N],
-    clamp acceleration (y) [m/s^2] (each averaged over ``sample_every`` steps), plus the run's counters."""
+    clamp acceleration (y) [m/s^2] (each averaged over ``sample_every`` steps), plus the run's counters, and
+    ``support_force``: the supports' vertical reaction on the structure (y) [N], the sum over the fixed
+    vertical DOFs (rollers, pins, shackle frame pins) of minus the net force there (None where not recorded).
+    Without external and damping forces, ``group_force + support_force`` is the rate of change of the model's
+    vertical momentum; in a relaxed state it is zero."""
 
     time: np.ndarray
     group_u: np.ndarray
@@ -306,6 +322,7 @@ class Record:
     dt: float
     n_steps: int
     energy_balance_error: float
+    support_force: np.ndarray = None
 
 
 class ExplicitSolver:
@@ -406,7 +423,7 @@ class ExplicitSolver:
         mass = m.mass if mass is None else mass
         f_pat = np.zeros(m.n_dof) if f_ext is None else np.asarray(f_ext, dtype=float)
         n_samples = n_steps // sample_every + 1
-        out = [np.empty(n_samples) for _ in range(4)]
+        out = [np.empty(n_samples) for _ in range(5)]
         n_out = 0
         done = 0
         status = STATUS_OK
@@ -442,8 +459,9 @@ class ExplicitSolver:
                         f"{err:.2%} of the largest energy. Likely cause: " + self._likely_cause(dt))
             if status == STATUS_CONVERGED:
                 break
-        return Record(*(o[:n_out].copy() for o in out), dt=dt, n_steps=done,
-                      energy_balance_error=state.energy_balance_error()), status
+        t, u, f, a, r = (o[:n_out].copy() for o in out)
+        return Record(t, u, f, a, dt=dt, n_steps=done, energy_balance_error=state.energy_balance_error(),
+                      support_force=r), status
 
     def _beta_weight(self, dt):
         """Low-pass weight 1 - exp(-dt / tau) of the beta damping's deformation rates (1: no filter)."""

@@ -35,6 +35,7 @@ POINT_FORMAT = "leafspring-sweep-point/1"
 #: old "module:function" still works. Where the function lives now -> the name it keeps.
 POINT_FUNCTION_NAMES = {"leafspring.fem.synthetic:synthetic_point": "leafspring.fem.surfaces:synthetic_point"}
 OPTIONAL_POINT_COLUMNS = {"cycle_scatter"}  # point functions that do not report it give NaN
+DEFAULT_FORCE_CHANNEL = "actuator"  # the surfaces' force channel unless asked (fem.cyclic.FORCE_CHANNELS)
 _MOVED_POINT_FUNCTIONS = {old: new for new, old in POINT_FUNCTION_NAMES.items()}
 
 
@@ -134,6 +135,26 @@ def _normalise_row(result, fn_name, amplitude, frequency) -> dict:
     return row
 
 
+def _channel_row(data: dict, channel: str):
+    """The surfaces.csv row of a point file's data for force ``channel``; None if the file lacks that channel.
+
+    The default channel's row is the file's ``row`` as written; another channel's is that row with the loop
+    metrics (x0, F0, E, S, D, ...) and cycle scatter of ``data["channels"][channel]``, the FE run's record of
+    every channel (``fem.cyclic``), so one FE run serves every channel."""
+    row = data["row"]
+    if channel == DEFAULT_FORCE_CHANNEL:
+        return row
+    ch = (data.get("channels") or {}).get(channel)
+    if not isinstance(ch, dict) or any(c not in ch for c in ("amplitude_m", "stiffness_N_per_m", "damping_D")):
+        return None
+    out = dict(row)
+    out["measured_amplitude_m"] = float(ch["amplitude_m"])
+    for c in POINT_COLUMNS:
+        if c in ch:
+            out[c] = float(ch[c]) if ch[c] is not None else math.nan
+    return out
+
+
 def _read_point(path: Path, key: str):
     """The row of a finished point file whose key matches, else None (missing, other key, unreadable)."""
     try:
@@ -177,7 +198,8 @@ def _versions() -> dict:
     return out
 
 def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kwargs=None, workers=None,
-              scheduler=None, progress=None, plots: bool = True) -> Surfaces:
+              scheduler=None, progress=None, plots: bool = True,
+              force_channel: str = DEFAULT_FORCE_CHANNEL) -> Surfaces:
     """Run the amplitude x frequency grid of cyclic rig tests; resumable; write the surfaces.
 
     Parameters
@@ -214,6 +236,11 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     plots : bool
         Also write the S/D plots (paper Figs 10-15) into ``out_dir`` (default True, as
         ``leafspring sweep`` does unless ``--no-plots``); False writes only the data files.
+    force_channel : str
+        The force the surfaces hold (``leafspring.fem.cyclic.FORCE_CHANNELS``: ``actuator``, the default,
+        ``supports`` or ``compensated``); recorded in ``surfaces.json``. The FE rig records every channel
+        in each point file, so the channel is not part of the cache key: one sweep's points serve every
+        channel (a point file without the channel asked for, e.g. from an older sweep, is recomputed).
 
     Returns
     -------
@@ -254,6 +281,9 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
         raise TypeError(f"point_kwargs must be JSON-serialisable with finite numbers (they key the cache): {exc}") \
             from None
     fn, fn_name = resolve_point_function(point_fn)
+    from leafspring.fem.cyclic import check_force_channel
+
+    check_force_channel(force_channel)
     text = spring.to_toml()
     out = Path(out_dir)
     points_dir = out / "points"
@@ -262,7 +292,10 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     grid = [(a, f, point_key(text, fn_name, kwargs, a, f), points_dir / point_filename(a, f))
             for a in amps for f in freqs]
     total = len(grid)
-    todo = [g for g in grid if _read_point(g[3], g[2]) is None]
+    def usable(data):
+        return data is not None and _channel_row(data, force_channel) is not None
+
+    todo = [g for g in grid if not usable(_read_point(g[3], g[2]))]
     reused = total - len(todo)
     log.info("sweep %s: %d points, %d reused from %s, %d to compute", fn_name, total, reused, points_dir, len(todo))
     done = reused
@@ -277,6 +310,10 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
         try:
             result, elapsed = outcome()
             row = _normalise_row(result, fn_name, a, f)
+            channels = result.get("channels")
+            if force_channel != DEFAULT_FORCE_CHANNEL and not isinstance(channels, dict):
+                raise SweepError(f"{fn_name} reports no force channels (summary key 'channels'); force channel "
+                                 f"{force_channel!r} needs the FE rig's point function {DEFAULT_POINT_FUNCTION}")
         except Exception as exc:  # one failed point must not lose the others
             log.error("point A=%r m, f=%r Hz failed: %s: %s", a, f, type(exc).__name__, exc)
             failures.append((a, f, exc))
@@ -285,8 +322,11 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
                  and isinstance(v, (int, float, str, bool))}
         from leafspring.io import write_json
 
-        write_json(path, {"format": POINT_FORMAT, "key": key, "point_function": fn_name, "amplitude_m": a,
-                          "frequency_Hz": f, "row": row, "extra": extra, "elapsed_s": elapsed})
+        record = {"format": POINT_FORMAT, "key": key, "point_function": fn_name, "amplitude_m": a,
+                  "frequency_Hz": f, "row": row, "extra": extra, "elapsed_s": elapsed}
+        if isinstance(channels, dict):  # every force channel's loop metrics (fem.cyclic)
+            record["channels"] = channels
+        write_json(path, record)
         done += 1
         log.debug("point A=%r m, f=%r Hz done in %.2f s", a, f, elapsed)
         if progress is not None:
@@ -312,9 +352,10 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     rows, elapsed = [], []
     for a, f, key, path in grid:
         data = _read_point(path, key)
-        if data is None:  # only if someone removed or rewrote a point file meanwhile
+        row = None if data is None else _channel_row(data, force_channel)
+        if row is None:  # only if someone removed or rewrote a point file meanwhile
             raise SweepError(f"{path}: point file vanished or changed during the sweep; rerun it")
-        rows.append({"amplitude_m": a, "frequency_Hz": f, **data["row"]})
+        rows.append({"amplitude_m": a, "frequency_Hz": f, **row})
         elapsed.append(float(data.get("elapsed_s", math.nan)))
     from leafspring.io import write_json
 
@@ -326,6 +367,7 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
                  "order": "amplitude-major: all frequencies of the first amplitude first"},
         "point_function": fn_name,
         "point_kwargs": kwargs,
+        "force_channel": force_channel,
         "versions": _versions(),
         "columns": COLUMN_DOC,
         "summary": _summary(rows),

@@ -97,6 +97,11 @@ def register(sub) -> None:
     p.add_argument("--point-function", metavar="MODULE:NAME", default=None,
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
                         "leafspring.fem.synthetic:synthetic_point is an analytic stand-in for dry runs)")
+    p.add_argument("--force-channel", choices=["actuator", "supports", "compensated"], default="actuator",
+                   help="the force the surfaces hold: actuator (default; the clamp force, with the inertia the "
+                        "clamp moves), supports (the force into the frame through the tips) or compensated (the "
+                        "actuator force less the clamp-side mass times the clamp acceleration); every point "
+                        "records all three, so a rerun with another channel reuses the FE runs")
     p.add_argument("--no-plots", action="store_true",
                    help="write only the data files (surfaces.csv, surfaces.json, points/), not the S/D plots")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created; reused to resume)")
@@ -124,9 +129,15 @@ def check(args) -> None:
             raise UserError(f"--point-function {args.point_function!r}: write MODULE:NAME, e.g. "
                             f"leafspring.fem.synthetic:synthetic_point")
         try:
-            resolve_point_function(args.point_function)
+            _, fn_name = resolve_point_function(args.point_function)
         except (SweepError, TypeError, ValueError) as exc:
             raise UserError(f"--point-function: {exc}") from None
+        from leafspring.fem.sweep import DEFAULT_POINT_FUNCTION
+
+        if getattr(args, "force_channel", "actuator") != "actuator" and fn_name != DEFAULT_POINT_FUNCTION:
+            raise UserError(f"--force-channel {args.force_channel}: the point function {fn_name} reports the "
+                            f"actuator force only; drop --point-function (the FE rig records every channel) or "
+                            f"use --force-channel actuator")
     args.spring_spec = load_spring(args.spring)
     check_out_dir(args.out)
     if (Path(args.out) / "points").exists() and not (Path(args.out) / "points").is_dir():
@@ -162,7 +173,7 @@ def run(args) -> int:
     try:
         surf = run_sweep(spring, amps, freqs, args.out, point_fn=args.point_function, point_kwargs=point_kwargs,
                          workers=args.workers, scheduler=args.scheduler, progress=progress,
-                         plots=plots)
+                         plots=plots, force_channel=getattr(args, "force_channel", "actuator"))
     except (ValueError, TypeError) as exc:
         raise UserError(str(exc)) from None
     finally:
@@ -175,5 +186,7 @@ def run(args) -> int:
           f"{run_info.get('wall_time_s', float('nan')):.1f} s, {run_info.get('executor', '?')}")
     print(f"grid means: k1 = {surf.mean_k1:.6g} N/m, c1 = {surf.mean_c1:.6g} N s/m; steady points: "
           f"{surf.metadata.get('summary', {}).get('steady_points', '?')}/{n}")
+    if getattr(args, "force_channel", "actuator") != "actuator":
+        print(f"force channel: {args.force_channel}")
     print(f"results in {args.out}: surfaces.csv, surfaces.json, {'S_D_*.png, ' if plots else ''}points/")
     return 0
