@@ -181,3 +181,22 @@ def test_sweep_channel_needs_a_point_function_that_reports_channels(tmp_path, ca
     assert "--force-channel supports" in err and "Traceback" not in err
     assert not (tmp_path / "syn").exists()  # refused before any output
 
+
+def test_ride_warns_once_when_the_surfaces_hold_another_force(tmp_path, capsys):
+    """Surfaces without a recorded channel (older sweeps: the actuator force) or of the actuator channel: one
+    warning line naming the fix; surfaces of the wagon's channel (supports): none."""
+    from leafspring.vehicle.examples import example_surfaces
+    from leafspring.vehicle.model import SPRING_FORCE_CHANNEL
+
+    assert SPRING_FORCE_CHANNEL == "supports"
+    example_surfaces(tmp_path / "s" / "surfaces.csv")
+    ride = ["ride", "--surfaces", str(tmp_path / "s"), "--speed", "20", "--track-class", "1", "--length", "120"]
+    capsys.readouterr()
+    assert main([*ride, "--out", str(tmp_path / "r1")]) == 0
+    warned = [ln for ln in capsys.readouterr().err.splitlines() if "force" in ln and "warning" in ln]
+    assert len(warned) == 1 and "--force-channel supports" in warned[0] and "actuator" in warned[0], warned
+    for channel, n in (("compensated", 1), ("supports", 0)):
+        (tmp_path / "s" / "surfaces.json").write_text(json.dumps({"force_channel": channel}))
+        assert main([*ride, "--out", str(tmp_path / f"r-{channel}")]) == 0
+        err = capsys.readouterr().err
+        assert sum("--force-channel supports" in ln for ln in err.splitlines()) == n, err

@@ -247,6 +247,20 @@ def _load_surfaces(args):
         raise _user_error(f"--surfaces {args.surfaces}: {exc}") from None
 
 
+def _warn_force_channel(surf, where) -> None:
+    """One warning line if the surfaces hold another force than the wagon model's (``model.SPRING_FORCE_CHANNEL``);
+    surfaces without a recorded channel come from sweeps that knew only the actuator force."""
+    import warnings
+
+    from .model import SPRING_FORCE_CHANNEL
+
+    channel = (surf.metadata or {}).get("force_channel", "actuator")
+    if channel != SPRING_FORCE_CHANNEL:
+        warnings.warn(f"--surfaces {where}: k1, c1 of the {channel} force; the wagon's bogie receives the "
+                      f"{SPRING_FORCE_CHANNEL} force (rerun the sweep with --force-channel {SPRING_FORCE_CHANNEL}: "
+                      f"its FE points are reused)", stacklevel=2)
+
+
 def _track(args) -> int:
     from pathlib import Path
 
@@ -306,6 +320,8 @@ def _ride(args) -> int:
     from .track import BumpTrack, random_track
 
     surf = _load_surfaces(args)
+    if surf is not None:
+        _warn_force_channel(surf, args.surfaces)
     mode = "linear" if (args.linear or surf is None) else "nonlinear"
     if surf is None and not args.linear:
         log.info("no --surfaces: linear ride with k1, c1 = %s, %s", args.k1, args.c1)
@@ -342,6 +358,8 @@ def _study(args) -> int:
     from .study import DEFAULT_SPEEDS, run_study, write_study
 
     modes = ("linear",) if (args.linear or not args.surfaces) else ("linear", "nonlinear")
+    if args.surfaces:
+        _warn_force_channel(_load_surfaces(args), args.surfaces)
     speeds = tuple(args.speeds) if args.speeds else DEFAULT_SPEEDS
     bar = None
 

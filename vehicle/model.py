@@ -19,6 +19,16 @@ Connections
 * **Wheelsets** follow the rail: the rail enters as a flow source (the rail's vertical
   velocity under each wheel, with the geometric delays of the axle positions).
 
+Which force of the rig k1, c1 stand for (:data:`SPRING_FORCE_CHANNEL`): the wheelsets are massless and follow
+the rail, so whatever moves with an axle (axle box, the spring's clamp and the share of its leaves that follows
+the clamp) has its inertia supplied by the rail and none of it reaches the bogie; the bogie (Table 2's mass)
+receives the force the spring puts into its frame through the tips. That is the rig's ``supports`` force
+(``leafspring.fem.cyclic``), not the actuator's, which also carries the clamp-side inertia (about 49 kg for
+the reference spring: -16 % of S at 15 Hz, -4 % at 7.4 Hz, the top of a
+ride's deflection band). The tips' own share of the spring's mass
+(whole spring less its momentum mass, about 11 kg a spring) moves with the bogie and is left in Table 2's
+bogie mass (under 1 % of it with four springs). Surfaces of another channel make the ride warn.
+
 Gravity and equilibrium: gravity enters as effort sources (-m g on each bounce junction).
 Ride responses are computed *about the static equilibrium*: gravity is balanced by the
 springs' static preload and k1, c1 act on the dynamic deflection about it -- k1 is the
@@ -47,11 +57,12 @@ from .bondgraph import BondGraph
 
 log = logging.getLogger(__name__)
 
-__all__ = ["WagonParams", "WagonModel", "build_bond_graph", "DEFAULT_K1", "DEFAULT_C1",
+__all__ = ["WagonParams", "WagonModel", "build_bond_graph", "DEFAULT_K1", "DEFAULT_C1", "SPRING_FORCE_CHANNEL",
            "PIVOT_STIFFNESS", "PIVOT_DAMPING", "GRAVITY", "N_AXLES", "STATE_NAMES", "N_STATES", "N_MOMENTA",
            "P_BODY_BOUNCE", "P_BODY_PITCH", "P_BOGIE_BOUNCE", "P_BOGIE_PITCH", "Q_AXLE"]
 
 N_AXLES = 4
+SPRING_FORCE_CHANNEL = "supports"  # the rig force channel consistent with the model's masses (module docstring)
 # Default primary suspension per spring (used when no surfaces are given):
 DEFAULT_K1 = 2.3e6   # N/m, the reference spring's stiffness about its preload (leafspring/data/reference-spring.toml)
 DEFAULT_C1 = 1.5e4   # N s/m, loss factor eta = 0.2 at 5 Hz: c = eta*k1/(2*pi*5 Hz) = 1.46e4 (mid of 0.1-0.3)
