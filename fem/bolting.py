@@ -40,6 +40,7 @@ class BoltResult:
     iterations: int
     contact_points: np.ndarray = None  # (k, 2) [m] positions of the closed contact points (assembled state)
     contact_forces: np.ndarray = None  # (k,) [N] their normal forces
+    contact_interfaces: np.ndarray = None  # (k,) index of each point's interface (order of interleaf_preload_N)
 
 
 def interface_normal_forces(asm, state) -> tuple:
@@ -59,10 +60,11 @@ def interface_normal_forces(asm, state) -> tuple:
 
 
 def closed_contact_points(asm, state):
-    """Positions (k, 2) [m] and normal forces (k,) [N] of the closed contact points of ``state``."""
+    """Positions (k, 2) [m], normal forces (k,) [N] and interface indices (k,) (the order of
+    ``interleaf_preload_N``) of the closed contact points of ``state``."""
     cs = asm.model.contact
     if cs is None or state.contact is None:
-        return np.zeros((0, 2)), np.zeros(0)
+        return np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int64)
     gap = np.where(np.isfinite(state.contact.gap), state.contact.gap, np.inf)
     closed = gap < 0.0
     nodes, off = cs.sp_node[closed], cs.sp_off[closed]
@@ -70,7 +72,7 @@ def closed_contact_points(asm, state):
     c, s = np.cos(q[nodes, 2]), np.sin(q[nodes, 2])
     arm = np.column_stack([c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]])
     P = asm.model.X0[nodes] + q[nodes, :2] + arm
-    return P, cs.sp_kn[closed] * -gap[closed]
+    return P, cs.sp_kn[closed] * -gap[closed], cs.sp_chain[closed] // asm.chains_per_interface
 
 
 def bolt(asm, solver, state, tol, contact_k, steps: int = BOLT_STEPS) -> BoltResult:
@@ -100,10 +102,11 @@ def bolt(asm, solver, state, tol, contact_k, steps: int = BOLT_STEPS) -> BoltRes
     e = state.energy
     from .explicit import E_CONTACT_N, E_CONTACT_T, E_FRICTION, E_STRAIN
 
+    points, point_forces, point_interfaces = closed_contact_points(asm, state)
     return BoltResult(u_ref=float(state.q[group[0]]), q=state.q.copy(),
                       interleaf_preload_N=interface_normal_forces(asm, state) if iters else
                       tuple(0.0 for _ in range(asm.spec.n_leaves - 1)),
                       stored_energy=float(f * (e[E_STRAIN] + e[E_CONTACT_N] + e[E_CONTACT_T])),
                       friction_dissipation=float(f * e[E_FRICTION]), iterations=iters,
-                      contact_points=closed_contact_points(asm, state)[0],
-                      contact_forces=closed_contact_points(asm, state)[1])
+                      contact_points=points, contact_forces=point_forces,
+                      contact_interfaces=point_interfaces)

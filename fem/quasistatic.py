@@ -145,5 +145,6 @@ def assembly_view(asm, qs):
     """What the assembly plot needs: the mesh, the assembled displacements, the interface forces."""
     view = {"mesh": asm.mesh, "q": qs.q_assembled, "interleaf_preload_N": qs.interleaf_preload}
     if qs.bolted is not None:
-        view.update(points=qs.bolted.contact_points, point_forces=qs.bolted.contact_forces)
+        view.update(points=qs.bolted.contact_points, point_forces=qs.bolted.contact_forces,
+                    point_interfaces=qs.bolted.contact_interfaces)
     return view

@@ -10,7 +10,9 @@ from .effects import EFFECTS
 from .features import FEATURES
 from .localize import aligned_loop
 
-__all__ = ["write_report"]
+__all__ = ["write_report", "draw_z_map", "NA_COLOR"]
+
+NA_COLOR = "0.72"  # not-applicable cells of the z-score map: grey and hatched, never the colour of z = 0
 
 
 def _fmt(v, nd=3):
@@ -48,7 +50,7 @@ def _plots(result, out: Path, figures: bool):
             d = loc[n].get(key) or {}
             for k, v in d.items():
                 M[i, cols.index(f"{loc[n]['kind']}.{k}")] = v
-        im = ax.imshow(np.clip(M, -10, 10), cmap="RdBu_r", vmin=-10, vmax=10, aspect="auto")
+        im = draw_z_map(ax, M)
         ax.set_xticks(range(len(cols)), [c.split(".", 1)[1] for c in cols], rotation=70, fontsize=7)
         ax.set_yticks(range(len(names)), names, fontsize=7)
         ax.set_title(f"gap (data - {title}) / sigma")
@@ -60,55 +62,109 @@ def _plots(result, out: Path, figures: bool):
                     bbox={"facecolor": "white", "edgecolor": "0.6"})
     fig.suptitle(f"campaign z-scores per test and feature (verdict: {rep['verdict']})")
     fig.colorbar(im, ax=axes, shrink=0.8, label="z (clipped at +-10)")
+    from matplotlib.patches import Patch
+
+    fig.legend(handles=[Patch(facecolor=NA_COLOR, edgecolor="0.4", hatch="///",
+                              label="not applicable (a feature of another test kind)")],
+               loc="lower right", fontsize=8)
     save_figure(fig, out / "heatmap.png")
     made.append("heatmap.png")
-    # loop overlays: data, model, model + best candidate
+    # loop overlays: data, model, model + best candidate, and the residual data - model under each
+    data_style = {"color": "k", "lw": 2.6, "alpha": 0.45, "solid_capstyle": "round"}   # under the model lines
     cyc = [i for i, c in enumerate(pb.cases) if c.test.kind == "cyclic"]
     pick = sorted(cyc, key=lambda i: -loc[pb.cases[i].test.name]["gap_before"])[:4]
     if pick:
-        fig, axes = plt.subplots(1, len(pick), figsize=(4 * len(pick), 3.6), squeeze=False)
-        for ax, i in zip(axes[0], pick):
+        fig, axes = plt.subplots(2, len(pick), figsize=(4.2 * len(pick), 6.2), squeeze=False, layout="constrained",
+                                 gridspec_kw={"height_ratios": [3, 1.4]})
+        for col, i in enumerate(pick):
+            ax, rx = axes[0][col], axes[1][col]
             c = pb.cases[i]
             f = c.cond["frequency"]
-            for rec, lab, st in ((c.test, "rig data", "k-"), (c.base, "model", "C0--")):
-                xl, fl = aligned_loop(rec, f)
-                ax.plot(np.append(xl, xl[0]) * 1e3, np.append(fl, fl[0]) / 1e3, st, lw=1.2, label=lab)
+            xd, fd = aligned_loop(c.test, f)
+            xm, fm = aligned_loop(c.base, f)
+            ph = 360.0 * (np.arange(xd.size) + 0.5) / xd.size
+            ax.plot(np.append(xd, xd[0]) * 1e3, np.append(fd, fd[0]) / 1e3, label="rig data", **data_style)
+            ax.plot(np.append(xm, xm[0]) * 1e3, np.append(fm, fm[0]) / 1e3, "C0-", lw=1.1, label="model")
+            rx.plot(ph, (fd - fm) / 1e3, "C0-", lw=1.1, label="data - model")
             cand = _candidate_record(pb, i, best)
             if cand is not None:
-                xl, fl = aligned_loop(cand, f)
-                ax.plot(np.append(xl, xl[0]) * 1e3, np.append(fl, fl[0]) / 1e3, "C3:", lw=1.5,
-                        label=f"+ {best.effect}")
+                xc, fc = aligned_loop(cand, f)
+                ax.plot(np.append(xc, xc[0]) * 1e3, np.append(fc, fc[0]) / 1e3, "C3--", lw=1.1,
+                        label=f"model + {best.effect}")
+                rx.plot(ph, (fd - fc) / 1e3, "C3--", lw=1.1, label=f"data - (model + {best.effect})")
+            rx.axhline(0.0, color="0.5", lw=0.7)
             ax.set_title(c.test.name, fontsize=9)
-            ax.set_xlabel("displacement [mm]")
-            ax.tick_params(labelsize=7)
+            ax.set_xlabel("displacement [mm]", fontsize=8)
+            rx.set_xlabel("phase of the displacement cycle [deg]", fontsize=8)
+            rx.set_xlim(0, 360)
+            rx.set_xticks([0, 90, 180, 270, 360])
+            for a in (ax, rx):
+                a.tick_params(labelsize=7)
+                a.grid(alpha=0.3)
         axes[0][0].set_ylabel("force [kN]")
+        axes[1][0].set_ylabel("residual [kN]")
         axes[0][0].legend(fontsize=7)
-        fig.suptitle("cyclic loops with the largest gaps: rig data, model, model + best candidate")
-        fig.tight_layout()
-        save_figure(fig, out / "loops.png")
+        axes[1][0].legend(fontsize=7)
+        fig.suptitle("cyclic loops with the largest gaps: rig data (thick grey), model, model + best candidate; "
+                     "below: the residual at the same phase")
+        save_figure(fig, out / "loops.png", tight=False)
         made.append("loops.png")
     st = [c for c in pb.cases if c.test.kind == "static"]
     im_ = [c for c in pb.cases if c.test.kind == "impact"]
     if st or im_:
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+        fig, axes = plt.subplots(2, 2, figsize=(11, 6.2), layout="constrained", squeeze=False,
+                                 gridspec_kw={"height_ratios": [3, 1.4]})
         for c in st[:1]:
-            axes[0].plot(c.test.displacement * 1e3, c.test.force / 1e3, "k-", lw=0.8, label="rig data")
-            axes[0].plot(c.base.displacement * 1e3, c.base.force / 1e3, "C0--", lw=1.2, label="model")
-            axes[0].set_xlabel("displacement [mm]")
-            axes[0].set_ylabel("force [kN]")
-            axes[0].set_title(c.test.name)
-            axes[0].legend(fontsize=7)
+            ax, rx = axes[0][0], axes[1][0]
+            ax.plot(c.test.displacement * 1e3, c.test.force / 1e3, label="rig data", **data_style)
+            ax.plot(c.base.displacement * 1e3, c.base.force / 1e3, "C0-", lw=1.0, label="model")
+            fm = np.interp(c.test.time, c.base.time, c.base.force)
+            rx.plot(c.test.time, (c.test.force - fm) / 1e3, "C0-", lw=0.8, label="data - model")
+            ax.set_xlabel("displacement [mm]")
+            ax.set_ylabel("force [kN]")
+            ax.set_title(c.test.name)
+            rx.set_xlabel("time [s]")
+            rx.set_ylabel("residual [kN]")
+            rx.set_title("data - model at the same time", fontsize=8)
         for c in im_[:1]:
-            axes[1].plot(c.test.time * 1e3, c.test.acceleration, "k-", lw=0.6, label="rig data")
-            axes[1].plot(c.base.time * 1e3, c.base.acceleration, "C0--", lw=0.8, label="model")
-            axes[1].set_xlabel("time [ms]")
-            axes[1].set_ylabel("clamp acceleration [m/s^2]")
-            axes[1].set_title(c.test.name)
-            axes[1].set_xlim(0, 100)
-            axes[1].legend(fontsize=7)
-        save_figure(fig, out / "static_impact.png")
+            ax, rx = axes[0][1], axes[1][1]
+            ax.plot(c.test.time * 1e3, c.test.acceleration, label="rig data", **data_style)
+            ax.plot(c.base.time * 1e3, c.base.acceleration, "C0-", lw=0.8, label="model")
+            am = np.interp(c.test.time, c.base.time, c.base.acceleration)
+            rx.plot(c.test.time * 1e3, c.test.acceleration - am, "C0-", lw=0.8, label="data - model")
+            ax.set_xlabel("time [ms]")
+            ax.set_ylabel("clamp acceleration [m/s^2]")
+            ax.set_title(c.test.name)
+            rx.set_xlabel("time [ms]")
+            rx.set_ylabel("residual [m/s^2]")
+            rx.set_title("data - model at the same time", fontsize=8)
+            for a in (ax, rx):
+                a.set_xlim(0, 100)
+        for row, axs in enumerate(axes):
+            for a in axs:
+                if not a.has_data():
+                    a.set_axis_off()
+                    continue
+                if row == 1:
+                    a.axhline(0.0, color="0.5", lw=0.6)
+                a.grid(alpha=0.3)
+                a.legend(fontsize=7)
+        save_figure(fig, out / "static_impact.png", tight=False)
         made.append("static_impact.png")
     return made
+
+
+def draw_z_map(ax, M, zmax: float = 10.0):
+    """Draw the z-score matrix ``M`` (NaN: not applicable) on ``ax``: a diverging map centred on z = 0 (white),
+    clipped at +-``zmax``; not-applicable cells in :data:`NA_COLOR`, hatched. Returns the image."""
+    from matplotlib import colormaps
+    from matplotlib.patches import Rectangle
+
+    cmap = colormaps["RdBu_r"].with_extremes(bad=NA_COLOR)
+    im = ax.imshow(np.clip(M, -zmax, zmax), cmap=cmap, vmin=-zmax, vmax=zmax, aspect="auto", interpolation="nearest")
+    for r, c in zip(*np.nonzero(~np.isfinite(M))):
+        ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, facecolor="none", edgecolor="0.45", hatch="///", lw=0))
+    return im
 
 
 def _candidate_record(pb, i, best):

@@ -141,7 +141,8 @@ def test_sweep_outputs(tmp_path):
     header, *rows = (tmp_path / "surfaces.csv").read_text().splitlines()
     assert header == ",".join(CSV_COLUMNS)
     assert [tuple(map(float, r.split(",")[:2])) for r in rows] == [(a, f) for a in SW_AMPS for f in SW_FREQS]
-    for name in ("surfaces.json", "S_D_vs_frequency.png", "S_D_vs_amplitude.png", "S_D_surfaces_3d.png"):
+    for name in ("surfaces.json", "S_D_vs_frequency.png", "S_D_vs_amplitude.png", "S_D_maps.png",
+                 "S_D_surfaces_3d.png"):
         assert (tmp_path / name).is_file()
     meta = s.metadata
     assert meta["point_function"] == FN

@@ -23,20 +23,26 @@ PLOT_POINTS = 4_000   # a line with more samples is drawn as its min/max envelop
 
 
 def plot_long(ax, x, y, bins: int = PLOT_POINTS, **kw):
-    """ax.plot(x, y) for a short series; for a long one its min/max band over ``bins`` bins, filled
-    (what a line through every sample would cover, at a fraction of the drawing cost)."""
+    """ax.plot(x, y) for a short series; for a long one its min/max band over at most ``bins`` bins, filled
+    and outlined with the line width asked for (what a line through every sample would cover, at a
+    fraction of the drawing cost; a band narrower than the line is drawn as wide as the line)."""
     x, y = np.asarray(x), np.asarray(y)
     if y.size <= 2 * bins:
         return ax.plot(x, y, **kw)
-    per = y.size // bins
-    m = per * bins
-    yb = y[:m].reshape(bins, per)
-    xb = np.append(x[:m:per], x[-1])
-    lo = np.append(yb.min(axis=1), y[m - 1:].min())      # the last bin takes the remainder too
-    hi = np.append(yb.max(axis=1), y[m - 1:].max())
-    kw.pop("lw", None)
+    per = -(-y.size // bins)                    # samples per bin, rounded up: every sample in a bin
+    starts = np.arange(0, y.size, per)
+    xb = np.append(x[starts], x[-1])            # each bin from its first sample; the last to the end
+    lo = np.minimum.reduceat(y, starts)
+    hi = np.maximum.reduceat(y, starts)
+    lo, hi = np.append(lo, lo[-1]), np.append(hi, hi[-1])
+    lw = kw.pop("lw", kw.pop("linewidth", 1.0))
     kw.pop("drawstyle", None)
-    return ax.fill_between(xb, lo, hi, lw=0, **kw)
+    color = kw.pop("color", None)
+    if color is None:                           # the axes' next cycle colour, as ax.plot would take
+        (probe,) = ax.plot([], [])
+        color = probe.get_color()
+        probe.remove()
+    return ax.fill_between(xb, lo, hi, lw=lw, facecolor=color, edgecolor=color, **kw)
 
 
 def envelope(x, y, bins: int = PLOT_POINTS):
@@ -62,8 +68,9 @@ def track_figures(tracks: dict, out_dir, highlight=None) -> None:
     track_profile_figure(tracks, out_dir, highlight)
 
 
-def track_profile_figure(tracks: dict, out_dir, highlight=None) -> None:
+def track_profile_figure(tracks: dict, out_dir, highlight=None):
     """track.png: irregularity vs x per class (cf. Fig. 16); long rails drawn as min/max envelopes.
+    Returns the figure (saved and closed).
 
     ``tracks``: {class: RandomTrack, or (x [m], r [m]) already sampled (an envelope is fine)}.
     """
@@ -77,17 +84,18 @@ def track_profile_figure(tracks: dict, out_dir, highlight=None) -> None:
             x = np.arange(0.0, tr.length, 0.05)
             r = tr.profile(x)
         chosen = c == highlight
-        plot_long(ax, x, 1e3 * r, lw=0.7, color="C3" if chosen else "C0",
+        plot_long(ax, x, 1e3 * r, lw=1.2, color="C3" if chosen else "C0",
                   label=f"class {c}: the one written to track.csv" if chosen else None)
         ax.set_ylabel(f"class {c}\n[mm]")
         ax.grid(alpha=0.3)
         if chosen:
-            ax.legend(fontsize=8, loc="upper right")
+            ax.legend(fontsize=8, loc="best", framealpha=0.9)
     axes[-1, 0].set_xlabel("x [m]")
     note = f"; red: class {highlight}, written to track.csv" if highlight in tracks else ""
     fig.suptitle(f"Generated rail irregularities (cf. paper Fig. 16){note}")
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=0.94, hspace=0.12)
     save_figure(fig, out / "track.png", tight=False)     # laid out above: skips the second layout pass
+    return fig
 
 
 def track_classes_figure(tracks: dict, out_dir) -> None:
@@ -121,8 +129,11 @@ def track_classes_figure(tracks: dict, out_dir) -> None:
     save_figure(fig, out / "track_classes.png", tight=False)
 
 
-def ride_figures(result, track, out_dir, companion=None) -> None:
+def ride_figures(result, track, out_dir, companion=None) -> dict:
     """ride_body.png (Fig. 21/23), ride_bogies.png, ride_input.png (Figs. 24-25), ride_k1c1.png.
+
+    Returns {file name: figure} of ride_bogies.png and ride_k1c1.png (saved and closed; their artists
+    can still be inspected).
 
     The histories are the result's kept samples (its output rate); long ones are drawn as
     min/max bands (:func:`plot_long`).
@@ -145,23 +156,8 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.14, top=0.91)
     save_figure(fig, out / "ride_body.png", tight=False)     # laid out by hand: no second layout pass
 
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for name in ("body_pivot1", "body_pivot2"):
-        plot_long(axes[0], t, r.outputs[name], lw=0.7, label=name, alpha=0.8)
-    axes[0].set_ylabel("body above pivots\n[m/s$^2$]")
-    for name in ("bogie1", "bogie2"):
-        plot_long(axes[1], t, r.outputs[name], lw=0.7, label=name, alpha=0.8)
-    axes[1].set_ylabel("bogies [m/s$^2$]")
-    for a in range(N_AXLES):
-        plot_long(axes[2], t, 1e3 * r.outputs[f"deflection_axle{a + 1}"], lw=0.7, label=f"axle {a + 1}", alpha=0.6)
-    axes[2].set_ylabel("spring extension [mm]")
-    axes[2].set_xlabel("t [s]")
-    axes[0].set_title(f"Body above the pivots, bogies and springs, V = {r.config.speed:g} m/s ({r.config.mode})")
-    for ax in axes:
-        ax.legend(fontsize=7, loc="upper right")
-        ax.grid(alpha=0.3)
-    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.08, top=0.98, hspace=0.1)
-    save_figure(fig, out / "ride_bogies.png", tight=False)
+    figures = {"ride_bogies.png": ride_bogies_figure(r)}
+    save_figure(figures["ride_bogies.png"], out / "ride_bogies.png", tight=False)     # constrained layout
 
     # input acceleration of the leading wheel: V^2 r''(x), by a central difference of the rail
     # velocity over one integration step at each kept sample
@@ -180,23 +176,68 @@ def ride_figures(result, track, out_dir, companion=None) -> None:
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.15, top=0.9)
     save_figure(fig, out / "ride_input.png", tight=False)
 
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    figures["ride_k1c1.png"] = ride_k1c1_figure(r)
+    save_figure(figures["ride_k1c1.png"], out / "ride_k1c1.png", tight=False)
+    return figures
+
+
+#: title of the axle springs' panels: ride.csv's columns and their sign (vehicle.model: bogie point minus rail)
+DEFLECTION_TITLE = ("spring deflection per axle [mm] (ride.csv deflection_axle1_m .. deflection_axle4_m: "
+                    "bogie point minus rail, < 0 compressed)")
+
+
+def ride_bogies_figure(r):
+    """ride_bogies.png: the body above the pivots, the bogies, and each axle's spring deflection in a panel of
+    its own (the ride.csv columns ``deflection_axle1_m`` .. ``deflection_axle4_m``, mm here), on one y scale."""
+    plt = _plt()
+    t = r.t
+    fig, axes = plt.subplots(2 + N_AXLES, 1, figsize=(10, 11), sharex=True, layout="constrained",
+                             gridspec_kw={"height_ratios": [1.4, 1.4] + [1.0] * N_AXLES})
+    for i, name in enumerate(("body_pivot1", "body_pivot2")):
+        plot_long(axes[0], t, r.outputs[name], lw=1.0, color=("C0", "C1")[i], label=name, alpha=0.85)
+    axes[0].set_ylabel("body above\npivots [m/s$^2$]")
+    for i, name in enumerate(("bogie1", "bogie2")):
+        plot_long(axes[1], t, r.outputs[name], lw=1.0, color=("C0", "C1")[i], label=name, alpha=0.85)
+    axes[1].set_ylabel("bogies [m/s$^2$]")
+    for ax in axes[:2]:
+        ax.legend(fontsize=8, loc="upper right", ncol=2)
+    lim = max(float(np.max(np.abs(1e3 * r.outputs[f"deflection_axle{a + 1}"]))) for a in range(N_AXLES))
+    for a in range(N_AXLES):
+        ax = axes[2 + a]
+        plot_long(ax, t, 1e3 * r.outputs[f"deflection_axle{a + 1}"], lw=1.0, color=f"C{2 + a}")
+        ax.set_ylim(-1.1 * lim if lim > 0 else -1, 1.1 * lim if lim > 0 else 1)
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_ylabel(f"axle {a + 1}\ndeflection [mm]")
+    axes[2].set_title(DEFLECTION_TITLE, fontsize=9)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"Body above the pivots, bogies and axle springs, V = {r.config.speed:g} m/s ({r.config.mode})")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    return fig
+
+
+def ride_k1c1_figure(r):
+    """ride_k1c1.png: k1 and c1 of each axle's springs (k1c1.csv), one row per axle (k1 left, c1 right)."""
+    plt = _plt()
     uk = r.update_k1 if r.update_k1 is not None else r.k1
     uc = r.update_c1 if r.update_c1 is not None else r.c1
-    ut = r.update_t if r.update_k1 is not None else t
-    for a in range(N_AXLES):
-        plot_long(a1, ut, uk[:, a] / 1e6, lw=0.8, drawstyle="steps-post", label=f"axle {a + 1}", alpha=0.7)
-        plot_long(a2, ut, uc[:, a] / 1e3, lw=0.8, drawstyle="steps-post", alpha=0.7)
-    a1.set_ylabel("k1 [MN/m]")
-    a2.set_ylabel("c1 [kN s/m]")
-    a1.set_title(f"Per-spring stiffness k1 and damping c1 of each axle, V = {r.config.speed:g} m/s "
+    ut = r.update_t if r.update_k1 is not None else r.t
+    fig, axes = plt.subplots(N_AXLES, 2, figsize=(11, 8), sharex=True, layout="constrained", squeeze=False)
+    for col, (vals, scale, label) in enumerate(((uk, 1e-6, "k1 [MN/m]"), (uc, 1e-3, "c1 [kN s/m]"))):
+        lo, hi = float(np.min(vals)) * scale, float(np.max(vals)) * scale
+        pad = 0.05 * (hi - lo) if hi > lo else 0.02 * max(abs(hi), 1e-12)
+        for a in range(N_AXLES):
+            ax = axes[a, col]
+            plot_long(ax, ut, vals[:, a] * scale, lw=1.2, color=f"C{2 + a}", drawstyle="steps-post")
+            ax.set_ylim(lo - pad, hi + pad)     # one scale per column: the axles compare at a glance
+            ax.set_ylabel(f"axle {a + 1}\n{label}", fontsize=9)
+            ax.grid(alpha=0.3)
+        axes[0, col].set_title(label.split(" [")[0] + " per spring", fontsize=10)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(f"Per-spring stiffness k1 and damping c1 of each axle, V = {r.config.speed:g} m/s "
                  f"({r.config.mode}{'' if r.config.mode == 'nonlinear' else ': constant'})")
-    a2.set_xlabel("t [s]")
-    a1.legend(fontsize=7)
-    for ax in (a1, a2):
-        ax.grid(alpha=0.3)
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.1, top=0.97, hspace=0.08)
-    save_figure(fig, out / "ride_k1c1.png", tight=False)
+    return fig
 
 
 def study_figures(rows, out_dir) -> None:
