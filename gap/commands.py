@@ -59,9 +59,10 @@ DIAGNOSE_EPILOG = """outputs in OUT:
                      surrogate and its error, the noise estimated from the data, the figures
   report.json        the same as data: verdict (an effect name, 'none' or 'unexplained'), ranking with
                      fitted parameters, gap before, ties, localisation per test, noise, folds, thresholds
-  heatmap.png        per-test, per-feature z-scores before and after the best candidate
-  loops.png          measured, model and best-candidate cyclic loops
-  static_impact.png  the static test and the impact decays, measured and predicted
+  heatmap.png        per-test, per-feature z-scores before and after the best candidate (grey,
+                     hatched: a feature of another test kind)
+  loops.png          measured, model and best-candidate cyclic loops, the residual under each
+  static_impact.png  the static test and the impact decays, measured and predicted, with residuals
 Verdict 'none': model and data agree within the noise estimated from the data (the 'after' panel of
 the heat map is then left empty). Exit code 2 for a malformed campaign, 1 if the diagnosis fails."""
 

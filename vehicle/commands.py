@@ -31,9 +31,9 @@ RIDE_EPILOG = """outputs in OUT:
                      real-time factor, the configuration and the track (nonlinear: the linear
                      companion's RMS, max and Wz on the same rail)
   ride_body.png      body acceleration over time (nonlinear: with the linear companion)
-  ride_bogies.png    accelerations above the pivots and of the bogies, spring extensions, over time
+  ride_bogies.png    accelerations above the pivots and of the bogies, each axle's spring deflection
   ride_input.png     the input: rail acceleration under the leading axle
-  ride_k1c1.png      k1(t), c1(t) of each axle
+  ride_k1c1.png      k1(t), c1(t) of each axle, one row per axle
 A ride without --surfaces is linear (k1 = 2.3e6 N/m, c1 = 1.5e4 N s/m per spring unless --k1/--c1)."""
 
 STUDY_EPILOG = """outputs in OUT:
