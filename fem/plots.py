@@ -220,7 +220,7 @@ def plot_assembly(view, path):
     parts = assembly_parts(mesh, q)
     pairs = (mesh.full.interfaces if mesh.full is not None
              else tuple((k - 1, k) for k in range(1, len(forces) + 1)))
-    names = [f"leaf {lo + 1}/{up + 1}" for lo, up in pairs]
+    names = [f"leaf {min(a, b) + 1}/{max(a, b) + 1}" for a, b in pairs]
     fig, ax = plt.subplots(figsize=(12, 5.2), layout="constrained")
     has_pad = False
     for lid, bands in sorted(parts["leaves"].items()):

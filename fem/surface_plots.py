@@ -62,7 +62,7 @@ def surface_figures(surf: Surfaces) -> dict:
     figures = {}
 
     def family(x, curves, curve_values, curve_label, xlabel, name, title, log_x):
-        fig = Figure(figsize=(11, 4.6), layout="constrained")
+        fig = Figure(figsize=(12, 4.6), layout="constrained")
         axes = fig.subplots(1, 2)
         cmap = colormaps["viridis"]
         n = len(curve_values)
@@ -77,13 +77,13 @@ def surface_figures(surf: Surfaces) -> dict:
                         if np.isfinite(sc):
                             ax.annotate(f"{sc:.0%}", (xb, zb), textcoords="offset points", xytext=(3, 3), fontsize=6)
             if log_x:
-                ax.set_xscale("log")
-                ax.set_xticks(x, [f"{v:.3g}" for v in x], fontsize=8)
-                ax.minorticks_off()
+                _log_amplitude_axis(ax, x)
             ax.set_xlabel(xlabel)
             ax.set_ylabel(labels[key])
             ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7, ncol=2 if n > 8 else 1)
+        # one legend for both panels, outside them: it hides no curve of either
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right upper", fontsize=8,
+                   ncol=2 if n > 12 else 1, title="both panels", title_fontsize=8)
         fig.suptitle(title + ("\n(x: not steady within the cycle limit, with its last cycle-to-cycle change)"
                               if np.any(unsteady) else ""), fontsize=11)
         figures[name] = fig
@@ -105,6 +105,18 @@ def surface_figures(surf: Surfaces) -> dict:
     return figures
 
 
+def _log_amplitude_axis(ax, A_mm):
+    """Log x axis; ticks at the grid's amplitudes if they are few enough to be read, else at decades."""
+    from matplotlib.ticker import FuncFormatter
+
+    ax.set_xscale("log")
+    if len(A_mm) <= 7:
+        ax.set_xticks(A_mm, [f"{v:.3g}" for v in A_mm], fontsize=8)
+        ax.minorticks_off()
+    else:
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+
+
 def _maps(A_mm, f, S, D, unsteady, labels, log_A):
     """S and D as filled contours over amplitude (log if log-spaced) x frequency, grid points marked."""
     from matplotlib.figure import Figure
@@ -119,9 +131,7 @@ def _maps(A_mm, f, S, D, unsteady, labels, log_A):
         if np.any(unsteady):
             ax.plot(AA[unsteady], FF[unsteady], "x", color="r", ms=7, label="not steady")
         if log_A:
-            ax.set_xscale("log")
-            ax.set_xticks(A_mm, [f"{v:.3g}" for v in A_mm], fontsize=8)
-            ax.minorticks_off()
+            _log_amplitude_axis(ax, A_mm)
         ax.set_xlabel("amplitude A [mm]" + (" (log scale)" if log_A else ""))
         ax.set_ylabel("frequency f [Hz]")
         ax.set_title(f"{tag} {labels[key]}", fontsize=10)

@@ -33,7 +33,7 @@ def _surfaces(amps, freqs):
                      "cycle_scatter": np.zeros_like(S)})
 
 
-def test_amplitude_axis_is_log_for_log_spaced_amplitudes_and_every_panel_has_a_legend():
+def test_amplitude_axis_is_log_for_log_spaced_amplitudes_and_the_legend_serves_both_panels():
     from leafspring.fem.surface_plots import surface_figures
 
     figs = surface_figures(_surfaces(np.geomspace(5e-5, 0.02, 6), [2.0, 8.0, 14.0]))
@@ -43,8 +43,9 @@ def test_amplitude_axis_is_log_for_log_spaced_amplitudes_and_every_panel_has_a_l
     ax = amp.axes[0]
     x0, x1 = np.log10(ax.get_xlim())
     assert (np.log10(0.166) - np.log10(0.05)) / (x1 - x0) > 1 / 6
-    for name in ("S_D_vs_amplitude.png", "S_D_vs_frequency.png"):
-        assert all(a.get_legend() is not None for a in figs[name].axes), name
+    for name, n in (("S_D_vs_amplitude.png", 3), ("S_D_vs_frequency.png", 6)):   # one entry per curve
+        (legend,) = figs[name].legends       # one legend for both panels (S and D share the curves)
+        assert len(legend.get_texts()) == n and legend.get_title().get_text() == "both panels", name
     maps = figs["S_D_maps.png"]
     assert sum(a.get_label() == "<colorbar>" for a in maps.axes) == 2
     assert [a.get_xscale() for a in maps.axes if a.get_label() != "<colorbar>"] == ["log", "log"]
