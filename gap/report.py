@@ -65,7 +65,7 @@ def _plots(result, out: Path, figures: bool):
     from matplotlib.patches import Patch
 
     fig.legend(handles=[Patch(facecolor=NA_COLOR, edgecolor="0.4", hatch="///",
-                              label="not applicable (a feature of another test kind)")],
+                              label="not applicable (a feature of another test kind) or not reported")],
                loc="lower right", fontsize=8)
     save_figure(fig, out / "heatmap.png")
     made.append("heatmap.png")
