@@ -174,6 +174,24 @@ def measure_and_store_budget(rig, amplitudes, mesh_size=None, penalty_factors=No
     return write_budget(rig, b), b
 
 
+def calculix_files(mu, amplitudes, folder=CCX):
+    """The CalculiX result files :func:`base_records` reads at friction ``mu`` (those present)."""
+    names = [f"static_mu{mu:g}.csv"] + [f"loop_mu{mu:g}_A{a * 1e3:g}mm.csv" for a in amplitudes]
+    return [Path(folder) / n for n in names if (Path(folder) / n).exists()]
+
+
+def ship_budget(rig, b, amplitudes):
+    """Write the measured budget ``b`` with its inputs (``gap.budget.budget_inputs``) where a diagnosis on a
+    fresh cache finds it (``gap.budget.shipped_budget_path``); returns the path."""
+    from leafspring.gap.budget import budget_inputs, shipped_budget_path
+    from leafspring.io import write_json
+
+    p = shipped_budget_path(rig)
+    write_json(p, {**b, "inputs": budget_inputs(rig, calculix_files(0.3, amplitudes)),
+                   "amplitudes_m": list(amplitudes)})
+    return p
+
+
 def budget_md(b, command):
     """The stored budget as tables: per test, the combined budget and its parts (percent of the feature scale)."""
     from leafspring.gap.features import FEATURES
@@ -225,6 +243,9 @@ def main(argv=None) -> int:
     ap.add_argument("--stream", choices=tuple(STREAMS), default="indep1")
     ap.add_argument("--five", action="store_true", help="the issue's five campaigns instead of the stream")
     ap.add_argument("--budget", action="store_true", help="measure and store the model-form budget, then stop")
+    ap.add_argument("--ship", action="store_true",
+                    help="with --budget: also write it, with the inputs it was measured from, to "
+                         "leafspring/data/model-budget/ (the budget a fresh cache's diagnosis uses)")
     ap.add_argument("--mesh", type=float, default=None, metavar="SIZE",
                     help="with --budget: the finer mesh of the mesh sensitivity, SIZE [m] elements (default: half the "
                          "FE's element size)")
@@ -256,6 +277,8 @@ def main(argv=None) -> int:
         pen = tuple(float(v) for v in args.penalty.split(",")) if args.penalty else None
         path, b = measure_and_store_budget(rig, amps, args.mesh, pen, sensitivity=not args.no_sensitivity)
         print(f"model-form budget -> {path}")
+        if args.ship:
+            print(f"shipped model-form budget -> {ship_budget(rig, b, amps)}")
         md = budget_md(b, "python benchmarks/bench_gap_independent.py " + " ".join(sys.argv[1:] if argv is None else argv))
         if args.table:
             with atomic_write(Path(args.table)) as fh:

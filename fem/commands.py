@@ -10,6 +10,9 @@ def _spring_arg(p):
     p.add_argument("--element-size", type=float, metavar="M", default=None,
                    help="beam element length [m] (default 0.02)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder (created if missing)")
+    from leafspring.cli import add_allow_unknown_keys
+
+    add_allow_unknown_keys(p)
 
 
 def _check_common(args):
@@ -98,7 +101,7 @@ def _load(args):
         return spec
     from .spring import load_spring
 
-    return load_spring(args.spring)
+    return load_spring(args.spring, allow_unknown_keys=args.allow_unknown_keys)
 
 
 def _settings(args):
@@ -203,7 +206,8 @@ def _cyclic(args):
         r = cyclic_test(spec, args.amplitude, args.frequency, preload=args.preload, max_cycles=args.cycles,
                         settings=_settings(args), progress=bar, frames=frames)
     except ValueError as exc:  # found once the preload is known: an amplitude the clamp would lift off at
-        raise UserError(str(exc)) from None
+        msg = str(exc)
+        raise UserError(f"--{msg}" if msg.startswith("amplitude ") else msg) from None
     except CyclicRunError as exc:  # keep the cycles that finished
         r, failure = exc.partial, exc
         if frames is not None:  # and only their frames

@@ -58,15 +58,16 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     force_cutoff = loops.FORCE_CUTOFF if force_cutoff is None else float(force_cutoff)
 
     if not (amplitude > 0 and math.isfinite(amplitude)):
-        raise ValueError(f"amplitude = {amplitude!r} m must be a positive length (e.g. 0.010)")
+        raise ValueError(f"amplitude = {float(amplitude)!r} m must be a positive length (e.g. 0.010)")
     if not (frequency > 0 and math.isfinite(frequency)):
-        raise ValueError(f"frequency = {frequency!r} Hz must be positive (e.g. 5.0)")
+        raise ValueError(f"frequency = {float(frequency)!r} Hz must be positive (e.g. 5.0)")
     if int(max_cycles) < 1:
         raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
     settings, P, asm, qs, d_pre, _, st = preloaded_start(spec, preload, settings)
     if amplitude >= d_pre:
-        raise ValueError(f"amplitude {amplitude} m is not below the preload deflection {d_pre:.4g} m: the "
-                         f"clamp would lift off the spring; lower the amplitude or raise the preload")
+        raise ValueError(f"amplitude {amplitude:g} m (SI units: metres; {amplitude:g} mm is {amplitude / 1e3:g}) "
+                         f"is not below the preload deflection {d_pre:.4g} m: the clamp would lift off the "
+                         f"spring; lower the amplitude or raise the preload")
     from .damping import solver_damping
 
     # the rig's imposed motion is measured from the assembled free state

@@ -202,10 +202,10 @@ def loop_metrics(x, F, frequency, mass=None, force_cutoff=None) -> LoopMetrics:
     if not (frequency > 0 and math.isfinite(frequency)):
         raise ValueError(f"frequency {frequency!r} Hz must be > 0")
     if mass is not None and not (float(mass) > 0):
-        raise ValueError(f"mass {mass!r} kg must be > 0")
+        raise ValueError(f"mass {float(mass)!r} kg must be > 0")
     if force_cutoff is not None:
         if not float(force_cutoff) > 0:
-            raise ValueError(f"force_cutoff {force_cutoff!r} Hz must be > 0")
+            raise ValueError(f"force_cutoff {float(force_cutoff)!r} Hz must be > 0")
         F = low_pass_periodic(F, frequency, force_cutoff)
     x = x - x.mean()
     F = F - F.mean()
@@ -330,7 +330,7 @@ def stuck_stiffness(x, F, window=STUCK_WINDOW) -> float:
     if x.size != F.size or x.size < 3:
         raise ValueError(f"x and F must have equal length >= 3, got {x.size} and {F.size}")
     if not window > 0:
-        raise ValueError(f"window {window!r} m must be > 0")
+        raise ValueError(f"window {float(window)!r} m must be > 0")
     i = int(np.argmax(x))
     xs = np.roll(x, -i)
     Fs = np.roll(F, -i)

@@ -106,7 +106,7 @@ class QuasiStatic:
 def check_preload(P: float) -> None:
     """Raise ``ValueError`` unless the preload ``P`` [N] is a finite positive force."""
     if not (math.isfinite(P) and P > 0):
-        raise ValueError(f"preload = {P!r} N must be a positive force (e.g. 29420)")
+        raise ValueError(f"preload = {float(P)!r} N must be a positive force (e.g. 29420)")
 
 
 def preload_to(qs: QuasiStatic, P: float):

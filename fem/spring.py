@@ -11,6 +11,7 @@ a user can fix the file without reading this code.
 """
 from __future__ import annotations
 
+import difflib
 import hashlib
 import logging
 import math
@@ -259,8 +260,11 @@ def default_spring_path() -> Path:
     return Path(str(resources.files("leafspring") / "data" / "reference-spring.toml"))
 
 
-def load_spring(path: str | Path | None = None) -> SpringSpec:
+def load_spring(path: str | Path | None = None, *, allow_unknown_keys: bool = False) -> SpringSpec:
     """Read and validate a spring file; ``None`` loads the shipped default spring.
+
+    A key the format does not know (a typo such as ``liner_lenght``) is an error naming the nearest
+    known key; ``allow_unknown_keys=True`` (CLI ``--allow-unknown-keys``) ignores it with a warning.
 
     Raises
     ------
@@ -278,10 +282,13 @@ def load_spring(path: str | Path | None = None) -> SpringSpec:
     except (OSError, ValueError) as exc:  # a folder, no permission, a NUL in the name, ...
         reason = getattr(exc, "strerror", None) or str(exc)
         raise SpringFileError(f"{path}: cannot read the spring file ({reason}); give a readable TOML file") from None
-    return loads_spring(text, source=str(p))
+    return loads_spring(text, source=str(p), allow_unknown_keys=allow_unknown_keys)
 
 
-def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
+UNKNOWN_KEYS_OPT_OUT = "--allow-unknown-keys"  # the CLI option (and loader keyword) that lets unknown keys pass
+
+
+def loads_spring(text: str, source: str = "<string>", *, allow_unknown_keys: bool = False) -> SpringSpec:
     """Validate spring-file text; see :func:`load_spring`."""
     try:
         data = tomllib.loads(text)
@@ -291,10 +298,22 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
     def fail(key, msg):
         raise SpringFileError(f"{source}: {key}: {msg}")
 
+    def unknown(sect, key, known):
+        """A key the format does not know: an error with the nearest known key, or a warning if allowed."""
+        name = f"{sect}.{key}" if sect else key
+        what = "key" if sect else "section or key"
+        known = sorted(known)
+        if allow_unknown_keys:
+            warnings.warn(f"{source}: unknown {what} '{name}' ignored (known: {', '.join(known)})", stacklevel=4)
+            return
+        close = difflib.get_close_matches(str(key), known, n=1, cutoff=0.6)
+        hint = f"did you mean '{close[0]}'?" if close else f"known: {', '.join(known)}"
+        fail(name, f"unknown {what}; {hint} (to ignore unknown keys, give {UNKNOWN_KEYS_OPT_OUT} "
+                   f"or allow_unknown_keys=True)")
+
     for key in data:
         if key not in _SCHEMA and key not in _OPTIONAL_SECTIONS and key != "leaf":
-            warnings.warn(f"{source}: unknown section or key '{key}' ignored (known: "
-                          f"{', '.join(sorted(list(_SCHEMA) + list(_OPTIONAL_SECTIONS) + ['leaf']))})", stacklevel=2)
+            unknown("", key, list(_SCHEMA) + list(_OPTIONAL_SECTIONS) + ["leaf"])
 
     def number(table, sect, key, *, positive=True, lo=None, hi=None, lo_open=False):
         name = f"{sect}.{key}"
@@ -326,8 +345,7 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
             fail(f"[{sect}]", f"must be a table, found {type(tab).__name__}")
         for key in tab:
             if key not in keys:
-                warnings.warn(f"{source}: unknown key '{sect}.{key}' ignored (known: {', '.join(sorted(keys))})",
-                              stacklevel=2)
+                unknown(sect, key, keys)
         sections[sect] = tab
 
     m, g = sections["material"], sections["geometry"]
@@ -344,8 +362,7 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         fail("[damping]", f"must be a table, found {type(damp).__name__}")
     for key in damp:
         if key not in _OPTIONAL_SECTIONS["damping"]:
-            warnings.warn(f"{source}: unknown key 'damping.{key}' ignored (known: "
-                          f"{', '.join(sorted(_OPTIONAL_SECTIONS['damping']))})", stacklevel=2)
+            unknown("damping", key, _OPTIONAL_SECTIONS["damping"])
     xi = (number(damp, "damping", "ratio", positive=False, lo=0.0, hi=DAMPING_RATIO_MAX) if "ratio" in damp
           else DEFAULT_DAMPING_RATIO)
     f_xi = (number(damp, "damping", "frequency", hi=DAMPING_FREQUENCY_MAX) if "frequency" in damp
@@ -365,8 +382,8 @@ def loads_spring(text: str, source: str = "<string>") -> SpringSpec:
         fail("[[leaf]]", "no leaves; add at least one [[leaf]] table (leaf 1 = main leaf, lowest)")
     from .spring_schema import parse_leaves, parse_supports
 
-    leaves = parse_leaves(raw_leaves, clamp, camber, width, number, fail, source)
-    supports = parse_supports(data.get("supports"), number, fail, source)
+    leaves = parse_leaves(raw_leaves, clamp, camber, width, number, fail, source, unknown)
+    supports = parse_supports(data.get("supports"), number, fail, source, unknown)
     for i, lf in enumerate(leaves):
         if lf.liner_friction is not None and lf.liner_friction > 0 and mu == 0:
             # the liner's friction is a factor liner_friction / friction on the contact's friction law

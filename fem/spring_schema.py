@@ -21,11 +21,12 @@ SUPPORT_TYPES = ("roller", "pin", "shackle")
 SHACKLE_ANGLE_MAX = 80.0  # [deg] a link nearer horizontal than this carries no vertical load worth the name
 
 
-def parse_leaves(raw_leaves, clamp, camber, width, number, fail, source):
+def parse_leaves(raw_leaves, clamp, camber, width, number, fail, source, unknown):
     """Validated :class:`~leafspring.fem.spring.Leaf` tuple from the ``[[leaf]]`` tables.
 
     ``number(table, sect, key, ...)`` and ``fail(key, msg)`` are the loader's checkers (they raise
-    SpringFileError naming the file).
+    SpringFileError naming the file); ``unknown(sect, key, known)`` handles a key the format does not
+    know (an error with a did-you-mean, or a warning when the loader allows unknown keys).
     """
     from .spring import Leaf
 
@@ -35,8 +36,7 @@ def parse_leaves(raw_leaves, clamp, camber, width, number, fail, source):
         sect = f"leaf[{i + 1}]"
         for key in t:
             if key not in LEAF_KEYS:
-                warnings.warn(f"{source}: unknown key '{sect}.{key}' ignored (known: "
-                              f"{', '.join(sorted(LEAF_KEYS))})", stacklevel=3)
+                unknown(sect, key, LEAF_KEYS)
         kind = t.get("kind", "main" if i == 0 else "graduated")
         if kind not in KINDS:
             fail(f"{sect}.kind", f"value {kind!r} is not a leaf kind; use one of {', '.join(KINDS)}")
@@ -53,7 +53,7 @@ def parse_leaves(raw_leaves, clamp, camber, width, number, fail, source):
                 if key in t:
                     fail(f"{sect}.{key}", f"given together with [leaf.profile]; a profile leaf takes its extent "
                                           f"and thickness from the table: remove {key}")
-            S, H, W = _profile(t["profile"], f"{sect}.profile", clamp, number, fail)
+            S, H, W = _profile(t["profile"], f"{sect}.profile", clamp, number, fail, unknown)
             front, rear = -S[0], S[-1]
             length, fl, rl = front + rear, front, rear
             import numpy as np
@@ -157,14 +157,14 @@ def _leaf_below(leaves, kind):
     return [lf for lf in leaves if lf.kind != "rebound"][-1]
 
 
-def _profile(tab, sect, clamp, number, fail):
+def _profile(tab, sect, clamp, number, fail, unknown):
     """(s, thickness, width-or-None) tuples of a ``[leaf.profile]`` table, validated."""
     if not isinstance(tab, dict):
         fail(sect, f"must be a table ([leaf.profile] with arrays s, thickness, optional width), found "
                    f"{type(tab).__name__}")
     for key in tab:
         if key not in ("s", "thickness", "width"):
-            warnings.warn(f"{sect}.{key} ignored (known: s, thickness, width)", stacklevel=4)
+            unknown(sect, key, ("s", "thickness", "width"))
 
     def array(key):
         if key not in tab:
@@ -200,7 +200,7 @@ def _profile(tab, sect, clamp, number, fail):
     return S, H, W
 
 
-def parse_supports(tab, number, fail, source):
+def parse_supports(tab, number, fail, source, unknown):
     """Keyword arguments of SpringSpec from the optional ``[supports]`` table."""
     if tab is None:
         return {}
@@ -209,8 +209,7 @@ def parse_supports(tab, number, fail, source):
     known = {"front", "rear", "shackle_length", "shackle_angle", "clamp_x"}
     for key in tab:
         if key not in known:
-            warnings.warn(f"{source}: unknown key 'supports.{key}' ignored (known: {', '.join(sorted(known))})",
-                          stacklevel=3)
+            unknown("supports", key, known)
     out = {}
     for end in ("front", "rear"):
         v = tab.get(end, "roller")

@@ -129,7 +129,7 @@ class Surfaces:
             lo, hi = float(nodes[0]), float(nodes[-1])
             if not np.all(np.isfinite(values)):
                 bad = values[~np.isfinite(values)].ravel()[0]
-                raise ValueError(f"{axis} {bad!r} {_AXIS_UNITS[axis]} is not finite")
+                raise ValueError(f"{axis} {float(bad)!r} {_AXIS_UNITS[axis]} is not finite")
             if extrapolate:
                 values = np.clip(values, lo, hi)
             else:
@@ -236,8 +236,8 @@ def load(path, *, extrapolate: bool = False) -> Surfaces:
     if np.any(seen != 1):
         i, j = np.argwhere(seen != 1)[0]
         what = "missing" if seen[i, j] == 0 else f"present {seen[i, j]} times"
-        raise ValueError(f"{csv_path}: not a complete regular grid: point amplitude_m={amps[i]!r}, "
-                         f"frequency_Hz={freqs[j]!r} is {what}")
+        raise ValueError(f"{csv_path}: not a complete regular grid: point amplitude_m={float(amps[i])!r}, "
+                         f"frequency_Hz={float(freqs[j])!r} is {what}")
     grids = {}
     for c in header:
         g = np.empty((amps.size, freqs.size))

@@ -81,6 +81,9 @@ def register(sub) -> None:
                     "OUT/points/*.json and plots like the paper's Figs 10-15.")
     p.add_argument("--spring", metavar="FILE", default=None,
                    help="spring file (TOML); default: the shipped reference spring")
+    from leafspring.cli import add_allow_unknown_keys
+
+    add_allow_unknown_keys(p)
     p.add_argument("--amplitudes", nargs="+", metavar="A", default=DEFAULT_AMPLITUDES,
                    help=f"amplitudes [m], values, START:STOP:STEP or log:START:STOP:N (default {' '.join(DEFAULT_AMPLITUDES)})")
     p.add_argument("--frequencies", nargs="+", metavar="F", default=DEFAULT_FREQUENCIES,
@@ -127,7 +130,7 @@ def check(args) -> None:
             resolve_point_function(args.point_function)
         except (SweepError, TypeError, ValueError) as exc:
             raise UserError(f"--point-function: {exc}") from None
-    args.spring_spec = load_spring(args.spring)
+    args.spring_spec = load_spring(args.spring, allow_unknown_keys=args.allow_unknown_keys)
     check_out_dir(args.out)
     if (Path(args.out) / "points").exists() and not (Path(args.out) / "points").is_dir():
         raise UserError(f"--out {args.out}: {Path(args.out) / 'points'} is a file; the sweep keeps its points "

@@ -28,6 +28,16 @@ keyed by the budget version and the solver settings like the records), and the d
 ``b_k x scale_k`` to each feature's noise sigma in quadrature: a gap "beyond noise and model accuracy".
 Test kinds the reference does not cover (impacts) carry no budget, and the report says so.
 
+A budget is also **shipped** with leafspring for the reference spring at the default solver settings
+(``leafspring/data/model-budget/<spring hash>-<key>.json``, written by ``benchmarks/
+bench_gap_independent.py --budget --ship``), so a first diagnosis on a fresh cache carries it without the
+minutes of FE the measurement takes. The shipped file records the inputs it was measured from (spring
+hash, solver settings, budget and FE-record cache versions, features, the SHA-256 of every CalculiX result
+file); it is used only when the spring and the settings key match, and a test checks that its recorded
+inputs are still those of the repository. Lookup order: a current budget in the cache (the user's own
+measurement), then the shipped one, then a version-1 budget in the cache (stale, see below). The report
+says which one it used.
+
 Versions: 1 held the reference part alone (optionally with a mesh part); 2 holds the three parts and
 their components per test. A version-1 budget found without a version-2 one is still used (it is what
 the diagnoser was scored with), with a warning and ``"stale"`` in the report naming what it lacks and
@@ -38,6 +48,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -45,9 +56,12 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 __all__ = ["budget_path", "load_budget", "measure_budget", "write_budget", "relative_for", "BUDGET_VERSION",
-           "sensitivity_settings", "penalty_shrink", "COMPONENTS"]
+           "sensitivity_settings", "penalty_shrink", "COMPONENTS", "shipped_budget_path", "budget_inputs",
+           "SHIPPED_DIR"]
 
 BUDGET_VERSION = 2
+# budgets shipped with leafspring (package data, beside the shipped springs)
+SHIPPED_DIR = Path(str(resources.files("leafspring") / "data" / "model-budget"))
 COMPONENTS = ("reference", "mesh", "penalty")
 PENALTY_FACTORS = (2.0, 0.5)  # contact penalty x2 (stiffer) and x0.5 (softer) for the penalty part
 
@@ -64,22 +78,58 @@ def budget_path(rig, version: int = BUDGET_VERSION) -> Path | None:
     return rig.cache_dir / rig.spring.content_hash() / f"model-budget-{_key(rig.settings, version)}.json"
 
 
-def load_budget(rig) -> dict | None:
-    """The stored budget of a rig, or None (no reference measured for this spring and settings).
+def shipped_budget_path(rig) -> Path | None:
+    """Where a budget shipped with leafspring for this rig's spring and settings would be (None: no FE rig)."""
+    p = budget_path(rig)
+    return None if p is None else SHIPPED_DIR / f"{rig.spring.content_hash()}-{p.stem.split('-')[-1]}.json"
 
-    The current version's file first; failing that a version-1 file (reference part only), returned with
-    ``"stale"`` saying what it lacks, and a warning."""
-    for version in (BUDGET_VERSION, 1):
+
+def budget_inputs(rig, calculix_files=()) -> dict:
+    """What a budget of ``rig`` is measured from: spring hash, solver settings, budget and FE-record cache
+    versions, the features compared, and the SHA-256 of each CalculiX result file (``calculix_files``; named
+    relative to ``benchmarks/calculix/results``). A shipped budget stores these; its test recomputes them."""
+    from .features import FEATURES
+    from .model import CACHE_VERSION
+
+    return {"spring_hash": rig.spring.content_hash(), "settings": rig.settings.cache_fields(),
+            "budget_version": BUDGET_VERSION, "fe_cache_version": CACHE_VERSION,
+            "features": {k: list(v) for k, v in FEATURES.items() if k in ("static", "cyclic")},
+            "calculix_sha256": {Path(f).name: hashlib.sha256(Path(f).read_bytes()).hexdigest()
+                                for f in sorted(calculix_files)}}
+
+
+def _read(p):
+    try:
+        d = json.loads(p.read_text())
+    except (OSError, ValueError):
+        log.warning("model budget %s unreadable; ignored", p)
+        return None
+    return d if isinstance(d.get("relative"), dict) else None
+
+
+def load_budget(rig) -> dict | None:
+    """The budget of a rig, or None (none measured for this spring and settings).
+
+    The current version's file in the cache first, then the one shipped with leafspring, then a version-1
+    file in the cache (reference part only), returned with ``"stale"`` saying what it lacks, and a warning.
+    The result's ``"origin"`` says which: ``"cache"`` (with ``"path"``) or ``"shipped"``."""
+    p = budget_path(rig)
+    d = _read(p) if p is not None and p.exists() else None
+    if d is not None:
+        return {**d, "origin": "cache", "path": str(p)}
+    ship = shipped_budget_path(rig)
+    d = _read(ship) if ship is not None and ship.exists() else None
+    if d is not None and d.get("version") == BUDGET_VERSION:
+        log.info("model-form budget: shipped with leafspring (%s)", ship.name)
+        return {**d, "origin": "shipped", "path": ship.name}
+    for version in (1,):
         p = budget_path(rig, version)
         if p is None or not p.exists():
             continue
-        try:
-            d = json.loads(p.read_text())
-        except (OSError, ValueError):
-            log.warning("model budget %s unreadable; ignored", p)
+        d = _read(p)
+        if d is None:
             continue
-        if not isinstance(d.get("relative"), dict):
-            continue
+        d = {**d, "origin": "cache", "path": str(p)}
         if version != BUDGET_VERSION:
             d["stale"] = (f"model-form budget version {version} ({p.name}): the reference part only, without the "
                           f"FE's mesh and contact-penalty sensitivity; re-measure it "

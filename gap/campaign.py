@@ -156,15 +156,16 @@ def read_csv_columns(path: Path, required: tuple[str, ...], optional: tuple[str,
     bad = np.nonzero(np.diff(t) <= 0)[0]
     if bad.size:
         r = int(bad[0]) + 1
-        raise CampaignError(f"{path}: row {r + 2}, column 1 (time_s): time {t[r]!r} is not after "
-                            f"{t[r - 1]!r}; expected strictly increasing time")
+        raise CampaignError(f"{path}: row {r + 2}, column 1 (time_s): time {float(t[r])!r} s is not after "
+                            f"{float(t[r - 1])!r} s of row {r + 1}; expected strictly increasing time")
     return {name: data[:, j].copy() for j, name in enumerate(want)}
 
 
-def read_campaign(path) -> Campaign:
+def read_campaign(path, *, allow_unknown_keys: bool = False) -> Campaign:
     """Read and validate a campaign folder (or its ``campaign.toml``).
 
     Only the manifest, the spring file it names and the test files it names are opened.
+    ``allow_unknown_keys``: passed to :func:`~leafspring.fem.spring.load_spring` for the spring file.
 
     Raises
     ------
@@ -192,7 +193,7 @@ def read_campaign(path) -> Campaign:
         raise CampaignError(f"{manifest}: key 'spring' missing or not a string; expected the spring file "
                             f"path relative to the manifest, e.g. spring = \"spring.toml\"")
     try:
-        spring = load_spring(root / spring_file)
+        spring = load_spring(root / spring_file, allow_unknown_keys=allow_unknown_keys)
     except SpringFileError as exc:
         raise CampaignError(f"{manifest}: spring = {spring_file!r}: {exc}") from None
     entries = meta.get("test")

@@ -6,11 +6,22 @@ MODEL_HELP = ("virtual rig: 'fe' (leafspring.fem.rig, cached), 'surrogate' (the 
 
 
 def register(sub) -> None:
-    p = sub.add_parser("make-campaign", help="synthetic measured campaign: model + one effect + sensor noise")
+    import argparse
+
+    from .effects import effects_help
+
+    p = sub.add_parser("make-campaign", help="synthetic measured campaign: model + one effect + sensor noise",
+                       description="Write a synthetic measured campaign: the model's records of the standard test "
+                                   "programme with one effect applied and white sensor noise; the label (effect "
+                                   "and parameters) goes outside the campaign folder.",
+                       epilog=effects_help(for_make=True) + "\nexample: leafspring make-campaign --effect "
+                              "series_compliance --param stiffness=6e7 --noise 0.002 --out camp",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--effect", required=True,
-                   help="effect name (see 'diagnose --help'), 'none', or 'displacement_drift' (outside the library)")
+                   help="effect name (listed below), 'none', or 'displacement_drift' (outside the library)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="effect parameter (repeat); a bare VALUE sets a one-parameter effect")
+                   help="effect parameter (repeat; names, units and ranges below); a bare VALUE sets a "
+                        "one-parameter effect")
     p.add_argument("--noise", type=float, default=0.0,
                    help="sensor noise: std = NOISE x each channel's full scale (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise, default 0")
@@ -33,13 +44,12 @@ def register(sub) -> None:
 
     from .effects import LIBRARY
 
-    import argparse
-
     p = sub.add_parser("diagnose", help="where the model misses the rig data, which effect explains it, how far",
                        description="Compare a campaign with the virtual rig, fit each candidate effect on "
                                    "training folds of the tests and rank them by the gap left on the held-out "
                                    "tests. Candidate effects: " + ", ".join(LIBRARY) + ".",
-                       epilog=DIAGNOSE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=DIAGNOSE_EPILOG + "\n\n" + effects_help(),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("campaign", metavar="CAMPAIGN_DIR", help="campaign folder (campaign.toml + CSVs)")
     p.add_argument("--out", required=True, help="report folder (created if missing)")
     p.add_argument("--folds", type=int, default=None, help="cross-validation folds over tests (default 4, 3 if <10 tests)")
@@ -74,7 +84,7 @@ def _check_common(args, campaign: bool):
     if campaign:
         from .campaign import read_campaign
 
-        args.campaign_data = read_campaign(args.campaign)
+        args.campaign_data = read_campaign(args.campaign, allow_unknown_keys=args.allow_unknown_keys)
     check_out_dir(args.out)
 
 
@@ -96,7 +106,7 @@ def _check_make(args):
         except ValueError as exc:
             raise _user_error(str(exc)) from None
     args.effect_params = params
-    args.spring_spec = load_spring(args.spring)
+    args.spring_spec = load_spring(args.spring, allow_unknown_keys=args.allow_unknown_keys)
     check_out_file(args.label, "--label")
     _check_common(args, campaign=False)
 
@@ -104,7 +114,7 @@ def _check_make(args):
 def _check_simulate(args):
     from leafspring.fem.spring import load_spring
 
-    args.spring_spec = load_spring(args.spring) if args.spring else None
+    args.spring_spec = load_spring(args.spring, allow_unknown_keys=args.allow_unknown_keys) if args.spring else None
     _check_common(args, campaign=True)
 
 
@@ -121,6 +131,9 @@ def _check_diagnose(args):
 
 
 def _model_args(p):
+    from leafspring.cli import add_allow_unknown_keys
+
+    add_allow_unknown_keys(p)
     p.add_argument("--model", choices=("auto", "fe", "surrogate"), default="auto", help=MODEL_HELP)
     p.add_argument("--element-size", type=float, default=None, help="FE element size [m] (SolverSettings)")
     p.add_argument("--cache", default=None, help="FE result cache folder (default ~/.cache/leafspring/gap)")
@@ -154,11 +167,18 @@ def _parse_params(effect, items):
     return out
 
 
+def _stage(text) -> None:
+    """A one-line status of a long command's current stage, on stderr."""
+    import sys
+
+    print(text, file=sys.stderr, flush=True)
+
+
 def _make(args) -> int:
     from leafspring.progress import Progress
 
     from .model import fitted_surrogate, make_rig
-    from .synth import campaign_grid, make_campaign
+    from .synth import campaign_grid, friction_of, make_campaign
 
     if getattr(args, "spring_spec", None) is None:
         _check_make(args)
@@ -168,6 +188,21 @@ def _make(args) -> int:
     except ValueError as exc:
         raise _user_error(str(exc)) from None
     conds = campaign_grid(spring, args.grid)
+    _stage(f"make-campaign: {len(conds)} tests ({args.grid} grid), effect {args.effect}, {rig.name} model")
+    if hasattr(rig, "prefetch"):  # the FE records the surrogate fit and the campaign need, with their own bar
+        fr = friction_of(args.effect, params)
+        jobs = [(c, None) for c in conds] + [(c, fr) for c in conds if fr is not None]
+        todo = rig.missing(jobs)
+        if todo:
+            _stage(f"make-campaign: {len(todo)} FE records to compute (cached per spring; a first run also "
+                   f"compiles the FE kernels)")
+            fe_pr = Progress(len(todo), "FE records")
+            try:
+                rig.prefetch(todo, progress=fe_pr)
+            finally:
+                fe_pr.close()
+    if rig.name != "surrogate":
+        _stage("make-campaign: fitting the surrogate (for the impact effects) to the FE records")
     surrogate, _ = fitted_surrogate(rig, conds)
     pr = Progress(len(conds), "make-campaign")
     try:
@@ -189,8 +224,10 @@ def _simulate(args) -> int:
     from .model import make_rig
     from .synth import simulate_campaign
 
-    camp = getattr(args, "campaign_data", None) or read_campaign(args.campaign)
-    spring = getattr(args, "spring_spec", None) or (load_spring(args.spring) if args.spring else camp.spring)
+    unk = args.allow_unknown_keys
+    camp = getattr(args, "campaign_data", None) or read_campaign(args.campaign, allow_unknown_keys=unk)
+    spring = getattr(args, "spring_spec", None) or (load_spring(args.spring, allow_unknown_keys=unk) if args.spring
+                                                    else camp.spring)
     try:
         rig = make_rig(spring, args.model, args.element_size, args.cache)
     except ValueError as exc:
@@ -215,7 +252,8 @@ def _diagnose(args) -> int:
     from .model import make_rig
     from .report import write_report
 
-    camp = getattr(args, "campaign_data", None) or read_campaign(args.campaign)
+    camp = getattr(args, "campaign_data", None) or read_campaign(args.campaign,
+                                                                 allow_unknown_keys=args.allow_unknown_keys)
     try:
         rig = make_rig(camp.spring, args.model, args.element_size, args.cache)
     except ValueError as exc:
@@ -253,7 +291,11 @@ def _diagnose(args) -> int:
             fh.write("\n".join(head) + "\n" + spec.to_toml())
         cal["spring_file"] = str(args.calibrated_spring)
         rep["calibration"] = cal
+    from .report import budget_origin
+
     write_report(rep, Path(args.out), figures=not args.no_plots)
+    if rig.name == "fe":
+        _stage(f"diagnose: {budget_origin(rep.get('model_budget'))}")
     b = rep["ranking"][0]
     print(f"verdict: {rep['verdict']} (gap {rep['gap_before']:.2f} -> {b['gap_after_heldout']:.2f} with "
           f"{b['effect']}, held out); report: {Path(args.out) / 'report.md'}")

@@ -183,6 +183,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
         "model_budget": ({"relative": pb.budget.get("relative"), "source": pb.budget.get("source"),
                           "rule": pb.budget.get("rule"), "version": pb.budget.get("version"),
                           "components": pb.budget.get("components", ["reference"]),
+                          "origin": pb.budget.get("origin"), "path": pb.budget.get("path"),
                           **({"stale": pb.budget["stale"]} if pb.budget.get("stale") else {})} if pb.budget else None),
         "plausibility": best.row["plausibility"] if verdict not in ("none", "unexplained") else [],
         "zmax_before": zmax_before,

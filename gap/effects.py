@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 __all__ = ["Param", "EffectDef", "EFFECTS", "LIBRARY", "OUTSIDE", "transform_record", "surrogate_with",
-           "nominal_params", "validate_params", "IMPACT_NEUTRAL"]
+           "nominal_params", "validate_params", "IMPACT_NEUTRAL", "effects_help"]
 
 
 @dataclass(frozen=True)
@@ -84,6 +84,31 @@ OUTSIDE = {"displacement_drift": EffectDef("displacement_drift", (Param("rate", 
                                            "transform", "slow drift of the displacement sensor (not in the library)")}
 # Effects that leave impact (clamp acceleration) records unchanged.
 IMPACT_NEUTRAL = ("signal_delay", "force_gain", "displacement_drift")
+
+
+def effects_help(for_make: bool = False, width: int = 100) -> str:
+    """The effect library as help text: per effect its description and each parameter's name, unit, range
+    and no-effect value. ``for_make``: as ``make-campaign --param`` takes them (with the effects outside the
+    library), else as ``diagnose`` fits them."""
+    import textwrap
+
+    defs = list(EFFECTS.values()) + (list(OUTSIDE.values()) if for_make else [])
+    if for_make:
+        head = ("effects and their parameters (--param NAME=VALUE [unit] allowed range, no-effect value; "
+                "give every parameter of the effect):")
+    else:
+        head = "candidate effects and the parameters diagnose fits (NAME [unit] search range, no-effect value):"
+    lines = [head]
+    for d in defs:
+        lines.append(f"  {d.name}: {d.doc}")
+        for p in d.params:
+            neutral = ("the spring's own mu" if p.neutral is None else
+                       "inf (rigid)" if p.neutral == np.inf else f"{p.neutral:g}")
+            unit = p.unit if p.unit != "-" else "-, dimensionless"
+            name = f"--param {p.name}=VALUE" if for_make else p.name
+            text = f"{name} [{unit}] {p.lo:g}..{p.hi:g}, no effect: {neutral}"
+            lines += textwrap.wrap(text, width, initial_indent="      ", subsequent_indent="        ")
+    return "\n".join(lines)
 
 
 def _defn(name):

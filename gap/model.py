@@ -130,8 +130,11 @@ class FERig:
             return 0
         args = (self.spring, self.settings, str(self.cache_dir), self.max_cycles)
 
+        from leafspring.io import note_written
+
         def finished(job, outcome):
             outcome()
+            note_written(self._path(*job))  # written by the worker; named if the command is interrupted
             self.misses += 1
             if progress:
                 cond = job[0]

@@ -10,7 +10,7 @@ from .effects import EFFECTS
 from .features import FEATURES
 from .localize import aligned_loop
 
-__all__ = ["write_report"]
+__all__ = ["write_report", "budget_origin"]
 
 
 def _fmt(v, nd=3):
@@ -21,6 +21,28 @@ def _fmt(v, nd=3):
             return "-"
         return f"{v:.{nd}g}"
     return str(v)
+
+
+def budget_origin(mb) -> str:
+    """Where a diagnosis' model-form budget came from, in one sentence (report.md and the command's log)."""
+    if not mb:
+        return ("Model-form budget: none for this spring and solver settings, so the gap is beyond noise only "
+                "(measure one: python benchmarks/bench_gap_independent.py --budget).")
+    if mb.get("origin") == "shipped":
+        return (f"Model-form budget: shipped with leafspring for this spring and solver settings "
+                f"(`{mb.get('path')}`, measured by `python benchmarks/bench_gap_independent.py --budget --ship`).")
+    if mb.get("origin") == "cache":
+        return f"Model-form budget: measured for this spring and solver settings, stored in `{mb.get('path')}`."
+    return "Model-form budget: given by the caller."
+
+
+def _param_text(name, value, unit, interval=None) -> str:
+    """``name = value unit (lo..hi unit)``: no unit for a dimensionless one ("-"), the interval only when known."""
+    u = f" {unit}" if unit and unit != "-" else ""
+    text = f"{name} = {_fmt(value, 4)}{u}"
+    if interval is not None and len(interval) == 2 and all(_fmt(x) != "-" for x in interval):
+        text += f" ({_fmt(interval[0], 4)}..{_fmt(interval[1], 4)}{u})"
+    return text
 
 
 def _plots(result, out: Path, figures: bool):
@@ -170,8 +192,9 @@ def write_report(result, out, figures: bool = True) -> dict:
                         f"`{L['summary']['worst_loop_phase']}`." if L['summary']['worst_loop_phase'] else "."))
     else:
         b = rep["ranking"][0]
-        params = ", ".join(f"{k} = {_fmt(val, 4)} {p.unit}" for (k, val), p in zip(b["parameters"].items(),
-                                                                                    EFFECTS[v].params))
+        pu = b.get("parameter_uncertainty") or {}
+        params = ", ".join(_param_text(k, val, p.unit, (pu.get(k) or {}).get("interval"))
+                           for (k, val), p in zip(b["parameters"].items(), EFFECTS[v].params))
         lines.append(f"**{v}** ({EFFECTS[v].doc}): {params}. Held-out gap {b['gap_before']:.2f} -> "
                      f"{b['gap_after_heldout']:.2f} (90 % CI {_fmt(b['gap_after_ci90'][0])}..{_fmt(b['gap_after_ci90'][1])}), "
                      f"shrink of the excess over noise {_fmt(b['shrink'])} (90 % CI {_fmt(b['shrink_ci90'][0])}.."
@@ -223,7 +246,8 @@ def write_report(result, out, figures: bool = True) -> dict:
         lines += ["", "Loop phases (RMS force residual / F0, model as it is): " +
                   ", ".join(f"{k} {x:.3g}" for k, x in ov.items())]
     if mb:
-        lines += ["", "## Model-form budget", "", f"The model's known error per feature ({mb.get('rule')}; "
+        lines += ["", "## Model-form budget", "", budget_origin(mb), "",
+                  f"The model's known error per feature ({mb.get('rule')}; "
                   f"source: {mb.get('source') or '-'}), added to the noise in quadrature; kinds not listed carry none:", ""]
         for kind, d in (mb.get("relative") or {}).items():
             lines.append(f"- {kind}: " + ", ".join(f"{k} {v:.2%}" for k, v in d.items()))

@@ -57,6 +57,13 @@ def check_number(option: str, value, *, unit: str = "", positive: bool = True, m
     return value
 
 
+def add_allow_unknown_keys(p) -> None:
+    """``--allow-unknown-keys`` for a command that reads a spring file."""
+    p.add_argument("--allow-unknown-keys", action="store_true",
+                   help="ignore keys the spring file format does not know, with a warning (default: an unknown "
+                        "key, e.g. a typo such as liner_lenght, is an error naming the nearest known key)")
+
+
 def check_out_dir(path, option: str = "--out") -> None:
     """Refuse an output folder that cannot be created or written, before any computation: an
     existing file of that name, a file on the way to it, a read-only or forbidden place. Writes
@@ -103,9 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit codes: 0 success, 1 a run failed (what finished is kept and named), 2 bad input "
                "(options, spring file, campaign data), 130 interrupted.")
     parser.add_argument("--version", action="version", version=f"leafspring {__version__}")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    parser.add_argument("--debug", action="store_true",
-                        help="on an error, also print the Python traceback (for bug reports)")
+    _global_options(parser, False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -115,7 +120,17 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         mod.register(sub)
+    for p in sub.choices.values():  # 'leafspring static --debug' as well as 'leafspring --debug static'
+        _global_options(p, argparse.SUPPRESS)
     return parser
+
+
+def _global_options(parser, default) -> None:
+    """-v/--verbose and --debug, on the top-level parser (default False) and on every subcommand
+    (default SUPPRESS, so that an option given before the subcommand is not reset by its parser)."""
+    parser.add_argument("-v", "--verbose", action="store_true", default=default, help="log progress details")
+    parser.add_argument("--debug", action="store_true", default=default,
+                        help="on an error, also print the Python traceback (for bug reports)")
 
 
 def parse_and_check(argv, parser=None) -> argparse.Namespace:
@@ -150,30 +165,50 @@ def main(argv=None) -> int:
 
 
 def _run(args) -> int:
+    from leafspring.io import record_writes
+
     name = f"leafspring {args.command}"
     bad_input, failed = _error_types()
-    try:
-        check = getattr(args, "check", None)
-        if check is not None:
-            check(args)
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print(f"\n{name}: interrupted; finished results are kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except bad_input as exc:
-        _report(args, name, exc)
-        return EXIT_BAD_INPUT
-    except failed as exc:
-        _report(args, name, exc)
-        return EXIT_FAILED
-    except OSError as exc:  # e.g. the disk filled up while writing results
-        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        _report(args, name, f"{where}{exc.strerror or exc}; results written before this are kept", exc)
-        return EXIT_FAILED
-    except Exception as exc:  # noqa: BLE001 - never a bare traceback for a user
-        _report(args, name, f"internal error ({type(exc).__name__}: {exc}); please report it with the "
-                            f"output of 'leafspring --debug {args.command} ...'", exc)
-        return EXIT_FAILED
+    with record_writes() as written:
+        try:
+            return _call(args)
+        except KeyboardInterrupt:
+            print(f"\n{name}: interrupted; {kept_text(written)}", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except bad_input as exc:
+            _report(args, name, exc)
+            return EXIT_BAD_INPUT
+        except failed as exc:
+            _report(args, name, exc)
+            return EXIT_FAILED
+        except OSError as exc:  # e.g. the disk filled up while writing results
+            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+            _report(args, name, f"{where}{exc.strerror or exc}; {kept_text(written)}", exc)
+            return EXIT_FAILED
+        except Exception as exc:  # noqa: BLE001 - never a bare traceback for a user
+            _report(args, name, f"internal error ({type(exc).__name__}: {exc}); please report it with the "
+                                f"output of 'leafspring --debug {args.command} ...'", exc)
+            return EXIT_FAILED
+
+
+def _call(args) -> int:
+    check = getattr(args, "check", None)
+    if check is not None:
+        check(args)
+    return int(args.func(args) or 0)
+
+
+def kept_text(paths) -> str:
+    """What a stopped run kept: 'nothing was written', the files (up to 4), or a count per folder."""
+    files = list(dict.fromkeys(Path(p) for p in paths))
+    if not files:
+        return "nothing was written"
+    if len(files) <= 4:
+        return "kept " + ", ".join(str(p) for p in files)
+    per_dir = {}
+    for p in files:
+        per_dir[p.parent] = per_dir.get(p.parent, 0) + 1
+    return f"kept {len(files)} finished files (" + ", ".join(f"{n} in {d}" for d, n in per_dir.items()) + ")"
 
 
 def _report(args, name, msg, exc=None):

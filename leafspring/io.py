@@ -15,6 +15,30 @@ from pathlib import Path
 import numpy as np
 
 
+_WRITTEN: list | None = None  # paths completed by atomic_write inside record_writes(), else None
+
+
+@contextlib.contextmanager
+def record_writes():
+    """Collect in a list the paths :func:`atomic_write` completes inside the block (in this process), so
+    that a run stopped part-way can say what it kept."""
+    global _WRITTEN
+    outer, _WRITTEN = _WRITTEN, []
+    try:
+        yield _WRITTEN
+    finally:
+        if outer is not None:
+            outer.extend(_WRITTEN)
+        _WRITTEN = outer
+
+
+def note_written(path) -> None:
+    """Count a file another process wrote atomically for this one (e.g. a worker's cache record) as written
+    inside :func:`record_writes`."""
+    if _WRITTEN is not None:
+        _WRITTEN.append(Path(path))
+
+
 @contextlib.contextmanager
 def atomic_write(path, mode="w"):
     """Context manager yielding a file object; the file appears at ``path`` only on success."""
@@ -30,6 +54,8 @@ def atomic_write(path, mode="w"):
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; results are ordinary files
         os.replace(tmp, path)
+        if _WRITTEN is not None:
+            _WRITTEN.append(path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -173,10 +173,15 @@ def test_a_failed_run_exits_1_and_keeps_what_finished(work, capsys):
     assert [t["preload_N"] for t in json.loads((out / "summary.json").read_text())["tests"]] == [29420.0]
 
 
-def test_unknown_spring_key_is_a_one_line_warning_and_no_traceback_anywhere(work):
+def test_unknown_spring_key_is_a_one_line_error_or_allowed_a_one_line_warning_no_traceback_anywhere(work):
     spring = work / "extra.toml"
     spring.write_text(load_spring().to_toml().replace("[geometry]", "[geometry]\ncolour = 'blue'"))
     p = subprocess.run(LEAFSPRING + ["mesh", "--spring", str(spring), "--out", str(work / "m")],
+                       capture_output=True, text=True, timeout=120)
+    err = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert p.returncode == 2 and len(err) == 1 and "geometry.colour: unknown key" in err[0], p.stderr
+    assert not (work / "m").exists()
+    p = subprocess.run(LEAFSPRING + ["mesh", "--spring", str(spring), "--allow-unknown-keys", "--out", str(work / "m")],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     warn = [ln for ln in p.stderr.splitlines() if ln.strip()]

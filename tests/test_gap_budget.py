@@ -214,9 +214,12 @@ def test_penalty_and_mesh_settings_of_the_sensitivity():
         assert diff <= {"element_size", "contact_dt_shrink"} and len(diff) == 1
 
 
-def test_stale_budget_is_used_with_a_note_and_replaced_by_a_current_one(tmp_path, rig, caplog):
+def test_stale_budget_is_used_with_a_note_and_replaced_by_a_current_one(tmp_path, rig, caplog, monkeypatch):
+    import leafspring.gap.budget as budget
     from leafspring.gap.budget import BUDGET_VERSION
     from leafspring.io import write_json
+
+    monkeypatch.setattr(budget, "SHIPPED_DIR", tmp_path / "none-shipped")  # a spring without a shipped budget
 
     fe = _FakeFE(rig.spring, tmp_path / "cache")
     assert budget_path(fe, 1) != budget_path(fe) and BUDGET_VERSION == 2

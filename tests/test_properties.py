@@ -132,7 +132,7 @@ spring_texts = st.one_of(spring_structures(), spring_structures(), mutated_refer
 def _check_spring(text):
     with warnings.catch_warnings():
         warnings.simplefilter("error", category=DeprecationWarning)
-        warnings.simplefilter("ignore", category=UserWarning)  # unknown keys warn, by design
+        warnings.simplefilter("ignore", category=UserWarning)  # e.g. a liner on leaf 1 is ignored with a warning
         try:
             spec = loads_spring(text, source="prop.toml")
         except SpringFileError as exc:

@@ -76,11 +76,64 @@ def test_bad_toml_syntax():
     _bad(GOOD.replace("[material]", "[material"), "not valid TOML")
 
 
-def test_unknown_key_warns():
+def test_unknown_key_is_an_error_unless_allowed():
+    _bad(GOOD.replace("[contact]", "[contact]\ncolour = 3"), "contact.colour", "unknown key", "known: friction",
+         "--allow-unknown-keys")
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
-        loads_spring(GOOD.replace("[contact]", "[contact]\ncolour = 3"), source="x.toml")
-    assert any("contact.colour" in str(x.message) for x in w)
+        s = loads_spring(GOOD.replace("[contact]", "[contact]\ncolour = 3"), source="x.toml", allow_unknown_keys=True)
+    assert s == load_spring() and any("contact.colour" in str(x.message) for x in w)
+
+
+def test_a_typo_in_an_optional_leaf_key_is_an_error_with_a_suggestion(tmp_path, capsys):
+    """liner_lenght used to warn and run a spring without that liner; now it is an error naming file, key
+    and the nearest known key, exit code 2 and one line on the CLI; --allow-unknown-keys restores the warning."""
+    from leafspring.cli import main
+
+    typo = GOOD.replace("liner_length = 0.04", "liner_lenght = 0.04", 1)
+    assert typo != GOOD
+    f = tmp_path / "typo.toml"
+    f.write_text(typo)
+    with pytest.raises(SpringFileError) as ei:
+        load_spring(f)
+    assert f"{f}: leaf[2].liner_lenght: unknown key; did you mean 'liner_length'?" in str(ei.value)
+    code = main(["mesh", "--spring", str(f), "--element-size", "0.04", "--out", str(tmp_path / "m")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "leaf[2].liner_lenght" in err[0] and "'liner_length'" in err[0], err
+    assert not (tmp_path / "m").exists()
+    code = main(["mesh", "--spring", str(f), "--element-size", "0.04", "--allow-unknown-keys", "--out",
+                 str(tmp_path / "m")])
+    err = capsys.readouterr().err
+    assert code == 0 and "warning" in err and "leaf[2].liner_lenght" in err and "ignored" in err, err
+
+
+@pytest.mark.parametrize("section, line, known", [
+    ("", "colour = 3\n", "damping"),            # a top-level key (none close: the known sections are listed)
+    ("[material]", "youngs_modulos = 2e11", "youngs_modulus"),
+    ("[damping]", "raito = 0.01", "ratio"),
+])
+def test_unknown_keys_of_every_section_suggest_the_nearest(section, line, known):
+    text = line + GOOD if not section else GOOD.replace(section, f"{section}\n{line}")
+    with pytest.raises(SpringFileError) as ei:
+        loads_spring(text, source="x.toml")
+    assert "unknown" in str(ei.value) and known in str(ei.value), ei.value
+
+
+def test_profile_and_supports_keys_are_checked_too():
+    text = default_spring_path().with_name("wagon-spring-nip-shackle.toml").read_text()
+    assert "[supports]" in text
+    with pytest.raises(SpringFileError, match=r"supports\.shackle_lenth: unknown key; did you mean 'shackle_length'"):
+        loads_spring(text.replace("[supports]", "[supports]\nshackle_lenth = 0.1"), source="x.toml")
+    asym = default_spring_path().with_name("asymmetric-spring.toml").read_text()
+    assert "[leaf.profile]" in asym
+    with pytest.raises(SpringFileError, match=r"profile\.thicknes: unknown key; did you mean 'thickness'"):
+        loads_spring(asym.replace("[leaf.profile]", "[leaf.profile]\nthicknes = [0.01, 0.01]", 1), source="x.toml")
+
+
+def test_every_shipped_spring_loads_without_unknown_keys():
+    for f in sorted(default_spring_path().parent.glob("*.toml")):
+        s = load_spring(f)  # strict: an unknown key would raise
+        assert loads_spring(s.to_toml()) == s, f
 
 
 def test_missing_file(tmp_path):
@@ -113,10 +166,7 @@ def test_damping_table_defaults_validates_and_roundtrips():
     _bad(t.replace("ratio = 0.013", 'ratio = "low"'), "damping.ratio", "a number is required")
     _bad(t.replace("frequency = 47.5", "frequency = 0.0"), "damping.frequency", "> 0")
     _bad("damping = 3\n" + old, "[damping]", "must be a table")
-    with warnings.catch_warnings(record=True) as w:
-        warnings.simplefilter("always")
-        loads_spring(t.replace("[damping]", "[damping]\nmodel = 1"), source="x.toml")
-    assert any("damping.model" in str(x.message) for x in w)
+    _bad(t.replace("[damping]", "[damping]\nmodel = 1"), "damping.model", "unknown key")
 
 
 # --- the issue-16 keys (profile tables, halves, supports): bad values are named with file, key and fix

@@ -224,8 +224,11 @@ def _check_ride_options(args) -> None:
         try:
             output_stride(rate, args.dt)
         except ValueError:
+            from .ride import nearest_output_rates
+
+            eg = " or ".join(f"--output-rate {r:.12g}" for r in nearest_output_rates(rate, args.dt))
             raise _user_error(f"--output-rate {rate:g} Hz must divide the integration rate 1/dt = {full:g} Hz "
-                              f"(e.g. {full / max(1, round(full / rate)):g})") from None
+                              f"by a whole number (e.g. {eg})") from None
 
 
 def _class_constants_arg(p):

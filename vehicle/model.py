@@ -106,7 +106,7 @@ class WagonParams:
     def __post_init__(self):
         for name, v in self.__dict__.items():
             if not np.isfinite(v) or v < 0 or (v == 0 and name not in ("torsional_damping", "pivot_damping", "c1")):
-                raise ValueError(f"WagonParams.{name} = {v!r} must be finite and positive")
+                raise ValueError(f"WagonParams.{name} = {float(v)!r} must be finite and positive")
 
     @property
     def axle_positions(self) -> np.ndarray:

@@ -35,7 +35,7 @@ from .tracker import PEAK_BAND, SurfaceTable, TrackerSettings, constant_table, g
 log = logging.getLogger(__name__)
 
 __all__ = ["RideConfig", "RideResult", "RideDiverged", "simulate", "simulate_with_companion", "output_stride",
-           "DEFAULT_OUTPUT_RATE", "DEFAULT_DT"]
+           "nearest_output_rates", "DEFAULT_OUTPUT_RATE", "DEFAULT_DT"]
 
 DEFAULT_DT = 1.0e-3       # s, RK4 step (module docstring)
 FIXED_POINT_TOL = 1e-2    # RMS relative change of the k1, c1 schedules at which the offline iteration stops
@@ -82,11 +82,11 @@ class RideConfig:
 
     def __post_init__(self):
         if not (self.speed > 0 and math.isfinite(self.speed)):
-            raise ValueError(f"speed {self.speed!r} m/s must be positive")
+            raise ValueError(f"speed {float(self.speed)!r} m/s must be positive")
         if self.mode not in ("linear", "nonlinear"):
             raise ValueError(f"mode {self.mode!r}: 'linear' or 'nonlinear'")
         if not (self.dt > 0 and math.isfinite(self.dt)):
-            raise ValueError(f"dt {self.dt!r} s must be positive")
+            raise ValueError(f"dt {float(self.dt)!r} s must be positive")
         output_stride(self.output_rate, self.dt)
 
 
@@ -161,15 +161,52 @@ def output_stride(output_rate, dt: float) -> int:
         return 1
     rate = float(output_rate)
     if not (rate > 0 and math.isfinite(rate)):
-        raise ValueError(f"output rate {output_rate!r} Hz must be positive")
+        raise ValueError(f"output rate {rate!r} Hz must be positive")
     full = 1.0 / dt
     if rate > full * (1 + 1e-9):
         raise ValueError(f"output rate {rate:g} Hz is above the integration rate 1/dt = {full:g} Hz")
     stride = int(round(full / rate))
     if abs(stride * rate * dt - 1) > 1e-9:
         raise ValueError(f"output rate {rate:g} Hz must divide the integration rate 1/dt = {full:g} Hz "
-                         f"(e.g. {full / max(1, stride):g} Hz)")
+                         f"(e.g. {' or '.join(f'{r:.12g}' for r in nearest_output_rates(rate, dt))} Hz)")
     return stride
+
+
+def _divides(rate: float, dt: float) -> bool:
+    """Whether ``rate`` [Hz] is 1/dt divided by a whole number (the test of :func:`output_stride`)."""
+    stride = int(round(1.0 / (dt * rate)))
+    return stride >= 1 and abs(stride * rate * dt - 1) <= 1e-9
+
+
+def nearest_output_rates(rate: float, dt: float) -> list:
+    """Accepted output rates [Hz] near ``rate``, as short decimals that pass :func:`output_stride`.
+
+    First 1/dt divided by the whole number nearest 1/(dt rate), in the fewest digits that still pass
+    (1/dt = 1000 Hz: 30.303 Hz is not accepted, 1000/33 = 30.3030303 Hz is); then, if it differs, the
+    nearest rate that is a round number of at most 4 significant digits (31.25 Hz = 1000/32).
+    """
+    full = 1.0 / dt
+    stride = max(1, int(round(full / rate)))
+
+    def short(s, digits=12):
+        for d in range(1, digits + 1):
+            v = float(f"{full / s:.{d}g}")
+            if _divides(v, dt) and int(round(full / v)) == s:
+                return v
+        return None
+
+    out = [short(stride) or full / stride]
+    for k in range(1, 4 * stride + 100):  # outward from the nearest stride: rates nearest first
+        cands = [s for s in (stride - k, stride + k) if s >= 1]
+        cands.sort(key=lambda s: abs(full / s - rate))
+        found = [v for v in (short(s, 4) for s in cands) if v is not None]
+        if found:
+            if found[0] != out[0]:
+                out.append(found[0])
+            break
+    if short(stride, 4) is not None:  # the nearest stride is itself a round number
+        out = out[:1]
+    return out
 
 
 def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None = None,

@@ -123,7 +123,7 @@ def run_study(classes=(1, 2, 3, 4, 5, 6), speeds=DEFAULT_SPEEDS, modes=("linear"
     if workers is not None and (int(workers) != workers or workers < 1):
         raise ValueError(f"workers {workers!r} must be a positive integer")
     if not (length > 0 and math.isfinite(length)):
-        raise ValueError(f"track length {length!r} m must be positive")
+        raise ValueError(f"track length {float(length)!r} m must be positive")
     cases = [StudyCase(int(c), float(v), m, float(length), int(seed), None if surfaces is None else str(surfaces),
                        k1, c1, dt, class_constants) for c in classes for m in modes for v in speeds]
     total = len(cases)

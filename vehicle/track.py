@@ -250,11 +250,12 @@ def random_track(track_class, length: float, seed: int = 0, *, n_lines: int | No
     if method not in RAIL_METHODS:
         raise ValueError(f"rail method {method!r}: use 'fft' or 'direct'")
     if not (length > 0 and math.isfinite(length)):
-        raise ValueError(f"track length {length!r} m must be positive")
+        raise ValueError(f"track length {float(length)!r} m must be positive")
     if n_lines is not None and not int(n_lines) >= 1:
         raise ValueError(f"n_lines {n_lines!r} must be a positive integer")
     if not 0 < wavelength_min < wavelength_max:
-        raise ValueError(f"wavelength limits {wavelength_min!r}, {wavelength_max!r} m must be 0 < min < max")
+        raise ValueError(f"wavelength limits {float(wavelength_min)!r}, {float(wavelength_max)!r} m must be "
+                         f"0 < min < max")
     if convention not in ("paper", "one-sided"):
         raise ValueError(f"convention {convention!r}: use 'paper' (a_k = 2 sqrt(G dO)) or 'one-sided'")
     lo, hi = 1.0 / wavelength_max, 1.0 / wavelength_min
