@@ -271,3 +271,73 @@ def test_parameter_interval_covers_the_truth_and_grows_with_the_budget(tmp_path,
         assert u["interval"][0] <= 4e-4 <= u["interval"][1]
     assert np.ptp(res["budget"]["interval"]) > np.ptp(res["none"]["interval"])
     assert not res["none"]["weakly_identified"]
+
+
+# --- the budget shipped for the reference spring: a first diagnosis on a fresh cache carries it
+
+def _shipped():
+    from leafspring.gap.budget import shipped_budget_path
+    from leafspring.gap.model import FERig
+
+    rig = FERig(load_spring(), cache_dir="/nonexistent-leafspring-cache")  # default settings; nothing is run
+    p = shipped_budget_path(rig)
+    assert p is not None and p.exists(), f"no budget shipped for the reference spring at the default settings: {p}"
+    return rig, p, json.loads(p.read_text())
+
+
+def test_shipped_budget_is_tied_to_the_inputs_it_was_measured_from():
+    """The shipped file names the spring hash, solver settings, versions, features and the SHA-256 of every
+    CalculiX result file it was measured from; all must still be those of this repository (otherwise
+    re-measure: python benchmarks/bench_gap_independent.py --budget --ship)."""
+    from leafspring.gap.budget import BUDGET_VERSION, budget_inputs
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import bench_gap_independent as bench
+
+    rig, p, b = _shipped()
+    amps = tuple(b["amplitudes_m"])
+    files = bench.calculix_files(0.3, amps)
+    assert sorted(f.name for f in files) == sorted(b["inputs"]["calculix_sha256"])  # the files the bench reads now
+    assert b["inputs"] == budget_inputs(rig, files)
+    assert b["version"] == BUDGET_VERSION and set(b["components"]) == {"reference", "mesh", "penalty"}
+    assert sorted(b["per_test"]) == sorted(c["name"] for c, _ in bench.base_records(0.3, amps))
+
+
+def test_shipped_budget_is_consistent_in_itself():
+    """Per test and feature the combined value is the root sum of squares of its stored parts, and the
+    per-kind maxima are the maxima over the tests (stored numbers re-derived: rel 1e-12 covers the last
+    bit of a sqrt)."""
+    _, _, b = _shipped()
+    for name, t in b["per_test"].items():
+        for k, v in t["relative_error"].items():
+            rss = np.sqrt(sum(t["components"].get(c, {}).get(k, 0.0) ** 2 for c in ("reference", "mesh", "penalty")))
+            assert v == pytest.approx(rss, rel=1e-12), (name, k)
+            assert t["components"]["reference"][k] == pytest.approx(abs(t["reference_signed"][k]), rel=1e-12)
+    for kind, d in b["relative"].items():
+        for k, v in d.items():
+            assert v == pytest.approx(max(t["relative_error"][k] for t in b["per_test"].values()
+                                          if t["kind"] == kind and k in t["relative_error"]), rel=1e-12)
+
+
+def test_a_fresh_cache_uses_the_shipped_budget_and_the_report_says_so(tmp_path, rig):
+    from leafspring.gap.budget import load_budget, write_budget
+    from leafspring.gap.model import FERig
+    from leafspring.gap.report import write_report
+
+    fe = FERig(load_spring(), cache_dir=tmp_path / "fresh")
+    got = load_budget(fe)
+    _, p, shipped = _shipped()
+    assert got is not None and got["origin"] == "shipped" and got["relative"] == shipped["relative"]
+    out = tmp_path / "c"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect=None, params={}, noise=0.002, seed=5, grid="small")
+    res = diagnose(read_campaign(out), rig, rig.surrogate, effects=EFFECTS, budget=got)
+    assert res["model_budget"]["origin"] == "shipped"
+    write_report(res, tmp_path / "rep", figures=False)
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert f"Model-form budget: shipped with leafspring for this spring and solver settings (`{p.name}`" in md
+    assert "not measured" not in md
+    # a budget measured into the cache (the user's own) takes precedence over the shipped one
+    mine = dict(shipped, relative={"cyclic": {"S": 0.5}})
+    write_budget(fe, mine)
+    got = load_budget(fe)
+    assert got["origin"] == "cache" and got["relative"] == {"cyclic": {"S": 0.5}}
