@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "leafspring.fem.commands",
     "leafspring.fem.sweep_commands",
     "leafspring.vehicle.commands",
+    "leafspring.vehicle.element_commands",
     "leafspring.gap.commands",
 )
 

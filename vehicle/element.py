@@ -1,0 +1,334 @@
+"""The hysteretic spring element of the ride: an Iwan (multi-slider, Masing) model of one leaf spring about its
+preload, its identification from FE cyclic tests, and its file ``element.toml``.
+
+Model (per spring; q the deflection about the preload, F the force about the preload, same sign):
+
+    F(q, q') = k_inf q + sum_j k_j (q - s_j) + c_s q',   |k_j (q - s_j)| <= f_j = k_j d_j,
+
+N Jenkins elements (a spring k_j in series with a Coulomb slider of slip force f_j, slip displacement
+d_j = f_j / k_j, slider position s_j) in parallel with the spring k_inf and the damper c_s (the spring's
+structural damping). The sliders follow the exact return map (:mod:`leafspring.vehicle._element_kernels`).
+Such a model obeys Masing's rules (Iwan, J. Appl. Mech. 33, 1966): from the virgin state the force follows the
+backbone F_b(q) = k_inf q + sum_j k_j min(|q|, d_j) sgn q; after a reversal at (q_r, F_r) it follows
+F_r + 2 F_b((q - q_r) / 2) until it meets the branch it left, and a minor loop inside a major one closes and
+returns to the major loop where it left it. Its stuck stiffness (just after any reversal) is k_inf + sum k_j,
+what a friction spring shows for a small reversal inside a larger stroke (issue 21).
+
+A symmetric loop of amplitude A has (c_s at frequency f, omega = 2 pi f)
+
+    F0(A) = F_b(A),   E(A) = sum_{d_j < A} 4 k_j d_j (A - d_j) + pi c_s omega A^2,
+
+both linear in (k_inf, k_j, c_s) for fixed d_j: :func:`fit_element` fits them by non-negative least squares
+to the FE cyclic tests' F0 and E (relative residuals, each over its accuracy goal), with the d_j fixed on a
+log grid over the amplitudes. The slip limits are constant (not load dependent): the FE's F0 and E over
+0.05-20 mm about the preload are met within the goals by the plain model (``benchmarks/results/element.md``),
+so the simpler, exactly Masing model is kept.
+
+Why the loop family and not a quasi-static backbone: the ride needs F0 and E at every amplitude, and the FE's
+cyclic test is the rig measurement S and E are defined on (force low-passed at 100 Hz, 2 Hz, where the
+spring's inertia moves S by ~0.3 %); a Masing model fitted to both is checked on both.
+
+File ``element.toml`` (:meth:`SpringElement.write`, :func:`read_element`): ``version = 1``, SI units in the
+key names, the spring's content digest (:meth:`leafspring.fem.spring.SpringSpec.content_hash`).
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SpringElement", "ElementFileError", "read_element", "fit_element", "identify_element",
+           "fe_history", "low_pass", "ELEMENT_VERSION", "ID_FREQUENCY", "ID_AMPLITUDES", "S_GOAL", "E_GOAL"]
+
+ELEMENT_VERSION = 1
+ID_FREQUENCY = 2.0                                  # Hz, the identification's cyclic tests
+ID_AMPLITUDES = tuple(float(a) for a in np.geomspace(5e-5, 0.02, 12))   # m, 0.05-20 mm log-spaced
+S_GOAL = 0.02                                       # relative accuracy goal of S (issue 21)
+E_GOAL = 0.10                                       # relative accuracy goal of E
+SLIDERS_PER_AMPLITUDE = 2                           # slip displacements per identified amplitude (log grid)
+LOOP_SAMPLES = 2000                                 # samples per cycle of the element's own loops
+
+
+class ElementFileError(ValueError):
+    """An element file is missing, unreadable or invalid; the message names file, key and fix."""
+
+
+@dataclass(frozen=True, eq=False)
+class SpringElement:
+    """An Iwan spring element (module docstring), SI units; arrays are read-only.
+
+    elastic_stiffness : k_inf [N/m]; stiffness : k_j (n,) [N/m]; slip : d_j (n,) [m], slip forces k_j d_j;
+    damping : c_s [N s/m]; info : what it was identified from (spring digest, frequency, errors).
+    """
+
+    elastic_stiffness: float
+    stiffness: np.ndarray
+    slip: np.ndarray
+    damping: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        k = np.array(self.stiffness, dtype=float).ravel()
+        d = np.array(self.slip, dtype=float).ravel()
+        if k.size != d.size:
+            raise ValueError(f"stiffness ({k.size}) and slip ({d.size}) need one value per slider")
+        if not (np.all(np.isfinite(k)) and np.all(k >= 0) and np.all(np.isfinite(d)) and np.all(d > 0)):
+            raise ValueError("slider stiffnesses must be >= 0 and slip displacements > 0 (finite)")
+        if not (math.isfinite(self.elastic_stiffness) and self.elastic_stiffness >= 0):
+            raise ValueError(f"elastic stiffness {self.elastic_stiffness!r} N/m must be >= 0")
+        if not (math.isfinite(self.damping) and self.damping >= 0):
+            raise ValueError(f"damping {self.damping!r} N s/m must be >= 0")
+        for name, a in (("stiffness", k), ("slip", d)):
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    # -- closed forms ---------------------------------------------------------------------
+    @property
+    def stuck_stiffness(self) -> float:
+        """k_inf + sum k_j [N/m]: the tangent just after any reversal."""
+        return float(self.elastic_stiffness + self.stiffness.sum())
+
+    def backbone(self, q) -> np.ndarray:
+        """F_b(q) = k_inf q + sum_j k_j min(|q|, d_j) sgn q [N] (the virgin loading curve), shape of q."""
+        q = np.asarray(q, dtype=float)
+        a = np.abs(q)[..., None]
+        return self.elastic_stiffness * q + np.sign(q) * np.sum(self.stiffness * np.minimum(a, self.slip), axis=-1)
+
+    def loop_energy(self, amplitude, frequency: float = 0.0) -> np.ndarray:
+        """E(A) of a symmetric sinusoidal loop [J]: sum 4 k_j d_j (A - d_j)_+ + pi c_s omega A^2."""
+        a = np.asarray(amplitude, dtype=float)[..., None]
+        e = np.sum(4.0 * self.stiffness * self.slip * np.maximum(a - self.slip, 0.0), axis=-1)
+        return e + math.pi * self.damping * 2.0 * math.pi * frequency * np.asarray(amplitude, dtype=float) ** 2
+
+    # -- histories ------------------------------------------------------------------------
+    def force_history(self, q, qdot=None, sliders=None):
+        """Force [N] along a prescribed deflection history q (n,) [m] (qdot [m/s], default 0), the sliders
+        committed at every sample from ``sliders`` (default: the virgin state, all zero; updated in place if
+        given). Returns (force (n,), slider work (n,) [J] dissipated up to each sample)."""
+        from ._element_kernels import element_history
+
+        q = np.ascontiguousarray(q, dtype=float)
+        qd = np.zeros_like(q) if qdot is None else np.ascontiguousarray(qdot, dtype=float)
+        s = np.zeros(self.stiffness.size) if sliders is None else sliders
+        f, w = np.empty_like(q), np.empty_like(q)
+        element_history(q, qd, float(self.elastic_stiffness), np.ascontiguousarray(self.stiffness),
+                        np.ascontiguousarray(self.slip), float(self.damping), s, f, w)
+        return f, w
+
+    def cyclic_loop(self, amplitude: float, frequency: float, samples: int = LOOP_SAMPLES):
+        """The element's own cyclic test: q = A e(t) sin(2 pi f t) from the virgin state, the amplitude rising
+        over the first period as in :func:`leafspring.fem.rig.cyclic_test`, then two steady periods.
+        Returns (q, F) of the last period (``samples`` points) for :func:`leafspring.fem.loops.loop_metrics`."""
+        w = 2.0 * math.pi * frequency
+        t = np.arange(3 * samples) / (samples * frequency)
+        T = 1.0 / frequency
+        e = np.where(t < T, 0.5 * (1.0 - np.cos(np.pi * t / T)), 1.0)
+        de = np.where(t < T, 0.5 * np.pi / T * np.sin(np.pi * t / T), 0.0)
+        q = amplitude * e * np.sin(w * t)
+        qd = amplitude * (e * w * np.cos(w * t) + de * np.sin(w * t))
+        f, _ = self.force_history(q, qd)
+        return q[-samples:], f[-samples:]
+
+    def loop_metrics(self, amplitude: float, frequency: float):
+        """:func:`leafspring.fem.loops.loop_metrics` of :meth:`cyclic_loop`."""
+        from leafspring.fem.loops import loop_metrics
+
+        q, f = self.cyclic_loop(amplitude, frequency)
+        return loop_metrics(q, f, frequency)
+
+    # -- file -----------------------------------------------------------------------------
+    def to_toml(self) -> str:
+        """The ``element.toml`` text (version 1)."""
+        def arr(a):
+            return "[" + ", ".join(repr(float(v)) for v in a) + "]"
+
+        info = self.info
+        lines = [
+            "# leafspring hysteretic spring element: an Iwan model of one leaf spring about its preload",
+            "# F = k_inf q + sum_j k_j (q - s_j) + c_s q', |k_j (q - s_j)| <= k_j d_j  (leafspring.vehicle.element)",
+            "# q: deflection about the preload [m]; F: force of one spring about the preload [N]",
+            f"version = {ELEMENT_VERSION}",
+            f"elastic_stiffness_N_per_m = {float(self.elastic_stiffness)!r}   # k_inf",
+            f"damping_N_s_per_m = {float(self.damping)!r}   # c_s, structural damping",
+            f"slider_stiffness_N_per_m = {arr(self.stiffness)}   # k_j",
+            f"slip_displacement_m = {arr(self.slip)}   # d_j (slip force k_j d_j)",
+        ]
+        if info:
+            lines += ["", "[identification]   # what the element was fitted to (not read by the ride)"]
+            for key, v in info.items():
+                if isinstance(v, str):
+                    lines.append(f"{key} = {_toml_str(v)}")
+                elif isinstance(v, (list, tuple, np.ndarray)):
+                    lines.append(f"{key} = {arr(v)}")
+                else:
+                    lines.append(f"{key} = {float(v)!r}")
+        return "\n".join(lines) + "\n"
+
+    def write(self, path) -> None:
+        """Write :meth:`to_toml` atomically to ``path``."""
+        from leafspring.io import atomic_write
+
+        with atomic_write(path) as fh:
+            fh.write(self.to_toml())
+
+
+def _toml_str(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def read_element(path) -> SpringElement:
+    """Read ``element.toml``; :class:`ElementFileError` (one line naming file and key) if it is not valid."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise ElementFileError(f"{p}: not found; give the element.toml that `leafspring element --out DIR` "
+                               f"writes") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ElementFileError(f"{p}: cannot read ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ElementFileError(f"{p}: not valid TOML ({exc})") from None
+    if data.get("version") != ELEMENT_VERSION:
+        raise ElementFileError(f"{p}: version = {data.get('version')!r}; this leafspring reads version "
+                               f"{ELEMENT_VERSION} (rewrite it with `leafspring element`)")
+
+    def number(key, *, array=False):
+        if key not in data:
+            raise ElementFileError(f"{p}: missing key {key!r}")
+        v = data[key]
+        vals = v if array else [v]
+        if (array and not isinstance(v, list)) or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                          and math.isfinite(x) for x in vals):
+            raise ElementFileError(f"{p}: {key} = {v!r} must be {'a list of finite numbers' if array else 'a finite number'}")
+        return np.array(v, dtype=float) if array else float(v)
+
+    k_inf, c = number("elastic_stiffness_N_per_m"), number("damping_N_s_per_m")
+    k, d = number("slider_stiffness_N_per_m", array=True), number("slip_displacement_m", array=True)
+    if k.size != d.size:
+        raise ElementFileError(f"{p}: slider_stiffness_N_per_m has {k.size} values, slip_displacement_m {d.size}; "
+                               f"give one of each per slider")
+    try:
+        return SpringElement(k_inf, k, d, c, info=dict(data.get("identification", {})))
+    except ValueError as exc:
+        raise ElementFileError(f"{p}: {exc}") from None
+
+
+# -------------------------------------------------------------------------------------------------------------
+# identification
+# -------------------------------------------------------------------------------------------------------------
+def fit_element(amplitude, force_amplitude, loop_energy, frequency: float = ID_FREQUENCY, *,
+                slip=None, s_goal: float = S_GOAL, e_goal: float = E_GOAL) -> SpringElement:
+    """Fit k_inf, k_j, c_s >= 0 to measured loops by NNLS (module docstring).
+
+    amplitude x0, force_amplitude F0, loop_energy E : (m,) of symmetric loops at ``frequency`` [Hz].
+    slip : the fixed slip displacements d_j (default: SLIDERS_PER_AMPLITUDE x m log-spaced from x0_min / 3 to
+    x0_max). Rows: (F0_model / F0 - 1) / s_goal and (E_model / E - 1) / e_goal (loops with E <= 0 give F0 rows
+    only). Sliders with k_j below 1e-6 of the stuck stiffness are dropped.
+    """
+    from scipy.optimize import nnls
+
+    A = np.asarray(amplitude, dtype=float)
+    F0 = np.asarray(force_amplitude, dtype=float)
+    E = np.asarray(loop_energy, dtype=float)
+    if slip is None:
+        slip = np.geomspace(A.min() / 3.0, A.max(), SLIDERS_PER_AMPLITUDE * A.size)
+    d = np.asarray(slip, dtype=float)
+    w = 2.0 * math.pi * frequency
+    rows, rhs = [], []
+    for a, f0, e in zip(A, F0, E):
+        rows.append(np.concatenate([[a], np.minimum(a, d), [0.0]]) / (f0 * s_goal))
+        rhs.append(1.0 / s_goal)
+        if e > 0:
+            rows.append(np.concatenate([[0.0], 4.0 * d * np.maximum(a - d, 0.0), [math.pi * w * a * a]]) / (e * e_goal))
+            rhs.append(1.0 / e_goal)
+    M = np.array(rows)
+    scale = np.abs(M).max(axis=0)
+    scale[scale == 0] = 1.0
+    sol, _ = nnls(M / scale, np.array(rhs), maxiter=50 * M.shape[1])
+    sol = sol / scale
+    keep = sol[1:-1] > 1e-6 * (sol[0] + sol[1:-1].sum())   # sliders below 1e-6 of the stuck stiffness act on nothing
+    return SpringElement(float(sol[0]), sol[1:-1][keep], d[keep], float(sol[-1]))
+
+
+def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: float = ID_FREQUENCY, surfaces=None,
+                     workers=None, progress=None, spring_source: str = ""):
+    """Identify the element of ``spec`` from FE cyclic tests and return (element, table rows).
+
+    The tests run through :func:`leafspring.fem.sweep.run_sweep` at ``frequency`` and ``amplitudes`` into
+    ``out_dir/fe`` (resumable: a rerun reuses every finished point), unless ``surfaces`` (a loaded
+    :class:`leafspring.fem.surfaces.Surfaces`) is given: then its lowest frequency's row of loops is used. The
+    rows compare the FE's S and E with the element's own loops (:meth:`SpringElement.loop_metrics`).
+    """
+    if surfaces is None:
+        from leafspring.fem.sweep import run_sweep
+
+        surfaces = run_sweep(spec, amplitudes, [frequency], Path(out_dir) / "fe", workers=workers, progress=progress,
+                             plots=False)
+    j = int(np.argmin(surfaces.frequencies))
+    f_id = float(surfaces.frequencies[j])
+    x0, F0, E = (np.asarray(surfaces.grids[c])[:, j] for c in ("measured_amplitude_m", "force_amplitude_N",
+                                                                "loop_energy_J"))
+    el = fit_element(x0, F0, E, f_id)
+    table = []
+    for a, f0, e in zip(x0, F0, E):
+        m = el.loop_metrics(a, f_id)
+        table.append({"amplitude_m": float(a), "S_fe_N_per_m": float(f0 / a), "S_element_N_per_m": m.stiffness,
+                      "S_error": m.stiffness / (f0 / a) - 1, "E_fe_J": float(e), "E_element_J": m.loop_energy,
+                      "E_error": m.loop_energy / e - 1 if e > 0 else math.nan})
+    info = {"spring_digest": spec.content_hash(), "spring_source": spring_source, "frequency_Hz": f_id,
+            "amplitudes_m": x0, "S_error": [r["S_error"] for r in table],
+            "E_error": [r["E_error"] for r in table], "preload_N": float(spec.preload)}
+    el = SpringElement(el.elastic_stiffness, el.stiffness, el.slip, el.damping, info=info)
+    return el, table
+
+
+# -------------------------------------------------------------------------------------------------------------
+# the FE driven by a prescribed clamp history (the element's checks on drives it was not identified on)
+# -------------------------------------------------------------------------------------------------------------
+def low_pass(y, rate: float, cutoff: float = 100.0) -> np.ndarray:
+    """The rig's force channel filter (:func:`leafspring.fem.loops.low_pass_periodic`'s phaseless
+    G = 1 / (1 + (f / f_d)^4), -3 dB at ``cutoff``) on a record that is not periodic: the record minus the
+    line through its ends, mirrored to an even extension (no jump at the ends), filtered, the line added back."""
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    line = y[0] + (y[-1] - y[0]) * np.arange(n) / max(n - 1, 1)
+    z = y - line
+    ext = np.concatenate([z, -z[::-1][1:-1]])
+    fd = float(cutoff) / (math.sqrt(2.0) - 1.0) ** 0.25
+    fk = np.fft.rfftfreq(ext.size, 1.0 / rate)
+    return np.fft.irfft(np.fft.rfft(ext) / (1.0 + (fk / fd) ** 4), ext.size)[:n] + line
+
+
+def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, settings=None, ramp: float = 0.0):
+    """The FE spring driven at its clamp by x(t) = x_pre + deflection(t) from the relaxed preload state.
+
+    deflection : callable t [s] -> deflection about the preload [m] (vectorised; down = compression positive,
+    the rig's convention), which should start at 0 with zero velocity. ``rate`` [Hz]: samples kept (each the
+    mean over its solver steps). Returns dict(t, x, F, F_filtered, energy_balance_error) with x the clamp
+    deflection about the preload [m] and F the actuator force about the preload [N] (F_filtered: the rig's
+    100 Hz channel, :func:`low_pass`), as :func:`leafspring.fem.rig.cyclic_test` measures them.
+    """
+    from leafspring.fem.damping import solver_damping
+    from leafspring.fem.dynamic_run import preloaded_start, run_in_pieces
+    from leafspring.fem.explicit import ExplicitSolver
+
+    settings, P, asm, qs, d_pre, F_pre, st = preloaded_start(spec, None, settings)
+    q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
+    solver = ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2,
+                            **solver_damping(spec, q_rig, asm.model.group, driven=True, beta=settings.beta))
+    every = max(1, int(math.ceil(1.0 / (rate * solver.dt))))
+    dt = 1.0 / (rate * every)
+    n = int(round(duration * rate)) * every
+
+    def drive(t):
+        return qs.clamp_uy(d_pre + deflection(t))
+
+    rec = run_in_pieces(solver, st, n, pieces=max(1, int(duration * 10)), mode=0, drive=drive, sample_every=every,
+                        dt=dt)
+    x = qs.rig_displacement(rec.group_u) - d_pre
+    F = -qs.factor * rec.group_force - F_pre
+    return {"t": rec.time, "x": x, "F": F, "F_filtered": low_pass(F, rate), "rate": rate,
+            "energy_balance_error": float(st.energy_balance_error())}
