@@ -34,7 +34,10 @@ RIDE_EPILOG = """outputs in OUT:
   ride_bogies.png    accelerations above the pivots and of the bogies, spring extensions, over time
   ride_input.png     the input: rail acceleration under the leading axle
   ride_k1c1.png      k1(t), c1(t) of each axle
-A ride without --surfaces is linear (k1 = 2.3e6 N/m, c1 = 1.5e4 N s/m per spring unless --k1/--c1)."""
+A ride without --surfaces is linear (k1 = 2.3e6 N/m, c1 = 1.5e4 N s/m per spring unless --k1/--c1).
+With --element FILE every spring is the hysteretic element of `leafspring element`: ride.csv adds the force
+of one spring per axle (spring_force_axle*_N), summary.json its RMS and slider work (mode "element"), and
+ride_element.png the force against the extension in place of k1c1.csv and ride_k1c1.png."""
 
 STUDY_EPILOG = """outputs in OUT:
   study.csv          one row per ride: track_class, speed_m_per_s, mode, body accel RMS / max,
@@ -107,6 +110,9 @@ def register(sub) -> None:
     ride.add_argument("--bump", action="store_true", help="isolated 1-cos bump, H = 20 mm, L = 1 m (Fig. 20)")
     ride.add_argument("--fixed-point", action="store_true",
                       help="nonlinear: iterate offline (centred STFT windows) until k1(t), c1(t) settle")
+    ride.add_argument("--element", metavar="FILE", default=None,
+                      help="element.toml of `leafspring element`: every spring is that hysteretic element (mode "
+                           "'element'; exclusive with --surfaces, --linear, --k1, --c1, --fixed-point)")
     rate = ride.add_mutually_exclusive_group()
     rate.add_argument("--output-rate", type=float, default=None, metavar="HZ",
                       help="samples per second written to ride.csv and plotted (default 50, or the nearest rate "
@@ -161,6 +167,17 @@ def _check_ride(args):
     from leafspring.cli import check_number
 
     check_number("--speed", args.speed, unit="m/s", example=10)
+    if args.element is not None:
+        from .element import ElementFileError, read_element
+
+        clash = [o for o, v in (("--surfaces", args.surfaces), ("--linear", args.linear), ("--k1", args.k1),
+                                ("--c1", args.c1), ("--fixed-point", args.fixed_point)) if v not in (None, False)]
+        if clash:
+            raise _user_error(f"--element sets every spring; drop {', '.join(clash)}")
+        try:
+            args.element_loaded = read_element(args.element)
+        except ElementFileError as exc:
+            raise _user_error(f"--element {exc}") from None
     mode = "linear" if (args.linear or args.surfaces is None) else "nonlinear"
     if mode == "nonlinear" and (args.k1 is not None or args.c1 is not None):
         raise _user_error("--k1/--c1 set the linear mode's constants; add --linear (or drop --surfaces)")
@@ -320,6 +337,8 @@ def _ride(args) -> int:
             track = BumpTrack(length=args.length or 120.0)
         else:
             track = random_track(args.track_class, args.length or 1000.0, args.seed, constants=args.class_constants)
+        if getattr(args, "element", None) is not None:
+            return _ride_element(args, track, rate)
         cfg = RideConfig(speed=args.speed, mode=mode, k1=args.k1, c1=args.c1, dt=args.dt,
                          fixed_point=args.fixed_point, output_rate=rate)
         res, comp = simulate_with_companion(track, cfg, surf)
@@ -333,6 +352,22 @@ def _ride(args) -> int:
           f"body rms {s['body_accel_rms_m_per_s2']:.4f} max {s['body_accel_max_m_per_s2']:.4f} m/s^2, "
           f"Wz {s['sperling_wz']:.3f}, bogie max {max(s['bogie1_accel_max_m_per_s2'], s['bogie2_accel_max_m_per_s2']):.3f}"
           f" m/s^2 ({s['real_time_factor']:.0f}x real time; kernel {s['kernel_real_time_factor']:.0f}x) -> {args.out}")
+    return 0
+
+
+def _ride_element(args, track, rate) -> int:
+    from .element import read_element
+    from .element_ride import ElementRideConfig, simulate_element, write_element_ride
+
+    el = getattr(args, "element_loaded", None) or read_element(args.element)
+    cfg = ElementRideConfig(speed=args.speed, dt=args.dt, output_rate=rate, element=str(args.element))
+    res = simulate_element(track, cfg, el)
+    write_element_ride(res, track, args.out)
+    s = res.summary
+    print(f"ride element V={args.speed:g} m/s {'bump' if args.bump else f'class {args.track_class}'}: "
+          f"body rms {s['body_accel_rms_m_per_s2']:.4f} max {s['body_accel_max_m_per_s2']:.4f} m/s^2, "
+          f"Wz {s['sperling_wz']:.3f}, spring force rms {s['spring_force_rms_mean_N']:.0f} N "
+          f"({s['real_time_factor']:.0f}x real time; kernel {s['kernel_real_time_factor']:.0f}x) -> {args.out}")
     return 0
 
 
