@@ -2,6 +2,7 @@
 
     python benchmarks/bench_ride_line.py [--length 100000] [--speed 30] [--repeats 3] \\
         [--out benchmarks/results/ride_line.md]
+    python benchmarks/bench_ride_line.py --element [FILE] [--out benchmarks/results/ride_line_element.md]
 
 Each run is ``leafspring ride --surfaces DIR --track-class 4 --speed V --length L --out OUT`` in a fresh
 process with default options (50 Hz output): the nonlinear ride and its linear companion, the rail
@@ -11,6 +12,9 @@ Real-time factor = simulated time of the ride (summary.json ``duration_s``) / ti
 simulates it twice (nonlinear + linear companion). The surfaces are the hand-made leaf-spring-like
 ``leafspring.vehicle.examples.example_surfaces`` (what the tests use; the cost of the look-up does not
 depend on the grid). Goals: whole process >= 300x real time, peak memory < 2 GB, outputs < 50 MB.
+
+``--element``: the same with ``leafspring ride --element FILE`` (every spring the hysteretic element; default
+FILE the reference spring's, ``leafspring/data/reference-element.toml``), one simulation (no companion).
 """
 from __future__ import annotations
 
@@ -34,8 +38,13 @@ def main(argv=None):
     ap.add_argument("--length", type=float, default=100_000.0)
     ap.add_argument("--speed", type=float, default=30.0)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--out", default="benchmarks/results/ride_line.md")
+    ap.add_argument("--out", default=None, help="default benchmarks/results/ride_line.md (--element: "
+                                                  "ride_line_element.md)")
+    ap.add_argument("--element", nargs="?", const=str(Path(__file__).resolve().parents[1] / "leafspring" / "data"
+                                                      / "reference-element.toml"), default=None, metavar="FILE")
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = "benchmarks/results/ride_line_element.md" if args.element else "benchmarks/results/ride_line.md"
     cmd = command()
 
     from leafspring.vehicle.examples import example_surfaces
@@ -46,7 +55,8 @@ def main(argv=None):
         example_surfaces(tmp / "surfaces" / "surfaces.csv")
         for i in range(args.repeats):
             out = tmp / f"ride{i}"
-            argv_ride = ["ride", "--surfaces", str(tmp / "surfaces"), "--track-class", "4", "--speed",
+            springs = ["--element", args.element] if args.element else ["--surfaces", str(tmp / "surfaces")]
+            argv_ride = ["ride", *springs, "--track-class", "4", "--speed",
                          f"{args.speed:g}", "--length", f"{args.length:g}", "--out", str(out)]
             t0 = time.perf_counter()
             proc = subprocess.Popen([sys.executable, "-m", "leafspring.cli", *argv_ride], stdout=subprocess.DEVNULL,
@@ -66,15 +76,17 @@ def main(argv=None):
     T = runs[0]["T"]
     s = runs[0]["s"]
     lines = [
-        f"# Line-scale ride: `leafspring ride` over {args.length / 1000:g} km, class 4, nonlinear, "
+        f"# Line-scale ride: `leafspring ride` over {args.length / 1000:g} km, class 4, "
+        f"{'element' if args.element else 'nonlinear'}, "
         f"{args.speed:g} m/s, whole process",
         "",
         f"`{cmd}` on {platform.node()} ({os.cpu_count()} cores, Python {platform.python_version()}), "
         f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average {os.getloadavg()[0]:.1f} at the end "
         "(a shared machine: under load the wall time exceeds the CPU time).",
         "",
-        f"Simulated: {T:.0f} s of ride ({s['n_steps']} RK4 steps of {1e3 * s['dt_s']:g} ms), run twice (nonlinear "
-        f"+ linear companion); output {s['output_rate_Hz']:g} Hz. Medians of {args.repeats} runs.",
+        f"Simulated: {T:.0f} s of ride ({s['n_steps']} RK4 steps of {1e3 * s['dt_s']:g} ms), "
+        + ("once (the element ride has no companion)" if args.element else "run twice (nonlinear + linear companion)")
+        + f"; output {s['output_rate_Hz']:g} Hz. Medians of {args.repeats} runs.",
         "",
         "| measurement | value | goal |",
         "|---|---|---|",
@@ -82,14 +94,16 @@ def main(argv=None):
         f"| whole process, CPU (user + system) | {med['cpu']:.1f} s = {T / med['cpu']:.0f}x real time | |",
         f"| peak memory (max RSS) | {med['rss']:.0f} MB | < 2048 MB |",
         f"| outputs (folder) | {med['size']:.1f} MB | < 50 MB |",
-        f"| nonlinear `simulate()` alone (its summary) | {med['ride_rtf']:.0f}x real time | |",
-        f"| its RK4 + tracker kernel | {med['kernel_rtf']:.0f}x real time | |",
+        f"| {'`simulate_element()`' if args.element else 'nonlinear `simulate()`'} alone (its summary) | "
+        f"{med['ride_rtf']:.0f}x real time | |",
+        f"| its RK4 {'+ element' if args.element else '+ tracker'} kernel | {med['kernel_rtf']:.0f}x real time | |",
         "",
         "Files of one run: " + ", ".join(f"{k} {v / 1e6:.2f} MB" for k, v in sorted(runs[0]["files"].items())),
         "",
         f"Ride: body RMS {s['body_accel_rms_m_per_s2']:.3f} m/s^2, max {s['body_accel_max_m_per_s2']:.3f} m/s^2, "
-        f"Sperling Wz {s['sperling_wz']:.3f}; tracker outside the surfaces' grid "
-        f"{100 * s['tracker_outside_grid_fraction']:.0f} % of the updates.",
+        f"Sperling Wz {s['sperling_wz']:.3f}; "
+        + (f"spring force RMS {s['spring_force_rms_mean_N']:.0f} N (element {args.element})." if args.element else
+           f"tracker outside the surfaces' grid {100 * s['tracker_outside_grid_fraction']:.0f} % of the updates."),
         "",
     ]
     emit(lines, args.out)

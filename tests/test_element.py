@@ -184,3 +184,17 @@ def test_element_ride_dissipates_in_its_sliders():
     r = simulate_element(tr, ElementRideConfig(speed=20.0), el)
     assert min(r.summary["slider_work_J"]) > 0
     assert math.isfinite(r.summary["sperling_wz"])
+
+
+def test_shipped_reference_element_belongs_to_the_reference_spring():
+    """leafspring/data/reference-element.toml was identified on the shipped reference spring (its digest), and
+    its stuck stiffness is the FE's stuck stiffness after a reversal (6.5 kN/mm, accuracy_loops.md: 6.49-6.63
+    at 0.5-2.5 mm) within 2 %."""
+    from pathlib import Path
+
+    import leafspring
+    from leafspring.fem.spring import load_spring
+
+    el = read_element(Path(leafspring.__file__).parent / "data" / "reference-element.toml")
+    assert el.info["spring_digest"] == load_spring().content_hash()
+    assert el.stuck_stiffness == pytest.approx(6.5e6, rel=0.02)
