@@ -10,7 +10,10 @@
 2. Drives it was not identified on, through the FE (:func:`leafspring.vehicle.element.fe_history`: the clamp
    driven from the relaxed preload, the force on the rig's 100 Hz channel) and through the element (driven by
    the FE's own recorded clamp deflection):
-   - two tones, 8 mm at 1.5 Hz plus 0.5 mm at 9 Hz (rising over the first 1.5 Hz period, then 2 periods);
+   - two tones, 8 mm at 1.5 Hz plus 0.5 mm at 9 Hz (rising over the first 1.5 Hz period, then 2 periods): the
+     small tone's velocity (28 mm/s) stays below the large one's (75 mm/s) except within 3 % of the period
+     around the peaks, so it closes no minor loop; hence also 4 mm at 1 Hz plus 0.5 mm at 9 Hz (25 against
+     28 mm/s: a minor loop of about 1 mm stroke every 9 Hz period, riding on the 8 mm stroke);
    - a stretch of the element ride's own axle-1 deflection (class 4, 20 m/s, seed 0, first 6 s; its sign
      turned to the rig's compression-positive convention, rising over the first 0.5 s).
    Force RMS error over the record after the rise, as a fraction of the FE force range (goal < 5 %); minor
@@ -36,7 +39,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
 
 CCX = ROOT / "benchmarks" / "calculix" / "results"
-MINOR_SPAN = 2e-3   # m: consecutive reversals closer than this are a minor loop's
+MINOR_SPAN = 2e-3   # m: consecutive reversals closer than this are a minor loop's ...
+MINOR_MIN = 1e-4    # m: ... and at least this far apart (below it the secant is the FE force channel's ripple)
 
 
 def fe_record(work: Path, name: str, spec, deflection, duration):
@@ -62,7 +66,7 @@ def compare_drive(el, rec, t_settle):
     """Force RMS error / FE force range after t_settle, and the minor loops' secant stiffnesses."""
     t, x, F = rec["t"], rec["x"], rec["F_filtered"]
     v = np.gradient(x, t)
-    Fe, _ = el.force_history(x, v)
+    Fe, _ = el.force_history(x, v, preloaded=True)      # the FE starts from its relaxed preload, loaded to it
     sel = t >= t_settle
     rng = float(np.ptp(F[sel]))
     rms = float(np.sqrt(np.mean((Fe[sel] - F[sel]) ** 2)))
@@ -75,7 +79,7 @@ def compare_drive(el, rec, t_settle):
     sec_fe, sec_el, spans = [], [], []
     for i, j in zip(rev[:-1], rev[1:]):
         span = abs(x[j] - x[i])
-        if 2e-5 < span < MINOR_SPAN:
+        if MINOR_MIN <= span < MINOR_SPAN:
             sec_fe.append((F[j] - F[i]) / (x[j] - x[i]))
             sec_el.append((Fe[j] - Fe[i]) / (x[j] - x[i]))
             spans.append(span)
@@ -124,7 +128,11 @@ def main(argv=None):
     def two_tone(t):
         return rise(t, 1 / 1.5) * (8e-3 * np.sin(2 * np.pi * 1.5 * t) + 0.5e-3 * np.sin(2 * np.pi * 9.0 * t))
 
-    drives = [("two_tone", "two tones: 8 mm at 1.5 Hz + 0.5 mm at 9 Hz", two_tone, 3.0 / 1.5, 1 / 1.5)]
+    def two_tone_minor(t):
+        return rise(t, 1.0) * (4e-3 * np.sin(2 * np.pi * 1.0 * t) + 0.5e-3 * np.sin(2 * np.pi * 9.0 * t))
+
+    drives = [("two_tone", "two tones: 8 mm at 1.5 Hz + 0.5 mm at 9 Hz", two_tone, 3.0 / 1.5, 1 / 1.5),
+              ("two_tone_minor", "two tones: 4 mm at 1 Hz + 0.5 mm at 9 Hz", two_tone_minor, 3.0, 1.0)]
     ride_q = ride_history(el, work)
     tq = np.arange(ride_q.size) * 1e-3
 
@@ -145,8 +153,9 @@ def main(argv=None):
                  f"{c['secant_fe'] / 1e6:.3f} | {c['secant_el'] / 1e6:.3f} | {c['err_median']:+.2%} | "
                  f"{c['err_max']:.2%} | {c['within']:.0%} | {c['energy_balance_error']:.1e} |")
     L += ["", "Goals: force RMS error < 5 % of the force range; minor loops' secant stiffness within 5 %. Minor "
-              f"loop: consecutive reversals of the deflection less than {MINOR_SPAN * 1e3:g} mm apart after the rise "
-              "(secant dF/dx between them, the FE force on the 100 Hz channel).", ""]
+              f"loop: consecutive reversals of the deflection {MINOR_MIN * 1e3:g}-{MINOR_SPAN * 1e3:g} mm apart after the "
+              "rise (secant dF/dx between them, the FE force on the 100 Hz channel). Both start from the preload "
+              "state (the element's sliders at their loading slip limits, `SpringElement.preloaded`).", ""]
 
     # 3. CalculiX
     L += ["## 3. CalculiX loops (mu 0.3, quasi-static; `benchmarks/calculix/results/loop_mu0.3_A*.csv`)", "",
@@ -184,7 +193,7 @@ def plot(results, path):
     from leafspring.vehicle.plots import _plt
 
     plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    fig, axes = plt.subplots(len(results), 2, figsize=(12, 4 * len(results)))
     for row, (name, c) in zip(axes, results.items()):
         row[0].plot(c["t"], c["F"] / 1e3, lw=0.8, label="FE (100 Hz channel)")
         row[0].plot(c["t"], c["Fe"] / 1e3, lw=0.8, label="element", alpha=0.8)

@@ -166,7 +166,7 @@ def test_element_ride_without_slip_is_the_linear_ride():
     k1, c1 = 2.3e6, 1.5e4
     el = SpringElement(0.5e6, [0.8e6, 1.0e6], [10.0, 20.0], c1)
     lin = simulate(tr, RideConfig(speed=20.0, k1=k1, c1=c1))
-    ele = simulate_element(tr, ElementRideConfig(speed=20.0), el)
+    ele = simulate_element(tr, ElementRideConfig(speed=20.0, initial="virgin"), el)   # preloaded: at the slip limit
     for key in ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz"):
         assert ele.summary[key] == pytest.approx(lin.summary[key], rel=1e-9)
     np.testing.assert_allclose(ele.outputs["deflection_axle1"], lin.outputs["deflection_axle1"], rtol=0,
@@ -198,3 +198,20 @@ def test_shipped_reference_element_belongs_to_the_reference_spring():
     el = read_element(Path(leafspring.__file__).parent / "data" / "reference-element.toml")
     assert el.info["spring_digest"] == load_spring().content_hash()
     assert el.stuck_stiffness == pytest.approx(6.5e6, rel=0.02)
+
+
+def test_preloaded_state_is_a_point_of_the_virgin_loading_curve(iwan):
+    """The preload state (:meth:`SpringElement.preloaded`) behaves as the virgin element loaded to any q* past
+    its largest slip displacement, the force taken about F_b(q*): the same forces along any history after it."""
+    rng = np.random.default_rng(5)
+    q = np.concatenate([[0.0], np.cumsum(rng.normal(0, 2e-4, 3000))])
+    F_pre, _ = iwan.force_history(q, preloaded=True)
+    q_star = 2.0 * iwan.slip.max()
+    ramp = triangle([0.0, q_star])
+    F_virgin, _ = iwan.force_history(np.concatenate([ramp, q_star + q]))
+    np.testing.assert_allclose(F_pre, F_virgin[ramp.size:] - iwan.backbone(q_star), rtol=0,
+                               atol=RTOL * float(iwan.backbone(0.012)))
+    # and in the ride's sense (loaded towards negative q) the mirror image
+    s, off = iwan.preloaded(-1.0)
+    F_neg, _ = iwan.force_history(-q, sliders=s, offset=off)
+    np.testing.assert_allclose(F_neg, -F_pre, rtol=0, atol=RTOL * float(iwan.backbone(0.012)))

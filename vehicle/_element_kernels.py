@@ -25,7 +25,7 @@ from ._kernels import _peak
 # Bundles of ride_element_rk4 (its docstring gives shapes and units).
 ElementSystem = namedtuple("ElementSystem", ["rowptr", "cols", "vals", "browptr", "bcols", "bvals", "axle_states",
                                              "force_rows", "force_cols"])
-ElementSpring = namedtuple("ElementSpring", ["elastic_stiffness", "stiffness", "slip", "damping"])
+ElementSpring = namedtuple("ElementSpring", ["elastic_stiffness", "stiffness", "slip", "damping", "offset"])
 ElementOutputs = namedtuple("ElementOutputs", ["stride", "body_mass", "half_pivot_distance", "body_inertia",
                                                "bogie_mass", "output_states", "x", "xdot", "force", "body", "peak",
                                                "force_sq", "work"])
@@ -52,16 +52,17 @@ def slider_force(q, s, k, d, commit):
 
 
 @njit(cache=True, nogil=True)
-def element_history(q, qdot, k_inf, k, d, c, s, out_force, out_slider_work):
+def element_history(q, qdot, k_inf, k, d, c, offset, s, out_force, out_slider_work):
     """Force along a prescribed deflection history, committing the sliders at every sample.
 
-    q, qdot (n,) [m], [m/s]; k_inf [N/m]; k, d (n_sliders,); c [N s/m]; s (n_sliders,) slider positions,
+    q, qdot (n,) [m], [m/s]; k_inf [N/m]; k, d (n_sliders,); c [N s/m]; offset [N] added to the force (the
+    force about the preload of a state whose sliders carry part of it); s (n_sliders,) slider positions,
     updated in place. out_force (n,) [N]; out_slider_work (n,) [J]: the work dissipated in the sliders
     up to each sample, sum_j f_j |ds_j| (exact for the return map: a slider moves only when it slips).
     """
     w = 0.0
     for i in range(q.size):
-        f = k_inf * q[i] + c * qdot[i]
+        f = k_inf * q[i] + c * qdot[i] + offset
         for j in range(k.size):
             e = q[i] - s[j]
             if e > d[j]:
@@ -81,7 +82,7 @@ def _deriv_element(system, spring, x, u, s, out, force):
     """out = A0 x + B0 u plus each axle's element force through its column of A (trial return maps from s);
     force (n_axles,) receives the force of one spring per axle [N]."""
     rowptr, cols, vals, browptr, bcols, bvals, idx, frows, fcols = system
-    k_inf, k, d, c = spring
+    k_inf, k, d, c, offset = spring
     for i in range(out.size):
         acc = 0.0
         for e in range(rowptr[i], rowptr[i + 1]):
@@ -92,7 +93,7 @@ def _deriv_element(system, spring, x, u, s, out, force):
     for a in range(idx.size):
         q = x[idx[a]]
         qd = out[idx[a]]              # the axle spring's extension rate (kinematics: no force terms in its row)
-        f = k_inf * q + c * qd + slider_force(q, s[a], k, d, False)
+        f = k_inf * q + c * qd + slider_force(q, s[a], k, d, False) + offset
         force[a] = f
         for r in range(frows.shape[1]):
             out[frows[a, r]] += fcols[a, r] * f
@@ -116,7 +117,8 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
         the state index of each axle's extension q_a; force_rows (n_axles, m) int and force_cols
         (n_axles, m) float: the nonzero rows of g_a and their values
     spring : ElementSpring
-        elastic_stiffness k_inf [N/m]; stiffness k (n,) [N/m]; slip d (n,) [m]; damping c_s [N s/m]
+        elastic_stiffness k_inf [N/m]; stiffness k (n,) [N/m]; slip d (n,) [m]; damping c_s [N s/m]; offset [N]
+        added to every force (the preloaded state's sliders carry -offset at q = 0)
     x : (n_x,) state at step step0, **updated** to step0 + n_steps
     s : (n_axles, n) committed slider positions [m], **updated**
     out : ElementOutputs
@@ -131,7 +133,7 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
     nx = x.size
     idx = system.axle_states
     na = idx.size
-    k_inf, k, d, c = spring
+    k_inf, k, d, c, offset = spring
     stride = out.stride
     m_body, lw, i_body, m_bogie = out.body_mass, out.half_pivot_distance, out.body_inertia, out.bogie_mass
     iz, ith, ib1, ib2 = out.output_states[0], out.output_states[1], out.output_states[2], out.output_states[3]

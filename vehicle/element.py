@@ -104,18 +104,35 @@ class SpringElement:
         return e + math.pi * self.damping * 2.0 * math.pi * frequency * np.asarray(amplitude, dtype=float) ** 2
 
     # -- histories ------------------------------------------------------------------------
-    def force_history(self, q, qdot=None, sliders=None):
+    def preloaded(self, direction: float = 1.0):
+        """(slider positions, force offset [N]) of the state the preload leaves: reached by loading in the sense
+        ``direction`` (+1: q positive, the rig's compression; -1: the ride's extension, compression negative),
+        every slider at its slip limit, s_j = -direction d_j, so the sliders carry direction * sum f_j of the
+        preload and the force about the preload is F - direction * sum f_j (zero at q = 0). An unloading from
+        there is stuck for 2 d_j per slider, a further loading slips at once (Masing: the preload is a point of
+        the virgin loading curve)."""
+        sgn = 1.0 if direction >= 0 else -1.0
+        return -sgn * np.array(self.slip, dtype=float), -sgn * float(np.sum(self.stiffness * self.slip))
+
+    def force_history(self, q, qdot=None, sliders=None, *, preloaded: bool = False, offset: float = 0.0):
         """Force [N] along a prescribed deflection history q (n,) [m] (qdot [m/s], default 0), the sliders
-        committed at every sample from ``sliders`` (default: the virgin state, all zero; updated in place if
-        given). Returns (force (n,), slider work (n,) [J] dissipated up to each sample)."""
+        committed at every sample from ``sliders`` (default: the virgin state, all zero, or with ``preloaded``
+        the rig's preload state of :meth:`preloaded`; updated in place if given), plus ``offset``. Returns
+        (force (n,), slider work (n,) [J] dissipated up to each sample)."""
         from ._element_kernels import element_history
 
         q = np.ascontiguousarray(q, dtype=float)
         qd = np.zeros_like(q) if qdot is None else np.ascontiguousarray(qdot, dtype=float)
-        s = np.zeros(self.stiffness.size) if sliders is None else sliders
+        if preloaded:
+            s0, offset = self.preloaded(1.0)
+            s = s0 if sliders is None else sliders
+            if sliders is not None:
+                s[:] = s0
+        else:
+            s = np.zeros(self.stiffness.size) if sliders is None else sliders
         f, w = np.empty_like(q), np.empty_like(q)
         element_history(q, qd, float(self.elastic_stiffness), np.ascontiguousarray(self.stiffness),
-                        np.ascontiguousarray(self.slip), float(self.damping), s, f, w)
+                        np.ascontiguousarray(self.slip), float(self.damping), float(offset), s, f, w)
         return f, w
 
     def cyclic_loop(self, amplitude: float, frequency: float, samples: int = LOOP_SAMPLES):

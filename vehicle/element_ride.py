@@ -34,14 +34,21 @@ __all__ = ["ElementRideConfig", "simulate_element", "write_element_ride", "eleme
 @dataclass(frozen=True)
 class ElementRideConfig(RideConfig):
     """:class:`~leafspring.vehicle.ride.RideConfig` of an element ride (mode "element"; k1, c1, tracker and
-    fixed_point unused); ``element`` names the element file (for the summary)."""
+    fixed_point unused); ``element`` names the element file (for the summary); ``initial``: the sliders' state
+    at the start, "preloaded" (default: as the wagon's weight left them, every slider at its compression slip
+    limit, :meth:`~leafspring.vehicle.element.SpringElement.preloaded`, as the FE spring is after its preload)
+    or "virgin" (all zero)."""
 
     mode: str = "element"
     element: str = ""
+    initial: str = "preloaded"
 
     def __post_init__(self):
         if self.mode != "element":
             raise ValueError(f"mode {self.mode!r}: an element ride's mode is 'element'")
+        if self.initial not in ("preloaded", "virgin"):
+            raise ValueError(f"initial {self.initial!r}: 'preloaded' (the sliders as the static load left them) "
+                             f"or 'virgin'")
         if not (self.speed > 0 and math.isfinite(self.speed)):
             raise ValueError(f"speed {self.speed!r} m/s must be positive")
         if not (self.dt > 0 and math.isfinite(self.dt)):
@@ -76,7 +83,7 @@ def element_system(params):
 def simulate_element(track, config: ElementRideConfig, element, *, duration: float | None = None,
                      chunk_steps: int = CHUNK_STEPS) -> RideResult:
     """Run the wagon over ``track`` with ``element`` (a :class:`~leafspring.vehicle.element.SpringElement`) as
-    every spring, from rest in equilibrium (the sliders in their virgin state).
+    every spring, from rest in equilibrium (the sliders as ``config.initial`` says).
 
     Streams like :func:`leafspring.vehicle.ride.simulate` (chunks into reused buffers; the summary over every
     step, the histories at ``config.output_rate``). The summary holds the ride's usual keys (mode "element")
@@ -101,8 +108,12 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
         raise ValueError(f"track of {track.length} m is too short for the {p.length:.1f} m wagon at {V} m/s")
     k_stuck = element.stuck_stiffness
     lam = float(np.max(np.abs(np.linalg.eigvals(model.A(np.full(N_AXLES, k_stuck), np.full(N_AXLES, element.damping))))))
+    if config.initial == "preloaded":
+        s0, offset = element.preloaded(-1.0)          # the ride's q is the extension: the weight compressed it
+    else:
+        s0, offset = np.zeros(element.stiffness.size), 0.0
     spring = ElementSpring(float(element.elastic_stiffness), np.ascontiguousarray(element.stiffness, dtype=float),
-                           np.ascontiguousarray(element.slip, dtype=float), float(element.damping))
+                           np.ascontiguousarray(element.slip, dtype=float), float(element.damping), float(offset))
     chunk = max(1, int(chunk_steps))
     n_out = n // stride + 1
     keep_x, keep_xd = np.empty((n_out, N_STATES)), np.empty((n_out, N_STATES))
@@ -114,7 +125,7 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
     outs = ElementOutputs(stride, p.body_mass, p.body_half_pivot_distance, p.body_inertia, p.bogie_mass, out_states,
                           keep_x, keep_xd, keep_f, body, peak, force_sq, work)
     x = np.zeros(N_STATES)
-    s = np.zeros((N_AXLES, spring.stiffness.size))
+    s = np.tile(s0, (N_AXLES, 1))
     delays = np.ascontiguousarray(p.axle_delays, dtype=float)
     fast_rail = isinstance(track, RandomTrack)
     grid = track.samples() if fast_rail else None
