@@ -85,7 +85,11 @@ def compare_drive(el, rec, t_settle):
             spans.append(span)
     sec_fe, sec_el = np.array(sec_fe), np.array(sec_el)
     err = sec_el / sec_fe - 1 if sec_fe.size else np.array([np.nan])
-    return dict(range=rng, rms=rms, rel=rms / rng, n_minor=int(sec_fe.size), spans=np.array(spans),
+    spans = np.array(spans)
+    big = spans >= 3e-4
+    return dict(range=rng, rms=rms, rel=rms / rng, n_minor=int(sec_fe.size), spans=spans,
+                n_big=int(big.sum()), within_big=float(np.mean(np.abs(err[big]) <= 0.05)) if big.any() else math.nan,
+                err_max_big=float(np.max(np.abs(err[big]))) if big.any() else math.nan,
                 secant_fe=float(np.median(sec_fe)) if sec_fe.size else math.nan,
                 secant_el=float(np.median(sec_el)) if sec_el.size else math.nan,
                 err_median=float(np.median(err)), err_max=float(np.max(np.abs(err))),
@@ -112,8 +116,12 @@ def main(argv=None):
     L = ["# The hysteretic spring element against the FE and CalculiX (reference spring)", "",
          f"Element: {el.stiffness.size} sliders (slip displacements "
          f"{', '.join(f'{1e3 * d:.3g}' for d in el.slip)} mm), k_inf {el.elastic_stiffness / 1e6:.4f} kN/mm, "
-         f"stuck stiffness {el.stuck_stiffness / 1e6:.4f} kN/mm, c_s {el.damping:.3g} N s/m; constant slip limits "
-         f"(no load dependence needed: table 1).", "",
+         f"stuck stiffness {el.stuck_stiffness / 1e6:.4f} kN/mm, c_s {el.damping:.3g} N s/m, slip limits "
+         f"proportional to the spring's load (load gain {el.load_gain:g}: x max(0, 1 + g k_inf q / P)). With "
+         f"constant limits (g = 0, exactly Masing) tables 1 and 3 are as good (S 0.26 %, E 2.0 % worst) but the "
+         f"drives of table 2 are not: force RMS error 1.17 / 0.91 / 0.72 % of the range and the 4 mm + 0.5 mm "
+         f"minor loops' secant +4.5 % median, 38 % of them within 5 %, 11 % worst (the FE's minor loops are "
+         f"stiffer at the top of the stroke, where the leaves press harder, and softer at the bottom).", "",
          "## 1. FE cyclic tests at 2 Hz (the identification's loops)", "",
          "| A [mm] | S FE [kN/mm] | S element | S error | E FE [J] | E element [J] | E error |",
          "|---|---|---|---|---|---|---|"]
@@ -142,8 +150,9 @@ def main(argv=None):
     drives.append(("ride_stretch", "element ride's axle-1 deflection, class 4, 20 m/s, 6 s", ride_drive, 6.0, 0.5))
     L += ["## 2. Drives it was not identified on (FE driven at its clamp, element driven by the FE's deflection)", "",
           "| drive | force range [kN] | force RMS error [N] | / range | minor loops | median secant FE "
-          "[kN/mm] | element | median error | max error | within 5 % | FE energy error |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "[kN/mm] | element | median error | max error | within 5 % | strokes >= 0.3 mm: n, within 5 %, max | "
+          "FE energy error |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     results = {}
     for name, label, fn, dur, settle in drives:
         rec = fe_record(work, name, spec, fn, dur)
@@ -151,7 +160,8 @@ def main(argv=None):
         results[name] = c
         L.append(f"| {label} | {c['range'] / 1e3:.2f} | {c['rms']:.0f} | {c['rel']:.2%} | {c['n_minor']} | "
                  f"{c['secant_fe'] / 1e6:.3f} | {c['secant_el'] / 1e6:.3f} | {c['err_median']:+.2%} | "
-                 f"{c['err_max']:.2%} | {c['within']:.0%} | {c['energy_balance_error']:.1e} |")
+                 f"{c['err_max']:.2%} | {c['within']:.0%} | {c['n_big']}, {c['within_big']:.0%}, {c['err_max_big']:.1%} "
+                 f"| {c['energy_balance_error']:.1e} |")
     L += ["", "Goals: force RMS error < 5 % of the force range; minor loops' secant stiffness within 5 %. Minor "
               f"loop: consecutive reversals of the deflection {MINOR_MIN * 1e3:g}-{MINOR_SPAN * 1e3:g} mm apart after the "
               "rise (secant dF/dx between them, the FE force on the 100 Hz channel). Both start from the preload "

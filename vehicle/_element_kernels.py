@@ -3,7 +3,10 @@
 The element, per spring, about its preload (q the deflection about the preload, positive in the sense of the
 force):
 
-    F(q, q') = k_inf q + sum_j k_j (q - s_j) + c_s q',   |k_j (q - s_j)| <= f_j = k_j d_j,
+    F(q, q') = k_inf q + sum_j k_j (q - s_j) + c_s q',   |k_j (q - s_j)| <= f_j = k_j d_j lambda(q),
+
+lambda(q) = max(0, 1 + gl q) the load factor of the slip limits (gl [1/m], 0: constant limits, an exact Iwan
+model),
 
 N Jenkins elements (a spring k_j in series with a Coulomb slider of slip force f_j; d_j = f_j / k_j its
 slip displacement, s_j the slider position) in parallel with the spring k_inf and the damper c_s: an Iwan
@@ -25,26 +28,29 @@ from ._kernels import _peak
 # Bundles of ride_element_rk4 (its docstring gives shapes and units).
 ElementSystem = namedtuple("ElementSystem", ["rowptr", "cols", "vals", "browptr", "bcols", "bvals", "axle_states",
                                              "force_rows", "force_cols"])
-ElementSpring = namedtuple("ElementSpring", ["elastic_stiffness", "stiffness", "slip", "damping", "offset"])
+ElementSpring = namedtuple("ElementSpring", ["elastic_stiffness", "stiffness", "slip", "damping", "offset",
+                                             "load_gain"])
 ElementOutputs = namedtuple("ElementOutputs", ["stride", "body_mass", "half_pivot_distance", "body_inertia",
                                                "bogie_mass", "output_states", "x", "xdot", "force", "body", "peak",
                                                "force_sq", "work"])
 
 
 @njit(cache=True, nogil=True, inline="always")
-def slider_force(q, s, k, d, commit):
+def slider_force(q, s, k, d, lam, commit):
     """Force of the Jenkins elements at deflection q from the slider positions s (the exact return map).
 
     q [m]; s (n,) [m] slider positions of the committed state (overwritten with the new ones if
-    ``commit``); k (n,) [N/m] stiffnesses; d (n,) [m] slip displacements. Returns sum_j k_j (q - s_j).
+    ``commit``); k (n,) [N/m] stiffnesses; d (n,) [m] slip displacements, scaled by the load factor
+    ``lam`` >= 0. Returns sum_j k_j (q - s_j).
     """
     f = 0.0
     for j in range(k.size):
         e = q - s[j]
-        if e > d[j]:
-            e = d[j]
-        elif e < -d[j]:
-            e = -d[j]
+        dj = d[j] * lam
+        if e > dj:
+            e = dj
+        elif e < -dj:
+            e = -dj
         if commit:
             s[j] = q - e
         f += k[j] * e
@@ -52,25 +58,30 @@ def slider_force(q, s, k, d, commit):
 
 
 @njit(cache=True, nogil=True)
-def element_history(q, qdot, k_inf, k, d, c, offset, s, out_force, out_slider_work):
+def element_history(q, qdot, k_inf, k, d, c, offset, gl, s, out_force, out_slider_work):
     """Force along a prescribed deflection history, committing the sliders at every sample.
 
     q, qdot (n,) [m], [m/s]; k_inf [N/m]; k, d (n_sliders,); c [N s/m]; offset [N] added to the force (the
-    force about the preload of a state whose sliders carry part of it); s (n_sliders,) slider positions,
-    updated in place. out_force (n,) [N]; out_slider_work (n,) [J]: the work dissipated in the sliders
+    force about the preload of a state whose sliders carry part of it); gl [1/m] the load gain of the slip
+    limits (lambda = max(0, 1 + gl q)); s (n_sliders,) slider positions, updated in place.
+    out_force (n,) [N]; out_slider_work (n,) [J]: the work dissipated in the sliders
     up to each sample, sum_j f_j |ds_j| (exact for the return map: a slider moves only when it slips).
     """
     w = 0.0
     for i in range(q.size):
         f = k_inf * q[i] + c * qdot[i] + offset
+        lam = 1.0 + gl * q[i]
+        if lam < 0.0:
+            lam = 0.0
         for j in range(k.size):
             e = q[i] - s[j]
-            if e > d[j]:
-                w += k[j] * d[j] * (e - d[j])
-                e = d[j]
-            elif e < -d[j]:
-                w += k[j] * d[j] * (-d[j] - e)
-                e = -d[j]
+            dj = d[j] * lam
+            if e > dj:
+                w += k[j] * dj * (e - dj)
+                e = dj
+            elif e < -dj:
+                w += k[j] * dj * (-dj - e)
+                e = -dj
             s[j] = q[i] - e
             f += k[j] * e
         out_force[i] = f
@@ -82,7 +93,7 @@ def _deriv_element(system, spring, x, u, s, out, force):
     """out = A0 x + B0 u plus each axle's element force through its column of A (trial return maps from s);
     force (n_axles,) receives the force of one spring per axle [N]."""
     rowptr, cols, vals, browptr, bcols, bvals, idx, frows, fcols = system
-    k_inf, k, d, c, offset = spring
+    k_inf, k, d, c, offset, gl = spring
     for i in range(out.size):
         acc = 0.0
         for e in range(rowptr[i], rowptr[i + 1]):
@@ -93,7 +104,10 @@ def _deriv_element(system, spring, x, u, s, out, force):
     for a in range(idx.size):
         q = x[idx[a]]
         qd = out[idx[a]]              # the axle spring's extension rate (kinematics: no force terms in its row)
-        f = k_inf * q + c * qd + slider_force(q, s[a], k, d, False) + offset
+        lam = 1.0 + gl * q
+        if lam < 0.0:
+            lam = 0.0
+        f = k_inf * q + c * qd + slider_force(q, s[a], k, d, lam, False) + offset
         force[a] = f
         for r in range(frows.shape[1]):
             out[frows[a, r]] += fcols[a, r] * f
@@ -118,7 +132,8 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
         (n_axles, m) float: the nonzero rows of g_a and their values
     spring : ElementSpring
         elastic_stiffness k_inf [N/m]; stiffness k (n,) [N/m]; slip d (n,) [m]; damping c_s [N s/m]; offset [N]
-        added to every force (the preloaded state's sliders carry -offset at q = 0)
+        added to every force (the preloaded state's sliders carry -offset at q = 0); load_gain gl [1/m]: the
+        slip limits scale with max(0, 1 + gl q) (in the ride's sense of q)
     x : (n_x,) state at step step0, **updated** to step0 + n_steps
     s : (n_axles, n) committed slider positions [m], **updated**
     out : ElementOutputs
@@ -133,7 +148,7 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
     nx = x.size
     idx = system.axle_states
     na = idx.size
-    k_inf, k, d, c, offset = spring
+    k_inf, k, d, c, offset, gl = spring
     stride = out.stride
     m_body, lw, i_body, m_bogie = out.body_mass, out.half_pivot_distance, out.body_inertia, out.bogie_mass
     iz, ith, ib1, ib2 = out.output_states[0], out.output_states[1], out.output_states[2], out.output_states[3]
@@ -182,11 +197,15 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
         for a in range(na):        # commit the sliders at the step's end state (the exact return map)
             q = x[idx[a]]
             sa = s[a]
+            lam = 1.0 + gl * q
+            if lam < 0.0:
+                lam = 0.0
             for j in range(k.size):
                 e = q - sa[j]
-                if e > d[j]:
-                    out.work[a] += k[j] * d[j] * (e - d[j])
-                    sa[j] = q - d[j]
-                elif e < -d[j]:
-                    out.work[a] += k[j] * d[j] * (-d[j] - e)
-                    sa[j] = q + d[j]
+                dj = d[j] * lam
+                if e > dj:
+                    out.work[a] += k[j] * dj * (e - dj)
+                    sa[j] = q - dj
+                elif e < -dj:
+                    out.work[a] += k[j] * dj * (-dj - e)
+                    sa[j] = q + dj

@@ -50,6 +50,8 @@ S_GOAL = 0.02                                       # relative accuracy goal of 
 E_GOAL = 0.10                                       # relative accuracy goal of E
 SLIDERS_PER_AMPLITUDE = 2                           # slip displacements per identified amplitude (log grid)
 LOOP_SAMPLES = 2000                                 # samples per cycle of the element's own loops
+LOAD_GAIN = 1.0         # slip limits proportional to the spring's load (interleaf normal forces ~ spring force)
+LOAD_GAIN_PASSES = 3    # NNLS passes correcting the Masing closed forms for the load gain (module docstring)
 
 
 class ElementFileError(ValueError):
@@ -60,14 +62,18 @@ class ElementFileError(ValueError):
 class SpringElement:
     """An Iwan spring element (module docstring), SI units; arrays are read-only.
 
-    elastic_stiffness : k_inf [N/m]; stiffness : k_j (n,) [N/m]; slip : d_j (n,) [m], slip forces k_j d_j;
-    damping : c_s [N s/m]; info : what it was identified from (spring digest, frequency, errors).
+    elastic_stiffness : k_inf [N/m]; stiffness : k_j (n,) [N/m]; slip : d_j (n,) [m], slip forces k_j d_j at the
+    preload; damping : c_s [N s/m]; load_gain : g [-], the slip limits scale with the spring's load,
+    lambda = max(0, 1 + g k_inf q / preload) (q compression positive; 0: constant limits, exactly Masing);
+    preload [N] (needed when g > 0); info : what it was identified from (spring digest, frequency, errors).
     """
 
     elastic_stiffness: float
     stiffness: np.ndarray
     slip: np.ndarray
     damping: float = 0.0
+    load_gain: float = 0.0
+    preload: float = 0.0
     info: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -81,11 +87,22 @@ class SpringElement:
             raise ValueError(f"elastic stiffness {self.elastic_stiffness!r} N/m must be >= 0")
         if not (math.isfinite(self.damping) and self.damping >= 0):
             raise ValueError(f"damping {self.damping!r} N s/m must be >= 0")
+        if not (math.isfinite(self.load_gain) and self.load_gain >= 0):
+            raise ValueError(f"load gain {self.load_gain!r} must be >= 0")
+        if self.load_gain > 0 and not (math.isfinite(self.preload) and self.preload > 0):
+            raise ValueError(f"preload {self.preload!r} N must be > 0 with a load gain")
         for name, a in (("stiffness", k), ("slip", d)):
             a.setflags(write=False)
             object.__setattr__(self, name, a)
 
-    # -- closed forms ---------------------------------------------------------------------
+    def slip_gain(self, direction: float = 1.0) -> float:
+        """gl [1/m] of the kernels: lambda = max(0, 1 + gl q) with q positive in ``direction`` (+1: the rig's
+        compression; -1: the ride's extension)."""
+        if self.load_gain == 0:
+            return 0.0
+        return (1.0 if direction >= 0 else -1.0) * self.load_gain * self.elastic_stiffness / self.preload
+
+    # -- closed forms (constant slip limits: load_gain = 0) ------------------------------
     @property
     def stuck_stiffness(self) -> float:
         """k_inf + sum k_j [N/m]: the tangent just after any reversal."""
@@ -114,11 +131,13 @@ class SpringElement:
         sgn = 1.0 if direction >= 0 else -1.0
         return -sgn * np.array(self.slip, dtype=float), -sgn * float(np.sum(self.stiffness * self.slip))
 
-    def force_history(self, q, qdot=None, sliders=None, *, preloaded: bool = False, offset: float = 0.0):
+    def force_history(self, q, qdot=None, sliders=None, *, preloaded: bool = False, offset: float = 0.0,
+                      direction: float = 1.0):
         """Force [N] along a prescribed deflection history q (n,) [m] (qdot [m/s], default 0), the sliders
         committed at every sample from ``sliders`` (default: the virgin state, all zero, or with ``preloaded``
         the rig's preload state of :meth:`preloaded`; updated in place if given), plus ``offset``. Returns
-        (force (n,), slider work (n,) [J] dissipated up to each sample)."""
+        (force (n,), slider work (n,) [J] dissipated up to each sample). ``direction``: the sense of q in which
+        the load grows (+1 compression positive, the rig's)."""
         from ._element_kernels import element_history
 
         q = np.ascontiguousarray(q, dtype=float)
@@ -132,11 +151,12 @@ class SpringElement:
             s = np.zeros(self.stiffness.size) if sliders is None else sliders
         f, w = np.empty_like(q), np.empty_like(q)
         element_history(q, qd, float(self.elastic_stiffness), np.ascontiguousarray(self.stiffness),
-                        np.ascontiguousarray(self.slip), float(self.damping), float(offset), s, f, w)
+                        np.ascontiguousarray(self.slip), float(self.damping), float(offset),
+                        self.slip_gain(direction), s, f, w)
         return f, w
 
     def cyclic_loop(self, amplitude: float, frequency: float, samples: int = LOOP_SAMPLES):
-        """The element's own cyclic test: q = A e(t) sin(2 pi f t) from the virgin state, the amplitude rising
+        """The element's own cyclic test: q = A e(t) sin(2 pi f t) from the preload state, the amplitude rising
         over the first period as in :func:`leafspring.fem.rig.cyclic_test`, then two steady periods.
         Returns (q, F) of the last period (``samples`` points) for :func:`leafspring.fem.loops.loop_metrics`."""
         w = 2.0 * math.pi * frequency
@@ -146,7 +166,7 @@ class SpringElement:
         de = np.where(t < T, 0.5 * np.pi / T * np.sin(np.pi * t / T), 0.0)
         q = amplitude * e * np.sin(w * t)
         qd = amplitude * (e * w * np.cos(w * t) + de * np.sin(w * t))
-        f, _ = self.force_history(q, qd)
+        f, _ = self.force_history(q, qd, preloaded=True)
         return q[-samples:], f[-samples:]
 
     def loop_metrics(self, amplitude: float, frequency: float):
@@ -170,6 +190,8 @@ class SpringElement:
             f"version = {ELEMENT_VERSION}",
             f"elastic_stiffness_N_per_m = {float(self.elastic_stiffness)!r}   # k_inf",
             f"damping_N_s_per_m = {float(self.damping)!r}   # c_s, structural damping",
+            f"slip_load_gain = {float(self.load_gain)!r}   # g: slip limits x max(0, 1 + g k_inf q / preload)",
+            f"preload_N = {float(self.preload)!r}",
             f"slider_stiffness_N_per_m = {arr(self.stiffness)}   # k_j",
             f"slip_displacement_m = {arr(self.slip)}   # d_j (slip force k_j d_j)",
         ]
@@ -224,11 +246,12 @@ def read_element(path) -> SpringElement:
 
     k_inf, c = number("elastic_stiffness_N_per_m"), number("damping_N_s_per_m")
     k, d = number("slider_stiffness_N_per_m", array=True), number("slip_displacement_m", array=True)
+    g, P = number("slip_load_gain"), number("preload_N")
     if k.size != d.size:
         raise ElementFileError(f"{p}: slider_stiffness_N_per_m has {k.size} values, slip_displacement_m {d.size}; "
                                f"give one of each per slider")
     try:
-        return SpringElement(k_inf, k, d, c, info=dict(data.get("identification", {})))
+        return SpringElement(k_inf, k, d, c, g, P, info=dict(data.get("identification", {})))
     except ValueError as exc:
         raise ElementFileError(f"{p}: {exc}") from None
 
@@ -271,7 +294,7 @@ def fit_element(amplitude, force_amplitude, loop_energy, frequency: float = ID_F
 
 
 def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: float = ID_FREQUENCY, surfaces=None,
-                     workers=None, progress=None, spring_source: str = ""):
+                     workers=None, progress=None, spring_source: str = "", load_gain: float = LOAD_GAIN):
     """Identify the element of ``spec`` from FE cyclic tests and return (element, table rows).
 
     The tests run through :func:`leafspring.fem.sweep.run_sweep` at ``frequency`` and ``amplitudes`` into
@@ -288,7 +311,7 @@ def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: floa
     f_id = float(surfaces.frequencies[j])
     x0, F0, E = (np.asarray(surfaces.grids[c])[:, j] for c in ("measured_amplitude_m", "force_amplitude_N",
                                                                 "loop_energy_J"))
-    el = fit_element(x0, F0, E, f_id)
+    el = _fit_with_load_gain(x0, F0, E, f_id, float(load_gain), float(spec.preload))
     table = []
     for a, f0, e in zip(x0, F0, E):
         m = el.loop_metrics(a, f_id)
@@ -298,8 +321,28 @@ def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: floa
     info = {"spring_digest": spec.content_hash(), "spring_source": spring_source, "frequency_Hz": f_id,
             "amplitudes_m": x0, "S_error": [r["S_error"] for r in table],
             "E_error": [r["E_error"] for r in table], "preload_N": float(spec.preload)}
-    el = SpringElement(el.elastic_stiffness, el.stiffness, el.slip, el.damping, info=info)
+    el = SpringElement(el.elastic_stiffness, el.stiffness, el.slip, el.damping, el.load_gain, el.preload, info=info)
     return el, table
+
+
+def _fit_with_load_gain(x0, F0, E, frequency, load_gain, preload):
+    """fit_element, then with the load gain: the NNLS targets corrected by the ratio of the Masing closed forms
+    to the element's simulated loops (LOAD_GAIN_PASSES passes; the gain changes S and E only at second order,
+    its effect on a symmetric loop cancels to first order)."""
+    el = fit_element(x0, F0, E, frequency)
+    if load_gain <= 0:
+        return el
+    F0, E = np.asarray(F0, dtype=float), np.asarray(E, dtype=float)
+    for _ in range(LOAD_GAIN_PASSES):
+        el = SpringElement(el.elastic_stiffness, el.stiffness, el.slip, el.damping, load_gain, preload)
+        sim = [el.loop_metrics(a, frequency) for a in x0]
+        fs = np.array([m.force_amplitude for m in sim])
+        es = np.array([m.loop_energy for m in sim])
+        tF = F0 * el.backbone(x0) / fs
+        tE = np.where(es > 0, E * el.loop_energy(x0, frequency) / np.where(es > 0, es, 1.0), E)
+        slip = np.geomspace(np.min(x0) / 3.0, np.max(x0), SLIDERS_PER_AMPLITUDE * len(x0))
+        el = fit_element(x0, tF, tE, frequency, slip=slip)
+    return SpringElement(el.elastic_stiffness, el.stiffness, el.slip, el.damping, load_gain, preload)
 
 
 # -------------------------------------------------------------------------------------------------------------

@@ -113,7 +113,8 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
     else:
         s0, offset = np.zeros(element.stiffness.size), 0.0
     spring = ElementSpring(float(element.elastic_stiffness), np.ascontiguousarray(element.stiffness, dtype=float),
-                           np.ascontiguousarray(element.slip, dtype=float), float(element.damping), float(offset))
+                           np.ascontiguousarray(element.slip, dtype=float), float(element.damping), float(offset),
+                           element.slip_gain(-1.0))     # the load grows as the ride's extension falls
     chunk = max(1, int(chunk_steps))
     n_out = n // stride + 1
     keep_x, keep_xd = np.empty((n_out, N_STATES)), np.empty((n_out, N_STATES))
