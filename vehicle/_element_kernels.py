@@ -32,7 +32,7 @@ ElementSpring = namedtuple("ElementSpring", ["elastic_stiffness", "stiffness", "
                                              "load_gain"])
 ElementOutputs = namedtuple("ElementOutputs", ["stride", "body_mass", "half_pivot_distance", "body_inertia",
                                                "bogie_mass", "output_states", "x", "xdot", "force", "body", "peak",
-                                               "force_sq", "work"])
+                                               "force_sq", "work", "bogie_sq"])
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -142,7 +142,8 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
         x, xdot (n_total // stride + 1, n_x) at the kept steps; force (n_total // stride + 1, n_axles) the
         force of one spring [N] there; body (n_total + 1,) body-centre acceleration at every step; peak
         (5 + n_axles,) running max |.| (accelerations, extensions); force_sq (n_axles,) running sum over
-        every step of F^2 [N^2]; work (n_axles,) running work dissipated in one spring's sliders [J]
+        every step of F^2 [N^2]; work (n_axles,) running work dissipated in one spring's sliders [J]; bogie_sq
+        (2,) running sums over every step of the bogies' squared accelerations [m^2/s^4]
     u_half : (2 n_steps + 1, n_axles) rail velocities [m/s] at t = (2 step0 + i) dt / 2
     """
     nx = x.size
@@ -171,6 +172,8 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
         _peak(out.peak, 2, body - pitch)
         _peak(out.peak, 3, k1v[ib1] / m_bogie)
         _peak(out.peak, 4, k1v[ib2] / m_bogie)
+        out.bogie_sq[0] += (k1v[ib1] / m_bogie) ** 2
+        out.bogie_sq[1] += (k1v[ib2] / m_bogie) ** 2
         for a in range(na):
             _peak(out.peak, 5 + a, x[idx[a]])
             out.force_sq[a] += force[a] * force[a]

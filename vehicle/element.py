@@ -20,9 +20,17 @@ A symmetric loop of amplitude A has (c_s at frequency f, omega = 2 pi f)
 
 both linear in (k_inf, k_j, c_s) for fixed d_j: :func:`fit_element` fits them by non-negative least squares
 to the FE cyclic tests' F0 and E (relative residuals, each over its accuracy goal), with the d_j fixed on a
-log grid over the amplitudes. The slip limits are constant (not load dependent): the FE's F0 and E over
-0.05-20 mm about the preload are met within the goals by the plain model (``benchmarks/results/element.md``),
-so the simpler, exactly Masing model is kept.
+log grid over the amplitudes.
+
+Load-dependent slip limits: the leaves press on each other with forces that grow with the spring's load, so
+the slip forces do too. The element scales every slip limit by lambda = max(0, 1 + g k_inf q / P) (P the
+preload; k_inf q the load's change, q compression positive), g = 1 (:data:`LOAD_GAIN`: friction proportional
+to the load, as :mod:`leafspring.gap.surrogate` has it). For a symmetric loop the gain cancels to first
+order, so the NNLS keeps the Masing closed forms and :func:`identify_element` corrects its targets by the ratio
+of closed form to simulated loop (a few passes). With g = 0 the FE's S and E over 0.05-20 mm are met as well,
+and drives the element was not identified on less well: the FE's minor loops are stiffer at the top of a
+stroke and softer at its bottom, and its force follows g = 1 3-4 times closer (``benchmarks/results/element.md``).
+With g > 0 the model is Masing only approximately; the tests of Masing's rules use g = 0.
 
 Why the loop family and not a quasi-static backbone: the ride needs F0 and E at every amplitude, and the FE's
 cyclic test is the rig measurement S and E are defined on (force low-passed at 100 Hz, 2 Hz, where the

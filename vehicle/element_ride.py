@@ -121,10 +121,10 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
     keep_f = np.empty((n_out, N_AXLES))
     body = np.empty(n + 1)
     peak = np.zeros(5 + N_AXLES)
-    force_sq, work = np.zeros(N_AXLES), np.zeros(N_AXLES)
+    force_sq, work, bogie_sq = np.zeros(N_AXLES), np.zeros(N_AXLES), np.zeros(2)
     out_states = np.array([P_BODY_BOUNCE, P_BODY_PITCH, *P_BOGIE_BOUNCE], dtype=np.int64)
     outs = ElementOutputs(stride, p.body_mass, p.body_half_pivot_distance, p.body_inertia, p.bogie_mass, out_states,
-                          keep_x, keep_xd, keep_f, body, peak, force_sq, work)
+                          keep_x, keep_xd, keep_f, body, peak, force_sq, work, bogie_sq)
     x = np.zeros(N_STATES)
     s = np.tile(s0, (N_AXLES, 1))
     delays = np.ascontiguousarray(p.axle_delays, dtype=float)
@@ -136,7 +136,7 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
         ride_element_rk4(system, spring, x.copy(), s.copy(), ElementOutputs(
             stride, p.body_mass, p.body_half_pivot_distance, p.body_inertia, p.bogie_mass, out_states,
             np.empty((1, N_STATES)), np.empty((1, N_STATES)), np.empty((1, N_AXLES)), np.empty(1), np.zeros(9),
-            np.zeros(N_AXLES), np.zeros(N_AXLES)), np.zeros((1, N_AXLES)), dt, 0, 0)
+            np.zeros(N_AXLES), np.zeros(N_AXLES), np.zeros(2)), np.zeros((1, N_AXLES)), dt, 0, 0)
         t_wall += time.perf_counter() - t_jit
         t_cpu += time.thread_time() - c_jit
     kernel = [0.0, 0.0]
@@ -196,8 +196,8 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
         "bogie2_accel_max_m_per_s2": peaks["bogie2"],
         "body_pivot_accel_max_m_per_s2": max(peaks["body_pivot1"], peaks["body_pivot2"]),
         "deflection_max_m": max(peaks[f"deflection_axle{a + 1}"] for a in range(N_AXLES)),
-        "bogie1_accel_rms_m_per_s2": float(np.sqrt(np.mean(outputs["bogie1"] ** 2))),
-        "bogie2_accel_rms_m_per_s2": float(np.sqrt(np.mean(outputs["bogie2"] ** 2))),
+        "bogie1_accel_rms_m_per_s2": float(np.sqrt(bogie_sq[0] / (n + 1))),
+        "bogie2_accel_rms_m_per_s2": float(np.sqrt(bogie_sq[1] / (n + 1))),
         "spring_force_rms_N": [float(v) for v in f_rms],
         "spring_force_rms_mean_N": float(np.mean(f_rms)),
         "slider_work_J": [float(v) for v in work],
