@@ -215,3 +215,39 @@ def test_preloaded_state_is_a_point_of_the_virgin_loading_curve(iwan):
     s, off = iwan.preloaded(-1.0)
     F_neg, _ = iwan.force_history(-q, sliders=s, offset=off)
     np.testing.assert_allclose(F_neg, -F_pre, rtol=0, atol=RTOL * float(iwan.backbone(0.012)))
+
+
+def test_cli_element_from_a_sweep_then_ride(tmp_path, capsys):
+    """`leafspring element --surfaces DIR` fits the sweep's lowest-frequency loops (no FE run) and writes
+    element.toml, which `leafspring ride --element` rides on (mode "element" in summary.json)."""
+    import json
+
+    from leafspring.cli import main
+    from leafspring.vehicle.examples import example_surfaces
+
+    example_surfaces(tmp_path / "sweep" / "surfaces.csv")
+    assert main(["element", "--surfaces", str(tmp_path / "sweep"), "--out", str(tmp_path / "el")]) == 0
+    el = read_element(tmp_path / "el" / "element.toml")
+    assert el.info["frequency_Hz"] == 0.5 and (tmp_path / "el" / "element_fit.csv").exists()
+    assert main(["ride", "--element", str(tmp_path / "el" / "element.toml"), "--length", "300", "--speed", "20",
+                 "--out", str(tmp_path / "ride")]) == 0
+    s = json.loads((tmp_path / "ride" / "summary.json").read_text())
+    assert s["mode"] == "element" and s["config"]["element"].endswith("element.toml")
+    header = (tmp_path / "ride" / "ride.csv").read_text().splitlines()[0]
+    assert "spring_force_axle1_N" in header
+
+
+def test_cli_element_bad_input_is_one_line_exit_2(tmp_path, capsys):
+    from leafspring.cli import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("version = 1\nelastic_stiffness_N_per_m = 'x'\n")
+    for argv, what in ((["ride", "--element", str(bad)], "elastic_stiffness_N_per_m"),
+                       (["ride", "--element", str(tmp_path / "none.toml")], "not found"),
+                       (["ride", "--element", str(bad), "--surfaces", str(tmp_path)], "drop --surfaces"),
+                       (["element", "--amplitudes", "-1", "0.01"], "--amplitudes")):
+        out = tmp_path / "out"
+        assert main(argv + ["--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and what in err[0], err
+        assert not out.exists()
