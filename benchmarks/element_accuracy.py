@@ -200,9 +200,11 @@ def ride_history(el, work: Path):
 
 def plot(results, path):
     from leafspring.io import save_figure
-    from leafspring.vehicle.plots import _plt
+    import matplotlib
 
-    plt = _plt()
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(len(results), 2, figsize=(12, 4 * len(results)))
     for row, (name, c) in zip(axes, results.items()):
         row[0].plot(c["t"], c["F"] / 1e3, lw=0.8, label="FE (100 Hz channel)")

@@ -23,8 +23,6 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from ._kernels import _peak
-
 # Bundles of ride_element_rk4 (its docstring gives shapes and units).
 ElementSystem = namedtuple("ElementSystem", ["rowptr", "cols", "vals", "browptr", "bcols", "bvals", "axle_states",
                                              "force_rows", "force_cols"])
@@ -212,3 +210,12 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
                 elif e < -dj:
                     out.work[a] += k[j] * dj * (-dj - e)
                     sa[j] = q + dj
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _peak(peaks, j, v):
+    """peaks[j] = max(peaks[j], |v|) (NaN sticks), as the linear ride kernel keeps its maxima."""
+    if v < 0:
+        v = -v
+    if v > peaks[j] or v != v:
+        peaks[j] = v

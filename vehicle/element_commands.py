@@ -121,9 +121,11 @@ def _plot(table, el, path) -> None:
 
     from leafspring.io import save_figure
 
-    from .plots import _plt
+    import matplotlib
 
-    plt = _plt()
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
     A = np.array([r["amplitude_m"] for r in table])
     fig, ax = plt.subplots(1, 3, figsize=(13, 4))
     ax[0].semilogx(1e3 * A, [1e-6 * r["S_fe_N_per_m"] for r in table], "o", label="FE cyclic test")

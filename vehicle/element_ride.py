@@ -18,15 +18,16 @@ files (ride.csv with the spring forces, track.csv, summary.json, ride_body.png, 
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .model import N_AXLES, N_STATES, P_BODY_BOUNCE, P_BODY_PITCH, P_BOGIE_BOUNCE, Q_AXLE
-from .ride import CHUNK_STEPS, DIVERGED_EXTENSION, RK4_REAL_LIMIT, RideConfig, RideDiverged, RideResult, _model, \
-    _round_step, output_stride
+from .model import N_AXLES, N_STATES, P_BODY_BOUNCE, P_BODY_PITCH, P_BOGIE_BOUNCE, Q_AXLE, WagonModel
+from .ride import CHUNK_STEPS, DIVERGED_EXTENSION, RK4_REAL_LIMIT, RideConfig, RideDiverged, RideResult, \
+    output_stride
 
 __all__ = ["ElementRideConfig", "simulate_element", "write_element_ride", "element_system"]
 
@@ -56,12 +57,14 @@ class ElementRideConfig(RideConfig):
         output_stride(self.output_rate, self.dt)
 
 
+@functools.lru_cache(maxsize=8)
 def element_system(params):
-    """The kernel bundle :class:`~leafspring.vehicle._element_kernels.ElementSystem` of the wagon ``params``:
-    A0, B0 in compressed rows and each axle's force column (nonzero rows of dA/dk1[:, q_axle])."""
+    """(model, bundle): the :class:`~leafspring.vehicle.model.WagonModel` of ``params`` and its kernel bundle
+    :class:`~leafspring.vehicle._element_kernels.ElementSystem`: A0, B0 in compressed rows and each axle's force
+    column (nonzero rows of dA/dk1[:, q_axle]). Cached: generating the model takes ~30 ms."""
     from ._element_kernels import ElementSystem
 
-    model, rs = _model(params)
+    model = WagonModel(params)
     A0, B0 = model.A0, model.B0
 
     def csr(M):
@@ -158,7 +161,7 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
             raise RideDiverged(
                 f"the element ride diverged by t = {(g0 + nc) * dt:.1f} s: dt = {dt:g} s is too large for the "
                 f"stiffest mode with the element's stuck stiffness {k_stuck:.3g} N/m (|lambda| dt = {lam * dt:.2f}, "
-                f"RK4 is stable below {RK4_REAL_LIMIT}); give a smaller --dt, e.g. {_round_step(0.8 * RK4_REAL_LIMIT / lam):g}")
+                f"RK4 is stable below {RK4_REAL_LIMIT}); give a smaller --dt, e.g. {0.8 * RK4_REAL_LIMIT / lam:.1g}")
     lw = p.body_half_pivot_distance
     b1, b2 = P_BOGIE_BOUNCE
     xd = keep_xd
@@ -229,7 +232,7 @@ def write_element_ride(result: RideResult, track, out_dir) -> dict:
     from leafspring.io import save_figure, write_csv, write_json
 
     from .outputs import describe_track
-    from .plots import _plt, plot_long
+    from .plots import plot_long
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -246,7 +249,11 @@ def write_element_ride(result: RideResult, track, out_dir) -> dict:
     summary["config"] = asdict(r.config)
     summary["track"] = describe_track(track)
     write_json(out / "summary.json", summary)
-    plt = _plt()
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(9, 3.6))
     plot_long(ax, r.t, r.outputs["body_centre"], lw=0.8)
     ax.set_xlabel("t [s]")
