@@ -67,6 +67,19 @@ def main(argv=None):
         lines.append(f"| {r['track']} | {r['speed_m_per_s']:g} | {r['duration_s']:.1f} | "
                      f"{r['body_accel_rms_m_per_s2']:.4f} | {r['body_accel_max_m_per_s2']:.4f} | {r['sperling_wz']:.3f} | "
                      f"{r['bogie_accel_rms_m_per_s2']:.4f} | {r['spring_force_rms_mean_N']:.0f} |")
+    # the step: halving dt (1 ms -> 0.5 ms) on the hardest random case (class 3 at 40 m/s)
+    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.model import WagonParams
+    from leafspring.vehicle.track import random_track
+
+    tr = random_track(3, args.duration * 40.0 + WagonParams().length + 1.0, 0)
+    a, b = (simulate_element(tr, ElementRideConfig(speed=40.0, dt=dt, output_rate=50.0), el,
+                             duration=args.duration).summary for dt in (1e-3, 5e-4))
+    lines += ["", "Step: class 3 at 40 m/s with dt = 0.5 ms instead of 1 ms moves body RMS by "
+                  f"{a['body_accel_rms_m_per_s2'] / b['body_accel_rms_m_per_s2'] - 1:+.1e}, max by "
+                  f"{a['body_accel_max_m_per_s2'] / b['body_accel_max_m_per_s2'] - 1:+.1e}, Wz by "
+                  f"{a['sperling_wz'] / b['sperling_wz'] - 1:+.1e}, spring-force RMS by "
+                  f"{a['spring_force_rms_mean_N'] / b['spring_force_rms_mean_N'] - 1:+.1e} (relative)."]
     emit(lines, args.out)
 
 

@@ -251,3 +251,21 @@ def test_cli_element_bad_input_is_one_line_exit_2(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and what in err[0], err
         assert not out.exists()
+
+
+def test_element_ride_converges_in_the_step():
+    """The slip kinks cost RK4 its order, not its convergence: halving dt moves body RMS, Wz and the spring-force
+    RMS of a rough fast ride by < 1e-3 (measured ~5e-5 on 60 s at 40 m/s, benchmarks/results/element_rides.md)."""
+    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.track import random_track
+    from pathlib import Path
+
+    import leafspring
+
+    el = read_element(Path(leafspring.__file__).parent / "data" / "reference-element.toml")
+    tr = random_track(3, 420.0, 2)
+    a, b = (simulate_element(tr, ElementRideConfig(speed=40.0, dt=dt), el, duration=10.0).summary
+            for dt in (1e-3, 5e-4))
+    assert a["slider_work_J"][0] > 0          # the sliders did slip
+    for key in ("body_accel_rms_m_per_s2", "sperling_wz", "spring_force_rms_mean_N"):
+        assert a[key] == pytest.approx(b[key], rel=1e-3)
