@@ -269,3 +269,24 @@ def test_element_ride_converges_in_the_step():
     assert a["slider_work_J"][0] > 0          # the sliders did slip
     for key in ("body_accel_rms_m_per_s2", "sperling_wz", "spring_force_rms_mean_N"):
         assert a[key] == pytest.approx(b[key], rel=1e-3)
+
+
+def test_load_gain_is_recovered_from_a_large_loop():
+    """The load gain fitted to one large loop's shape (fit_load_gain) is the gain that made the loop, when the
+    S and E rows come from the same element (an inverse problem with a known answer; grid step 0.25, refined by
+    a parabola: 0.1 is well inside one step)."""
+    from leafspring.vehicle.element import _fit_with_load_gain, fit_load_gain
+
+    P = 63743.2
+    A = np.geomspace(5e-5, 0.02, 12)
+    true = SpringElement(2.3e6, [0.8e6, 2.4e6, 1.0e6], [3.6e-4, 5e-4, 6.7e-4], 20.0, 1.5, P)
+    metrics = [true.loop_metrics(a, 2.0) for a in A]
+    F0 = np.array([m.force_amplitude for m in metrics])
+    E = np.array([m.loop_energy for m in metrics])
+    x, F = true.cyclic_loop(0.02, 2.0)
+    g = fit_load_gain(A, F0, E, 2.0, P, x, F)
+    assert g == pytest.approx(1.5, abs=0.1)
+    el = _fit_with_load_gain(A, F0, E, 2.0, g, P)
+    for a, f0, e in zip(A, F0, E):     # and the element fitted with it meets the S and E goals on those loops
+        m = el.loop_metrics(a, 2.0)
+        assert m.force_amplitude == pytest.approx(f0, rel=0.02) and m.loop_energy == pytest.approx(e, rel=0.1)

@@ -24,13 +24,15 @@ log grid over the amplitudes.
 
 Load-dependent slip limits: the leaves press on each other with forces that grow with the spring's load, so
 the slip forces do too. The element scales every slip limit by lambda = max(0, 1 + g k_inf q / P) (P the
-preload; k_inf q the load's change, q compression positive), g = 1 (:data:`LOAD_GAIN`: friction proportional
-to the load, as :mod:`leafspring.gap.surrogate` has it). For a symmetric loop the gain cancels to first
-order, so the NNLS keeps the Masing closed forms and :func:`identify_element` corrects its targets by the ratio
-of closed form to simulated loop (a few passes). With g = 0 the FE's S and E over 0.05-20 mm are met as well,
-and drives the element was not identified on less well: the FE's minor loops are stiffer at the top of a
-stroke and softer at its bottom, and its force follows g = 1 3-4 times closer (``benchmarks/results/element.md``).
-With g > 0 the model is Masing only approximately; the tests of Masing's rules use g = 0.
+preload; k_inf q the load's change, q compression positive; g = 1: friction proportional to the load, as
+:mod:`leafspring.gap.surrogate` has it). For a symmetric loop the gain cancels to first order (S and E do not
+fix it), so :func:`identify_element` fits g to the shape of the FE's largest loop (:func:`fit_load_gain`; 1.29
+for the reference spring, the loop's force then within 0.53 % RMS of its range against 1.5 % with g = 0), and the
+NNLS keeps the Masing closed forms with its targets corrected by the ratio of closed form to simulated loop (a
+few passes). With g = 0 the FE's S and E over 0.05-20 mm are met as well, and drives the element was not
+identified on less well: the FE's minor loops are stiffer at the top of a stroke and softer at its bottom
+(``benchmarks/results/element.md``). With g > 0 the model is Masing only approximately; the tests of Masing's
+rules use g = 0.
 
 Why the loop family and not a quasi-static backbone: the ride needs F0 and E at every amplitude, and the FE's
 cyclic test is the rig measurement S and E are defined on (force low-passed at 100 Hz, 2 Hz, where the
@@ -49,7 +51,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["SpringElement", "ElementFileError", "read_element", "fit_element", "identify_element",
-           "fe_history", "low_pass", "ELEMENT_VERSION", "ID_FREQUENCY", "ID_AMPLITUDES", "S_GOAL", "E_GOAL"]
+           "fe_history", "fe_loop", "fit_load_gain", "low_pass", "ELEMENT_VERSION", "ID_FREQUENCY", "ID_AMPLITUDES",
+           "S_GOAL", "E_GOAL", "LOAD_GAIN"]
 
 ELEMENT_VERSION = 1
 ID_FREQUENCY = 2.0                                  # Hz, the identification's cyclic tests
@@ -58,7 +61,8 @@ S_GOAL = 0.02                                       # relative accuracy goal of 
 E_GOAL = 0.10                                       # relative accuracy goal of E
 SLIDERS_PER_AMPLITUDE = 2                           # slip displacements per identified amplitude (log grid)
 LOOP_SAMPLES = 2000                                 # samples per cycle of the element's own loops
-LOAD_GAIN = 1.0         # slip limits proportional to the spring's load (interleaf normal forces ~ spring force)
+LOAD_GAIN = 1.0         # slip limits proportional to the spring's load (interleaf normal forces ~ spring force):
+#                         assumed when no FE loop is at hand to fit it (identify_element)
 LOAD_GAIN_PASSES = 3    # NNLS passes correcting the Masing closed forms for the load gain (module docstring)
 
 
@@ -302,23 +306,31 @@ def fit_element(amplitude, force_amplitude, loop_energy, frequency: float = ID_F
 
 
 def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: float = ID_FREQUENCY, surfaces=None,
-                     workers=None, progress=None, spring_source: str = "", load_gain: float = LOAD_GAIN):
+                     workers=None, progress=None, spring_source: str = "", load_gain: float | None = None):
     """Identify the element of ``spec`` from FE cyclic tests and return (element, table rows).
 
     The tests run through :func:`leafspring.fem.sweep.run_sweep` at ``frequency`` and ``amplitudes`` into
     ``out_dir/fe`` (resumable: a rerun reuses every finished point), unless ``surfaces`` (a loaded
     :class:`leafspring.fem.surfaces.Surfaces`) is given: then its lowest frequency's row of loops is used. The
-    rows compare the FE's S and E with the element's own loops (:meth:`SpringElement.loop_metrics`).
+    load gain (``load_gain`` None): fitted to the shape of the FE's loop at the largest amplitude (one more
+    cyclic test, its last cycle kept in ``out_dir/fe``; :func:`fit_load_gain`), or :data:`LOAD_GAIN` with
+    ``surfaces`` (a sweep keeps no loops). The rows compare the FE's S and E with the element's own loops
+    (:meth:`SpringElement.loop_metrics`).
     """
+    loop = None
     if surfaces is None:
         from leafspring.fem.sweep import run_sweep
 
         surfaces = run_sweep(spec, amplitudes, [frequency], Path(out_dir) / "fe", workers=workers, progress=progress,
                              plots=False)
+        if load_gain is None:
+            loop = fe_loop(spec, float(np.max(amplitudes)), frequency, Path(out_dir) / "fe")
     j = int(np.argmin(surfaces.frequencies))
     f_id = float(surfaces.frequencies[j])
     x0, F0, E = (np.asarray(surfaces.grids[c])[:, j] for c in ("measured_amplitude_m", "force_amplitude_N",
                                                                 "loop_energy_J"))
+    if load_gain is None:
+        load_gain = LOAD_GAIN if loop is None else fit_load_gain(x0, F0, E, f_id, float(spec.preload), *loop)
     el = _fit_with_load_gain(x0, F0, E, f_id, float(load_gain), float(spec.preload))
     table = []
     for a, f0, e in zip(x0, F0, E):
@@ -328,9 +340,54 @@ def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: floa
                       "E_error": m.loop_energy / e - 1 if e > 0 else math.nan})
     info = {"spring_digest": spec.content_hash(), "spring_source": spring_source, "frequency_Hz": f_id,
             "amplitudes_m": x0, "S_error": [r["S_error"] for r in table],
-            "E_error": [r["E_error"] for r in table], "preload_N": float(spec.preload)}
+            "E_error": [r["E_error"] for r in table], "preload_N": float(spec.preload),
+            "load_gain_from": "assumed (no FE loop)" if loop is None else
+                              f"the FE loop at {1e3 * float(np.max(amplitudes)):g} mm"}
+    if loop is not None:
+        info["load_gain_loop_rms_error"] = _loop_error(el, *loop)
     el = SpringElement(el.elastic_stiffness, el.stiffness, el.slip, el.damping, el.load_gain, el.preload, info=info)
     return el, table
+
+
+def fe_loop(spec, amplitude: float, frequency: float, cache_dir):
+    """(x, F): the last cycle of the FE cyclic test at ``amplitude`` [m], ``frequency`` [Hz] about the preload
+    (x deflection [m], F the force on the rig's 100 Hz channel [N]), cached in ``cache_dir`` by spring digest."""
+    from leafspring.fem.loops import FORCE_CUTOFF, low_pass_periodic
+    from leafspring.fem.rig import cyclic_test
+
+    cache = Path(cache_dir) / f"loop_{spec.content_hash()}_A{amplitude:g}m_f{frequency:g}Hz.npz"
+    if cache.exists():
+        d = np.load(cache)
+        return d["x"], d["F"]
+    r = cyclic_test(spec, amplitude, frequency, max_cycles=3)
+    last = r.time >= r.cycle_start[-1] - 1e-12
+    x = r.displacement[last] - r.summary["preload_displacement_m"]
+    F = low_pass_periodic(r.force[last], frequency, FORCE_CUTOFF) - r.summary["preload_N"]
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    tmp = cache.with_name(cache.stem + ".tmp.npz")
+    np.savez(tmp, x=x, F=F)
+    tmp.replace(cache)
+    return x, F
+
+
+def _loop_error(el, x, F) -> float:
+    """RMS of element minus FE force over a steady FE loop (x, F about the preload), / the FE force range: the
+    element driven from the preload state by a rise to x[0] and then the loop three times, its last pass."""
+    rise = np.linspace(0.0, x[0], 200)
+    f, _ = el.force_history(np.concatenate([rise, x, x, x]), preloaded=True)
+    return float(np.sqrt(np.mean((f[-x.size:] - F) ** 2)) / np.ptp(F))
+
+
+def fit_load_gain(x0, F0, E, frequency, preload, x, F, gains=np.linspace(0.0, 3.0, 13)) -> float:
+    """The load gain g in [0, 3] whose element (fitted to x0, F0, E with it) follows the FE loop (x, F) best:
+    the least :func:`_loop_error` on a grid, refined by a parabola through the best three."""
+    errs = np.array([_loop_error(_fit_with_load_gain(x0, F0, E, frequency, float(g), preload), x, F) for g in gains])
+    i = int(np.clip(np.argmin(errs), 1, gains.size - 2))
+    a, b, c = errs[i - 1:i + 2]
+    h = gains[1] - gains[0]
+    den = a - 2 * b + c
+    g = gains[i] + (0.5 * h * (a - c) / den if den > 0 else 0.0)
+    return float(np.clip(g, gains[0], gains[-1]))
 
 
 def _fit_with_load_gain(x0, F0, E, frequency, load_gain, preload):
