@@ -113,15 +113,15 @@ def main(argv=None):
     spec = load_spring()
     el, table = identify_element(spec, work / "identify", workers=args.workers)
     el.write(work / "element.toml")
+    el0, _ = identify_element(spec, work / "identify", workers=args.workers, load_gain=0.0)
     L = ["# The hysteretic spring element against the FE and CalculiX (reference spring)", "",
          f"Element: {el.stiffness.size} sliders (slip displacements "
          f"{', '.join(f'{1e3 * d:.3g}' for d in el.slip)} mm), k_inf {el.elastic_stiffness / 1e6:.4f} kN/mm, "
          f"stuck stiffness {el.stuck_stiffness / 1e6:.4f} kN/mm, c_s {el.damping:.3g} N s/m, slip limits "
-         f"proportional to the spring's load (load gain {el.load_gain:g}: x max(0, 1 + g k_inf q / P)). With "
-         f"constant limits (g = 0, exactly Masing) tables 1 and 3 are as good (S 0.26 %, E 2.0 % worst) but the "
-         f"drives of table 2 are not: force RMS error 1.17 / 0.91 / 0.72 % of the range and the 4 mm + 0.5 mm "
-         f"minor loops' secant +4.5 % median, 38 % of them within 5 %, 11 % worst (the FE's minor loops are "
-         f"stiffer at the top of the stroke, where the leaves press harder, and softer at the bottom).", "",
+         f"proportional to the spring's load: x max(0, 1 + g k_inf q / P), g = {el.load_gain:.3g} fitted to the "
+         f"shape of the FE's 20 mm loop (its force within {el.info['load_gain_loop_rms_error']:.2%} RMS of the "
+         f"range). Beside it in table 2 the same identification with constant slip limits (g = 0, exactly "
+         f"Masing; `identify_element(..., load_gain=0)`).", "",
          "## 1. FE cyclic tests at 2 Hz (the identification's loops)", "",
          "| A [mm] | S FE [kN/mm] | S element | S error | E FE [J] | E element [J] | E error |",
          "|---|---|---|---|---|---|---|"]
@@ -156,12 +156,14 @@ def main(argv=None):
     results = {}
     for name, label, fn, dur, settle in drives:
         rec = fe_record(work, name, spec, fn, dur)
-        c = compare_drive(el, rec, settle)
-        results[name] = c
-        L.append(f"| {label} | {c['range'] / 1e3:.2f} | {c['rms']:.0f} | {c['rel']:.2%} | {c['n_minor']} | "
-                 f"{c['secant_fe'] / 1e6:.3f} | {c['secant_el'] / 1e6:.3f} | {c['err_median']:+.2%} | "
-                 f"{c['err_max']:.2%} | {c['within']:.0%} | {c['n_big']}, {c['within_big']:.0%}, {c['err_max_big']:.1%} "
-                 f"| {c['energy_balance_error']:.1e} |")
+        for tag, e in ((f"g = {el.load_gain:.2g}", el), ("g = 0", el0)):
+            c = compare_drive(e, rec, settle)
+            if e is el:
+                results[name] = c
+            L.append(f"| {label}, {tag} | {c['range'] / 1e3:.2f} | {c['rms']:.0f} | {c['rel']:.2%} | {c['n_minor']} | "
+                     f"{c['secant_fe'] / 1e6:.3f} | {c['secant_el'] / 1e6:.3f} | {c['err_median']:+.2%} | "
+                     f"{c['err_max']:.2%} | {c['within']:.0%} | {c['n_big']}, {c['within_big']:.0%}, "
+                     f"{c['err_max_big']:.1%} | {c['energy_balance_error']:.1e} |")
     L += ["", "Goals: force RMS error < 5 % of the force range; minor loops' secant stiffness within 5 %. Minor "
               f"loop: consecutive reversals of the deflection {MINOR_MIN * 1e3:g}-{MINOR_SPAN * 1e3:g} mm apart after the "
               "rise (secant dF/dx between them, the FE force on the 100 Hz channel). Both start from the preload "

@@ -318,6 +318,7 @@ def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: floa
     (:meth:`SpringElement.loop_metrics`).
     """
     loop = None
+    source = "given" if load_gain is not None else "assumed (no FE loop)"
     if surfaces is None:
         from leafspring.fem.sweep import run_sweep
 
@@ -341,8 +342,7 @@ def identify_element(spec, out_dir, *, amplitudes=ID_AMPLITUDES, frequency: floa
     info = {"spring_digest": spec.content_hash(), "spring_source": spring_source, "frequency_Hz": f_id,
             "amplitudes_m": x0, "S_error": [r["S_error"] for r in table],
             "E_error": [r["E_error"] for r in table], "preload_N": float(spec.preload),
-            "load_gain_from": "assumed (no FE loop)" if loop is None else
-                              f"the FE loop at {1e3 * float(np.max(amplitudes)):g} mm"}
+            "load_gain_from": source if loop is None else f"the FE loop at {1e3 * float(np.max(amplitudes)):g} mm"}
     if loop is not None:
         info["load_gain_loop_rms_error"] = _loop_error(el, *loop)
     el = SpringElement(el.elastic_stiffness, el.stiffness, el.slip, el.damping, el.load_gain, el.preload, info=info)
