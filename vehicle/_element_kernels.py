@@ -86,7 +86,7 @@ def element_history(q, qdot, k_inf, k, d, c, offset, gl, s, out_force, out_slide
         out_slider_work[i] = w
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _deriv_element(system, spring, x, u, s, out, force):
     """out = A0 x + B0 u plus each axle's element force through its column of A (trial return maps from s);
     force (n_axles,) receives the force of one spring per axle [N]."""
