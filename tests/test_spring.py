@@ -131,7 +131,9 @@ def test_profile_and_supports_keys_are_checked_too():
 
 
 def test_every_shipped_spring_loads_without_unknown_keys():
-    for f in sorted(default_spring_path().parent.glob("*.toml")):
+    springs = [f for f in sorted(default_spring_path().parent.glob("*.toml")) if not f.name.endswith("-element.toml")]
+    assert len(springs) >= 4  # reference, asymmetric, nip-and-shackle, rebound-polymer
+    for f in springs:  # (*-element.toml are the ride's hysteretic elements, not spring files)
         s = load_spring(f)  # strict: an unknown key would raise
         assert loads_spring(s.to_toml()) == s, f
 
