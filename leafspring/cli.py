@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "leafspring.fem.sweep_commands",
     "leafspring.vehicle.commands",
     "leafspring.vehicle.element_commands",
+    "leafspring.vehicle.fmu",
     "leafspring.gap.commands",
 )
 
