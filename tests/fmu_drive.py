@@ -5,7 +5,8 @@ usage: python fmu_drive.py FMU IN.npz OUT.npz
 IN.npz: t (n,) communication points [s], q (n,) deflection [m], qd (n,) rate [m/s], params (json text:
 {name: value} set in initialization mode). At each point the inputs are set, force and slider_work read (direct
 feedthrough), then doStep to the next point. A doStep that fails is recorded (status) and the drive goes on.
-OUT.npz: force, work (n,), status (n,) int (0 ok, else the fmi2Status of that doStep).
+OUT.npz: force, work (n,), status (n,) int (0 ok, else the fmi2Status of that doStep); the FMU is unzipped
+beside OUT (folder unzipped/).
 
 A process of its own, importing only numpy and fmpy, ending with os._exit after writing OUT: in a Python that
 had also imported scipy (as leafspring does), the interpreter's exit after running a pythonfmu 0.7.0 FMU aborted
@@ -28,7 +29,8 @@ def main(fmu_path, inp, out):
     params = json.loads(str(d["params"]))
     md = read_model_description(fmu_path)
     vr = {v.name: (v.valueReference, v.type) for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu_path), modelIdentifier=md.coSimulation.modelIdentifier,
+    unzipped = extract(fmu_path, unzipdir=os.path.join(os.path.dirname(os.path.abspath(out)), "unzipped"))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
                     instanceName="spring")
     fmu.instantiate()
     fmu.setupExperiment(startTime=float(t[0]))
