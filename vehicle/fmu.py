@@ -151,7 +151,8 @@ EPILOG = """the FMU (FMI 2.0 co-simulation, model identifier LeafspringElement):
   outputs     force [N] about the preload, slider_work [J]
   parameters  the element file's values, load_direction (+1 compression positive as in element.toml,
               -1 extension positive as in `leafspring ride`), start_preloaded, max_substep [m]
-It runs in the host's embedded Python (pythonfmu's wrapper; the slave needs only the standard library)."""
+It runs in the host's embedded Python (pythonfmu's wrapper; pythonfmu's Python files travel inside the FMU,
+the slave needs nothing else but the standard library: no numba, numpy or leafspring)."""
 
 
 def register(sub) -> None:
