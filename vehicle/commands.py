@@ -115,6 +115,9 @@ def register(sub) -> None:
     rate.add_argument("--full-rate", action="store_true",
                       help="write every integration step (ride.csv grows by ~170 bytes a step)")
     ride.set_defaults(func=_ride, check=_check_ride)
+    from .fe_commands import add_fe_arguments
+
+    add_fe_arguments(ride)
     study.add_argument("--speeds", type=float, nargs="+", default=None, metavar="V",
                        help="speeds [m/s], default 5 10 ... 40")
     study.add_argument("--classes", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6], metavar="C",
@@ -160,6 +163,10 @@ def _check_ride_common(args):
 def _check_ride(args):
     from leafspring.cli import check_number
 
+    if getattr(args, "fe_spring", None) is not None:
+        from .fe_commands import check_fe
+
+        return check_fe(args)
     check_number("--speed", args.speed, unit="m/s", example=10)
     mode = "linear" if (args.linear or args.surfaces is None) else "nonlinear"
     if mode == "nonlinear" and (args.k1 is not None or args.c1 is not None):
@@ -301,6 +308,10 @@ def _track(args) -> int:
 
 
 def _ride(args) -> int:
+    if getattr(args, "fe_spring", None) is not None:
+        from .fe_commands import run_fe
+
+        return run_fe(args)
     from .outputs import write_ride
     from .ride import DEFAULT_OUTPUT_RATE, RideConfig, simulate_with_companion
     from .track import BumpTrack, random_track

@@ -74,6 +74,7 @@ __all__ = ["FERideConfig", "FESpring", "SpringPool", "ride_fe", "write_fe_ride",
 CHANNELS = ("supports", "actuator")
 CHECKPOINT_NAME = "fe_ride.checkpoint"
 CHECKPOINT_EVERY = 2.0  # [s] of ride time between checkpoints
+PROGRESS_EVERY = 100  # exchange steps between progress reports
 MAX_EXCHANGE_STEP = 0.01  # [s] the wagon's RK4 step must resolve its 25 Hz modes
 
 
@@ -253,15 +254,22 @@ def _w_set_state(axles, blobs):
         _SPRINGS[a].set_state(b)
 
 
+def _w_cpu():
+    return time.process_time()
+
+
 def _w_energy(axles):
     return [_SPRINGS[a].energy() for a in axles]
 
 
 class SpringPool:
-    """The four FE springs on ``workers`` processes (axles dealt round-robin); 1: in this process.
+    """The four FE springs on ``workers`` processes (axles dealt round-robin), this process being one of them
+    (it advances its own springs while the others run: one pipe round trip per exchange step, not a wait on
+    every worker); 1: all in this process.
 
-    Every call goes to all workers at once and waits for all (one exchange step). The workers are
-    :mod:`leafspring.parallel`'s (fresh interpreters that die with this process); :meth:`close` ends them.
+    Every call goes to all groups at once and waits for all (one exchange step). The other processes are
+    :mod:`leafspring.parallel`'s workers (fresh interpreters that die with this process); :meth:`close`
+    ends them.
     """
 
     def __init__(self, spring, element_size, channel, h, workers):
@@ -277,20 +285,20 @@ class SpringPool:
 
             root = logging.getLogger()
             setup = {"sys_path": list(sys.path), "log_level": root.level if root.handlers else None}
-            self._procs = [_Worker(setup) for _ in range(self.workers)]
+            self._procs = [_Worker(setup) for _ in range(self.workers - 1)]
         infos = self._all(_w_build, [(g, spring, element_size, channel, h) for g in self.groups])
         self.info = infos[0]
 
     def _all(self, fn, args_per_group):
-        """fn(*args) on every group (worker); the replies in group order."""
+        """fn(*args) on every group (group 0 here, the others on the workers); the replies in group order."""
         if not self._procs:
             return [fn(*a) for a in args_per_group]
         from leafspring.parallel import WorkerError, _recv, _send
 
         self._task += 1
-        for w, a in zip(self._procs, args_per_group):
+        for w, a in zip(self._procs, args_per_group[1:]):
             _send(w.proc.stdin, (self._task, fn, a))
-        out = []
+        out = [fn(*args_per_group[0])]
         for w in self._procs:
             try:
                 msg = _recv(w.proc.stdout)
@@ -303,6 +311,10 @@ class SpringPool:
                 raise exc
             out.append(msg[2])
         return out
+
+    def cpu_times(self) -> list:
+        """CPU time [s] each process has spent (this one first)."""
+        return self._all(_w_cpu, [()] * self.workers)
 
     def forces(self, d0, d1) -> np.ndarray:
         """One exchange step of all four springs: compression d0 -> d1 (4,) [m]; returns forces (4,) [N]."""
@@ -365,7 +377,7 @@ def _key(config: FERideConfig, track, duration) -> str:
 
 
 def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_dir=None, progress=None,
-            stop_after: float | None = None) -> dict:
+            stop_after: float | None = None, checkpoint_every: float = CHECKPOINT_EVERY) -> dict:
     """Ride the wagon over ``track`` with the FE spring in the loop on every axle (module docstring).
 
     Parameters
@@ -376,6 +388,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     out_dir : folder for the checkpoint (None: no checkpoint); a checkpoint of the same ride there is resumed
     progress : callable(done_steps, total_steps), optional
     stop_after : [s] of ride time: stop (after writing a checkpoint) once reached, as a kill would (tests)
+    checkpoint_every : [s] of ride time between checkpoints (the results do not depend on it)
 
     Returns
     -------
@@ -437,7 +450,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         lw = p.body_half_pivot_distance
         b1, b2 = P_BOGIE_BOUNCE
         qa = np.array(Q_AXLE)
-        block = max(1, int(round(CHECKPOINT_EVERY / h)))
+        block = max(1, int(round(checkpoint_every / h)))
         t_loop = time.perf_counter()
         for g0 in range(k0, n, block):
             nb = min(block, n - g0)
@@ -482,6 +495,8 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
                 if (k + 1) % stride == 0:
                     i = (k + 1) // stride
                     keep[i], keep_xd[i], keep_f[i] = x, xd, f_comp
+                if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
+                    progress(k + 1, n)
             done = g0 + nb
             if progress is not None:
                 progress(done, n)
@@ -497,6 +512,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
                 return None
         loop_wall = time.perf_counter() - t_loop
         energy = pool.energy()
+        cpu = pool.cpu_times()
     finally:
         pool.close()
     wall = wall_before + time.perf_counter() - t_wall
@@ -551,6 +567,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "energy_balance_error_max": float(max(e["energy_balance_error"] for e in energy)),
         "fe_energies_J": energy,
         "workers": pool.workers,
+        "cpu_time_s": [float(c) for c in cpu],
         "wall_time_s": wall,
         "loop_wall_time_s": loop_wall,
         "real_time_factor": duration_s / wall if wall > 0 else float("inf"),
