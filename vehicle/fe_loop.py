@@ -40,8 +40,11 @@ At each exchange step t_n -> t_n+1 (h = the wagon's RK4 step, default 1 ms):
    deflection q_bar of that interval. A force held constant over the step would lag the spring by h/2 and
    put a negative damping of about omega h / 4 into every mode (0.04 at the 25 Hz bogie-on-pivot mode, more
    than half of its damping); along k_ref the lag acts only on the part of the force that k_ref does not
-   predict (friction, damping, the stuck/slipping stiffness difference), which makes the scheme second order
-   in the elastic part. k_ref is the spring's secant stiffness at the preload, F_pre / d_pre;
+   predict (friction, damping, the stuck/slipping stiffness difference). k_ref is the spring's stiffness for
+   a small reversal at the preload (:func:`reversal_stiffness`): with friction the stuck stiffness, which most
+   of a ride's small, fast motions see (Masing's rule), so the lag acts mainly on the slip phases. On the
+   reference spring (mu = 0.3, 0.5 s ride, 50 mm elements) the secant 2.3 kN/mm as k_ref gave body RMS
+   0.1456 / 0.1429 m/s^2 at h = 1 / 0.5 ms (1.9 %), the reversal stiffness 6.5 kN/mm 0.14263 / 0.14262;
 2. each FE spring advances over [t_n, t_n+1] (its own stable step, an integer number of sub-steps per h)
    with its clamp interpolated linearly from q_n to q_n+1, and returns its force averaged over the interval
    (the average, not the end value: the instantaneous force carries the leaves' bending modes at 50-250 Hz
@@ -85,7 +88,8 @@ class FERideConfig:
     speed [m/s]; dt: the exchange step h = the wagon's RK4 step [s]; spring: spring file (None: the shipped
     reference spring); element_size [m] of the FE mesh; channel: ``supports`` (default) or ``actuator``
     (module docstring); workers: processes for the four springs (1: in this process); output_rate [Hz] of
-    the kept histories (None: every step); k_ref [N/m]: the coupling's reference stiffness (None: F_pre/d_pre);
+    the kept histories (None: every step); k_ref [N/m]: the coupling's reference stiffness (None: the spring's
+    reversal stiffness, :func:`reversal_stiffness`);
     params: the wagon.
     """
 
@@ -114,6 +118,22 @@ class FERideConfig:
 # one FE spring in the rig frame
 # ---------------------------------------------------------------------------------------------
 
+REVERSAL_STROKE = 1.0e-4  # [m] the small unloading from the preload that measures the reversal stiffness
+
+
+def reversal_stiffness(qs, d_pre: float, stroke: float = REVERSAL_STROKE) -> float:
+    """The spring's stiffness for a small reversal at the preload [N/m]: quasi-static unloading by ``stroke``
+    from the preload state of ``qs`` (a :class:`~leafspring.fem.quasistatic.QuasiStatic`), on a copy (the
+    state of ``qs`` is left as it is). With friction this is the stuck stiffness of Masing's rule (~6.5 kN/mm
+    for the reference spring, against its 2.3 kN/mm secant); without, the elastic tangent. 0.1 mm: small
+    enough to stay stuck, large enough for the relaxation's residual (dr_tol) to stay below 1 % of it."""
+    import copy
+
+    q2 = copy.deepcopy(qs)
+    F0 = q2.force()
+    return float((F0 - q2.move_to(d_pre - stroke)) / stroke)
+
+
 class FESpring:
     """One FE spring at its preload, its clamp driven by a deflection history, its force read back.
 
@@ -124,7 +144,7 @@ class FESpring:
     channel : "supports" or "actuator" (module docstring)
 
     Attributes after construction: ``d_pre`` [m] preload displacement, ``F_pre`` [N] its force (full spring),
-    ``dt`` the FE step, ``factor`` (2: half model).
+    ``k_reversal`` [N/m] (:func:`reversal_stiffness`), ``dt`` the FE step, ``factor`` (2: half model).
     """
 
     def __init__(self, spec, element_size: float = 0.020, channel: str = "supports"):
@@ -139,6 +159,7 @@ class FESpring:
                                      **solver_damping(spec, q_rig, asm.model.group, driven=True))
         self.qs, self.state, self.channel = qs, st, channel
         self.d_pre, self.F_pre, self.preload = float(d_pre), float(F_pre), float(P)
+        self.k_reversal = reversal_stiffness(qs, d_pre)
         self.factor = float(qs.factor)
         m = asm.model
         self.n_elements = int(asm.mesh.n_elem)
@@ -237,7 +258,8 @@ def _w_build(axles, spring, element_size, channel, h):
             s.set_state(blob)
             _SPRINGS[a] = s
     return {"d_pre": first.d_pre, "F_pre": first.F_pre, "preload": first.preload, "fe_dt": first.dt,
-            "n_sub": first.n_sub, "n_elements": first.n_elements, "spring_hash": spec.content_hash(),
+            "n_sub": first.n_sub, "n_elements": first.n_elements, "k_reversal": first.k_reversal,
+            "spring_hash": spec.content_hash(),
             "spring": str(spec.source), "friction": float(spec.friction)}
 
 
@@ -423,7 +445,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     pool = SpringPool(config.spring, config.element_size, config.channel, h, config.workers)
     try:
         info = pool.info
-        k_ref = float(config.k_ref) if config.k_ref is not None else info["F_pre"] / info["d_pre"]
+        k_ref = float(config.k_ref) if config.k_ref is not None else info["k_reversal"]
         model, A, B0, b = _wagon(p, k_ref)
         # RK4 of the linear part with the forces' offset held over the step: x' = A x + B0 u(t) + b f
         n_out = n // stride + 1
@@ -553,6 +575,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "deflection_max_m": float(np.nanmax(np.abs(keep[:, qa]))),
         "force_channel": config.channel,
         "k_ref_N_per_m": k_ref,
+        "reversal_stiffness_N_per_m": info["k_reversal"],
         "fe_time_step_s": info["fe_dt"],
         "fe_substeps_per_exchange": info["n_sub"],
         "fe_element_size_m": config.element_size,

@@ -1,0 +1,116 @@
+"""The FE spring in the loop: exchange-step convergence, FE energy balance, and the wall time of a 60 s ride.
+
+    nice -n 10 python benchmarks/bench_ride_fe.py [--part halving|timing|all] [--halving-duration 10]
+        [--out benchmarks/results/ride_fe.md]
+
+halving: class 4 at 20 m/s, the reference spring (mu = 0.3, 20 mm elements), rides of ``--halving-duration`` s
+with exchange steps h = 2, 1, 0.5 ms; body acceleration RMS, Sperling Wz, bogie RMS and spring-force RMS of each
+and their change on halving h (goal: < 0.5 % in body RMS from 1 ms to 0.5 ms), the FE energy-balance error of
+each spring (goal < 1 %).
+timing: a 60 s ride at 20 m/s on class 4 (1.3 km of track), the default command
+``leafspring ride --fe-spring --speed 20 --length 1300 --duration 60`` on all cores (2 processes); wall time
+(goal < 10 min) and CPU time per process. The machine is shared: a wall time measured while other work runs
+is an upper bound; the CPU time of the busiest process is what the ride costs on a free core per process.
+Every ride's summary is kept in benchmarks/results/ride_fe_runs/ (small JSON); a rerun reuses them unless
+``--fresh``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+RUNS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "ride_fe_runs")
+KEYS = ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz", "bogie_accel_rms_m_per_s2",
+        "spring_force_rms_N")
+
+
+def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4):
+    from leafspring.io import write_json
+    from leafspring.vehicle.fe_loop import FERideConfig, ride_fe
+    from leafspring.vehicle.track import random_track
+
+    path = os.path.join(RUNS, name + ".json")
+    if os.path.exists(path) and not fresh:
+        with open(path) as fh:
+            return json.load(fh)
+    os.makedirs(RUNS, exist_ok=True)
+    track = random_track(track_class, length, 0)
+    cfg = FERideConfig(speed=speed, dt=h, workers=workers, output_rate=None)
+    t0 = time.perf_counter()
+    load0 = os.getloadavg()[0]
+    def progress(done, total):
+        if done % max(1, total // 20) < 100:
+            print(f"{name}: {done}/{total} steps, {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+
+    res = ride_fe(track, cfg, duration=duration, progress=progress)
+    s = dict(res["summary"])
+    s.pop("fe_energies_J", None)
+    s.update(bench_wall_s=time.perf_counter() - t0, load_start=load0, load_end=os.getloadavg()[0],
+             track_class=track_class)
+    write_json(path, s)
+    return s
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("halving", "timing", "all"), default="all")
+    ap.add_argument("--halving-duration", type=float, default=10.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--fresh", action="store_true", help="rerun rides whose summaries are stored")
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results",
+                                                  "ride_fe.md"))
+    args = ap.parse_args(argv)
+    from _table import emit
+
+    lines = ["# The FE spring in the loop: exchange step, energy balance, wall time", "",
+             f"{platform.machine()}, {os.cpu_count()} cores (shared with other work: wall times are upper bounds); "
+             f"reference spring (mu = 0.3, 20 mm elements, half model), supports force channel, class 4 rail "
+             f"(seed 0), 20 m/s.", ""]
+    if args.part in ("halving", "all"):
+        D = args.halving_duration
+        rows = []
+        for h in (2e-3, 1e-3, 5e-4):
+            s = _ride(f"halving_{D:g}s_h{h * 1e3:g}ms", speed=20.0, duration=D, length=20.0 * D + 60.0, h=h,
+                      workers=args.workers, fresh=args.fresh)
+            rows.append((h, s))
+        lines += [f"## Exchange-step halving ({D:g} s rides)", "",
+                  "| h [ms] | FE sub-steps per h | body RMS [m/s^2] | change on halving | Wz | bogie RMS [m/s^2] "
+                  "| spring-force RMS [N] | change | FE energy-balance error (max of 4) | wall [s] |",
+                  "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        prev = None
+        for h, s in rows:
+            ch = "" if prev is None else f"{100 * (s['body_accel_rms_m_per_s2'] / prev['body_accel_rms_m_per_s2'] - 1):+.3f} %"
+            chf = "" if prev is None else f"{100 * (s['spring_force_rms_N'] / prev['spring_force_rms_N'] - 1):+.3f} %"
+            lines.append(f"| {h * 1e3:g} | {s['fe_substeps_per_exchange']} | {s['body_accel_rms_m_per_s2']:.5f} | {ch} | "
+                         f"{s['sperling_wz']:.4f} | {s['bogie_accel_rms_m_per_s2']:.5f} | {s['spring_force_rms_N']:.1f} "
+                         f"| {chf} | {s['energy_balance_error_max']:.2e} | {s['wall_time_s']:.0f} |")
+            prev = s
+        lines.append("")
+    if args.part in ("timing", "all"):
+        s = _ride("timing_60s", speed=20.0, duration=60.0, length=1300.0, h=1e-3, workers=args.workers,
+                  fresh=args.fresh)
+        cpu = s["cpu_time_s"]
+        lines += ["## A 60 s ride at 20 m/s, class 4", "",
+                  "| ride [s] | processes | wall [s] | CPU per process [s] | load average (start, end) | body RMS "
+                  "[m/s^2] | Wz | bogie RMS | spring-force RMS [N] | FE energy-balance error (max) |",
+                  "|---:|---:|---:|---|---|---:|---:|---:|---:|---:|",
+                  f"| {s['duration_s']:g} | {s['workers']} | {s['wall_time_s']:.0f} | "
+                  f"{', '.join(f'{c:.0f}' for c in cpu)} | {s['load_start']:.1f}, {s['load_end']:.1f} | "
+                  f"{s['body_accel_rms_m_per_s2']:.4f} | {s['sperling_wz']:.3f} | {s['bogie_accel_rms_m_per_s2']:.4f} "
+                  f"| {s['spring_force_rms_N']:.0f} | {s['energy_balance_error_max']:.2e} |", "",
+                  f"Goal: < 600 s wall on 2 cores. Measured wall {s['wall_time_s']:.0f} s "
+                  f"({'met' if s['wall_time_s'] < 600 else 'not met'} as measured); the busiest process's CPU time "
+                  f"{max(cpu):.0f} s is the wall time on 2 free cores up to the exchange latency "
+                  f"({'met' if max(cpu) < 600 else 'not met'} on that measure).", ""]
+    emit(lines, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
