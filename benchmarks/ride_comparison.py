@@ -1,0 +1,228 @@
+"""How far the linear and the surface rides are from the FE spring in the loop (not a test; slow). Run::
+
+    leafspring sweep --workers 2 --out results/default_sweep        # the surfaces of (b)
+    nice -n 10 python benchmarks/ride_comparison.py --surfaces results/default_sweep \\
+        [--classes 3 4 5] [--speeds 10 20 30 40] [--duration 60] [--bump-speeds 10 20] [--no-random]
+        [--element FILE] [--out benchmarks/results/ride_comparison.md]
+
+Every case (a rail: class C at V m/s for --duration s, seed 0; or the paper's Fig. 20 bump, 20 mm x 1 m,
+ridden to the end of its 120 m track) is ridden with
+
+  (a) constant k1, c1 (the paper's linear case; the project's defaults 2.3e6 N/m, 1.5e4 N s/m per spring),
+  (b) the surfaces and the STFT tracker (the paper's nonlinear case), (b-fp) the same with --fixed-point,
+  (c) the hysteretic spring element, if ``--element FILE`` is given (through ``leafspring ride --element FILE``;
+      the column stays empty otherwise),
+  (d) the FE spring in the loop (``leafspring.vehicle.fe_loop``, the reference spring at 20 mm elements),
+
+and the table gives body acceleration RMS and maximum, Sperling Wz, bogie acceleration RMS and spring-force
+RMS of each, each against (d) in per cent. ride_comparison.png: body-acceleration PSDs (Welch) per case.
+One FE ride of 60 s costs about 400 s of CPU per process on this machine (``benchmarks/results/ride_fe.md``),
+so the full table (12 rails + the bump) takes hours on 2 cores: each case's results are stored in
+benchmarks/results/ride_comparison_runs/ (small JSON, PSD included) and reused on a rerun; ``--cases`` runs a
+subset.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _table import emit  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "benchmarks" / "results" / "ride_comparison_runs"
+METRICS = (("body_accel_rms_m_per_s2", "body RMS"), ("body_accel_max_m_per_s2", "body max"),
+           ("sperling_wz", "Wz"), ("bogie_accel_rms_m_per_s2", "bogie RMS"), ("spring_force_rms_N", "force RMS"))
+NPERSEG = 4096
+
+
+def _psd(body, dt):
+    from scipy.signal import welch
+
+    body = np.asarray(body, dtype=float)
+    f, p = welch(body, fs=1.0 / dt, nperseg=min(NPERSEG, body.size))
+    keep = f <= 30.0
+    return {"f_Hz": f[keep].tolist(), "psd": p[keep].tolist()}
+
+
+def _track(case):
+    from leafspring.vehicle.track import BumpTrack, random_track
+
+    if case["kind"] == "bump":
+        return BumpTrack()
+    return random_track(case["class"], case["speed"] * case["duration"] + 60.0, 0)
+
+
+def _ride_linear_or_surfaces(case, mode, surfaces, fixed_point=False):
+    from leafspring.vehicle.fe_loop import linear_ride_metrics
+    from leafspring.vehicle.ride import RideConfig, simulate
+
+    track = _track(case)
+    if mode == "linear":
+        cfg = RideConfig(speed=case["speed"], mode="linear", output_rate=None)
+        res = simulate(track, cfg, duration=case.get("duration"))
+    else:
+        cfg = RideConfig(speed=case["speed"], mode="nonlinear", fixed_point=fixed_point, output_rate=None)
+        res = simulate(track, cfg, surfaces, duration=case.get("duration"))
+    s = {k: res.summary[k] for k in ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz")}
+    s.update(linear_ride_metrics(res))
+    s["psd"] = _psd(res.outputs["body_centre"], cfg.dt)
+    return s
+
+
+def _ride_fe(case, workers):
+    from leafspring.vehicle.fe_loop import FERideConfig, ride_fe
+
+    track = _track(case)
+    res = ride_fe(track, FERideConfig(speed=case["speed"], workers=workers, output_rate=None),
+                  duration=case.get("duration"))
+    s = {k: res["summary"][k] for k in ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz",
+                                        "bogie_accel_rms_m_per_s2", "spring_force_rms_N",
+                                        "energy_balance_error_max", "wall_time_s", "cpu_time_s")}
+    s["psd"] = _psd(res["body"], res["summary"]["dt_s"])
+    return s
+
+
+def _ride_element(case, element_file):
+    """(c) through the command line of the element ride (``leafspring ride --element FILE``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        argv = [sys.executable, "-m", "leafspring.cli", "ride", "--element", element_file, "--speed",
+                str(case["speed"]), "--full-rate", "--out", tmp]
+        if case["kind"] == "bump":
+            argv.append("--bump")
+        else:
+            argv += ["--track-class", str(case["class"]), "--length",
+                     str(case["speed"] * case["duration"] + 60.0)]
+        p = subprocess.run(argv, capture_output=True, text=True)
+        if p.returncode != 0:
+            raise RuntimeError(f"leafspring ride --element: {p.stderr.strip()}")
+        with open(os.path.join(tmp, "summary.json")) as fh:
+            s = json.load(fh)
+        cols = np.genfromtxt(os.path.join(tmp, "ride.csv"), delimiter=",", names=True)
+        s["psd"] = _psd(cols["body_centre_accel_m_per_s2"], float(cols["t_s"][1] - cols["t_s"][0]))
+    return s
+
+
+def _cached(name, fn):
+    from leafspring.io import write_json
+
+    path = RUNS / f"{name}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    RUNS.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    s = fn()
+    s["bench_wall_s"] = time.perf_counter() - t0
+    write_json(path, s)
+    return s
+
+
+def _case_name(case):
+    if case["kind"] == "bump":
+        return f"bump_v{case['speed']:g}"
+    return f"class{case['class']}_v{case['speed']:g}_{case['duration']:g}s"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--surfaces", required=True, help="sweep folder (or its surfaces.csv) for (b)")
+    ap.add_argument("--classes", type=int, nargs="+", default=[3, 4, 5])
+    ap.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
+    ap.add_argument("--duration", type=float, default=60.0, help="ride time of the random rails [s]")
+    ap.add_argument("--bump-speeds", type=float, nargs="*", default=[20.0])
+    ap.add_argument("--no-random", action="store_true", help="the bump only")
+    ap.add_argument("--element", default=None, help="element file for (c) (leafspring ride --element FILE)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "ride_comparison.md"))
+    a = ap.parse_args(argv)
+
+    from leafspring.fem.surfaces import load
+
+    surf = load(a.surfaces)
+    cases = [] if a.no_random else [{"kind": "rail", "class": c, "speed": v, "duration": a.duration}
+                                     for c in a.classes for v in a.speeds]
+    cases += [{"kind": "bump", "speed": v} for v in a.bump_speeds]
+    rides = {}
+    for case in cases:
+        name = _case_name(case)
+        r = {"a": _cached(name + "_a", lambda: _ride_linear_or_surfaces(case, "linear", surf)),
+             "b": _cached(name + "_b", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf)),
+             "b-fp": _cached(name + "_bfp", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf, True))}
+        if a.element:
+            r["c"] = _cached(name + "_c", lambda: _ride_element(case, a.element))
+        r["d"] = _cached(name + "_d", lambda: _ride_fe(case, a.workers))
+        rides[name] = r
+        print(f"{name}: done", file=sys.stderr, flush=True)
+
+    models = ["a", "b", "b-fp", "c", "d"]
+    label = {"a": "(a) linear", "b": "(b) surfaces", "b-fp": "(b) surfaces, fixed point", "c": "(c) element",
+             "d": "(d) FE in the loop"}
+    lines = ["# The linear and surface rides against the FE spring in the loop", "",
+             f"Surfaces: `{a.surfaces}`. (d): the reference spring (mu = 0.3, 20 mm elements), supports channel, "
+             f"exchange step 1 ms. Each cell: the value, and in brackets the difference from (d) in per cent. "
+             f"(c) empty: not run (give --element FILE).", ""]
+    for key, title in METRICS:
+        lines += [f"## {title}", "", "| case | " + " | ".join(label[m] for m in models) + " |",
+                  "|---|" + "---:|" * len(models)]
+        for name, r in rides.items():
+            ref = r["d"][key]
+            cells = []
+            for m in models:
+                if m not in r or key not in r[m]:
+                    cells.append("")
+                    continue
+                v = r[m][key]
+                cells.append(f"{v:.4g}" if m == "d" else f"{v:.4g} ({100 * (v / ref - 1):+.1f} %)")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += ["FE energy-balance error (max of the 4 springs) and cost of (d):", "",
+              "| case | energy-balance error | wall [s] | CPU per process [s] |", "|---|---:|---:|---|"]
+    for name, r in rides.items():
+        d = r["d"]
+        lines.append(f"| {name} | {d['energy_balance_error_max']:.1e} | {d['wall_time_s']:.0f} | "
+                     f"{', '.join(f'{c:.0f}' for c in d['cpu_time_s'])} |")
+    lines.append("")
+    _plot(rides, label, Path(a.out).with_suffix(".png"))
+    lines.append(f"Body-acceleration PSDs: `{Path(a.out).with_suffix('.png').name}`.")
+    emit(lines, a.out)
+    return 0
+
+
+def _plot(rides, label, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from leafspring.io import save_figure
+
+    n = len(rides)
+    cols = min(3, n)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax, (name, r) in zip(axes.flat, rides.items()):
+        for m in ("a", "b", "b-fp", "c", "d"):
+            if m in r and "psd" in r[m]:
+                ax.semilogy(r[m]["psd"]["f_Hz"], r[m]["psd"]["psd"], lw=1.4 if m == "d" else 0.9, label=label[m],
+                            color="k" if m == "d" else None)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("f [Hz]")
+        ax.set_ylabel("body accel PSD [(m/s$^2$)$^2$/Hz]")
+        ax.set_xlim(0, 30)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7)
+    save_figure(fig, path)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
