@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Outcome", "WorkerError", "map_unordered", "default_workers", "worker_main"]
+__all__ = ["Outcome", "WorkerError", "WorkerProcess", "map_unordered", "default_workers", "worker_main"]
 
 _HEADER = struct.Struct("<Q")
 _WORKER_CODE = "from leafspring.parallel import worker_main; worker_main()"
@@ -294,3 +294,38 @@ def map_unordered(fn, arg_tuples, workers: int | None = None):
                 except (OSError, subprocess.TimeoutExpired):
                     pass
             w.kill()
+
+
+class WorkerProcess:
+    """One worker process that keeps its module state from call to call (e.g. a simulation it advances step
+    by step): :meth:`submit` sends ``fn(*args)`` to it, :meth:`result` waits for the value (re-raising the
+    call's exception), so several workers run at once. A worker of :func:`map_unordered`'s kind: a fresh
+    interpreter that dies with this process, however it ends; :meth:`close` ends it now."""
+
+    def __init__(self):
+        root = logging.getLogger()
+        self._w = _Worker({"sys_path": list(sys.path), "log_level": root.level if root.handlers else None})
+        self._task = 0
+
+    @property
+    def pid(self) -> int:
+        return self._w.proc.pid
+
+    def submit(self, fn, *args) -> None:
+        self._task += 1
+        _send(self._w.proc.stdin, (self._task, fn, args))
+
+    def result(self):
+        try:
+            msg = _recv(self._w.proc.stdout)
+        except EOFError:
+            raise WorkerError(f"worker process {self.pid} ended (exit code {self._w.proc.poll()})") from None
+        if not msg[1]:
+            exc = msg[2]
+            if len(msg) > 3 and msg[3] and hasattr(exc, "add_note"):
+                exc.add_note("in a worker process:\n" + msg[3].rstrip())
+            raise exc
+        return msg[2]
+
+    def close(self) -> None:
+        self._w.kill()

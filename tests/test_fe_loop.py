@@ -151,3 +151,25 @@ def test_cli_refuses_fe_spring_with_linear_constants(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "--k1" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def _raise_value_error():
+    raise ValueError("from the worker")
+
+
+def test_worker_process_runs_calls_in_another_process_and_reraises():
+    import os
+
+    from leafspring.parallel import WorkerProcess
+
+    w = WorkerProcess()
+    try:
+        w.submit(os.getpid)
+        assert w.result() == w.pid != os.getpid()
+        w.submit(_raise_value_error)
+        with pytest.raises(ValueError, match="from the worker"):
+            w.result()
+        w.submit(os.getpid)          # still alive after an exception
+        assert w.result() == w.pid
+    finally:
+        w.close()

@@ -62,9 +62,12 @@ def check_fe(args) -> None:
         raise UserError(f"--fe-spring {args.fe_spring}: a whole-spring model (eyes, shackles, asymmetric leaves) is "
                         f"not supported in the loop yet; give a spring of the reference idealisation")
     if args.output_rate is not None:
-        from .commands import _check_ride_options
+        from .ride import output_stride
 
-        _check_ride_options(args)
+        try:
+            output_stride(args.output_rate, args.dt)
+        except ValueError as exc:
+            raise UserError(f"--output-rate: {exc}") from None
     check_out_dir(args.out)
 
 

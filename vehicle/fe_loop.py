@@ -298,40 +298,19 @@ class SpringPool:
         self.workers = max(1, min(int(workers), N_AXLES))
         self.groups = [list(range(N_AXLES))[i::self.workers] for i in range(self.workers)]
         self._procs = []
-        self._task = 0
         if self.workers > 1:
-            import logging
-            import sys
+            from leafspring.parallel import WorkerProcess
 
-            from leafspring.parallel import _Worker
-
-            root = logging.getLogger()
-            setup = {"sys_path": list(sys.path), "log_level": root.level if root.handlers else None}
-            self._procs = [_Worker(setup) for _ in range(self.workers - 1)]
+            self._procs = [WorkerProcess() for _ in range(self.workers - 1)]
         infos = self._all(_w_build, [(g, spring, element_size, channel, h) for g in self.groups])
         self.info = infos[0]
 
     def _all(self, fn, args_per_group):
         """fn(*args) on every group (group 0 here, the others on the workers); the replies in group order."""
-        if not self._procs:
-            return [fn(*a) for a in args_per_group]
-        from leafspring.parallel import WorkerError, _recv, _send
-
-        self._task += 1
         for w, a in zip(self._procs, args_per_group[1:]):
-            _send(w.proc.stdin, (self._task, fn, a))
+            w.submit(fn, *a)
         out = [fn(*args_per_group[0])]
-        for w in self._procs:
-            try:
-                msg = _recv(w.proc.stdout)
-            except EOFError:
-                raise WorkerError(f"FE spring worker {w.proc.pid} ended (exit code {w.proc.poll()})") from None
-            if not msg[1]:
-                exc = msg[2]
-                if len(msg) > 3 and msg[3] and hasattr(exc, "add_note"):
-                    exc.add_note("in a worker process:\n" + msg[3].rstrip())
-                raise exc
-            out.append(msg[2])
+        out += [w.result() for w in self._procs]
         return out
 
     def cpu_times(self) -> list:
@@ -367,7 +346,7 @@ class SpringPool:
 
     def close(self) -> None:
         for w in self._procs:
-            w.kill()
+            w.close()
         self._procs = []
 
 
@@ -636,10 +615,6 @@ def linear_ride_metrics(result) -> dict:
     """Bogie acceleration RMS and spring-force RMS of a :class:`~leafspring.vehicle.ride.RideResult` kept at
     every step (``output_rate=None``), with the same definitions as the FE ride's summary: the spring force of
     one spring about its preload, k1 q + c1 dq/dt (dq/dt from the state derivative)."""
-    from .ride import _model
-
-    cfg = result.config
-    model, _ = _model(cfg.params)
     q = np.stack([result.outputs[f"deflection_axle{a + 1}"] for a in range(N_AXLES)], axis=1)
     dq = np.gradient(q, result.t, axis=0)
     f = result.k1 * q + result.c1 * dq
