@@ -1,7 +1,7 @@
 """The FE spring in the loop: exchange-step convergence, FE energy balance, and the wall time of a 60 s ride.
 
     nice -n 10 python benchmarks/bench_ride_fe.py [--part halving|timing|all] [--halving-duration 10]
-        [--out benchmarks/results/ride_fe.md]
+        [--steps 2e-3 1e-3 5e-4] [--out benchmarks/results/ride_fe.md]
 
 halving: class 4 at 20 m/s, the reference spring (mu = 0.3, 20 mm elements), rides of ``--halving-duration`` s
 with exchange steps h = 2, 1, 0.5 ms; body acceleration RMS, Sperling Wz, bogie RMS and spring-force RMS of each
@@ -62,6 +62,8 @@ def main(argv=None) -> int:
     ap.add_argument("--part", choices=("halving", "timing", "all"), default="all")
     ap.add_argument("--halving-duration", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--steps", type=float, nargs="+", default=[2e-3, 1e-3, 5e-4],
+                    help="exchange steps of the halving part [s] (rides not stored are run)")
     ap.add_argument("--fresh", action="store_true", help="rerun rides whose summaries are stored")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results",
                                                   "ride_fe.md"))
@@ -75,7 +77,7 @@ def main(argv=None) -> int:
     if args.part in ("halving", "all"):
         D = args.halving_duration
         rows = []
-        for h in (2e-3, 1e-3, 5e-4):
+        for h in sorted(args.steps, reverse=True):
             s = _ride(f"halving_{D:g}s_h{h * 1e3:g}ms", speed=20.0, duration=D, length=20.0 * D + 60.0, h=h,
                       workers=args.workers, fresh=args.fresh)
             rows.append((h, s))

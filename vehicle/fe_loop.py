@@ -370,10 +370,9 @@ def _key(config: FERideConfig, track, duration) -> str:
     d.pop("workers")
     d["track"] = describe_track(track)
     d["duration"] = duration
-    if config.spring is not None:
-        from leafspring.fem.spring import load_spring
+    from leafspring.fem.spring import load_spring
 
-        d["spring_hash"] = load_spring(config.spring).content_hash()
+    d["spring_hash"] = load_spring(config.spring).content_hash()
     return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()
 
 
