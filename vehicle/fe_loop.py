@@ -31,6 +31,10 @@ the rig's: the bogie frame's). Internal, contact and stiffness-damping forces ca
 between nodes). The identity is exact for the discrete scheme; ``tests/test_fe_loop.py`` checks it against
 the roller DOF's own net force step by step, and that quasi-statically R = -F_act.
 
+Preload: the spring file's ``[test] preload`` (the one the surfaces are measured at), not the wagon's static
+load per spring ((50 000 + 2 x 4750) kg x g / 8 = 72.9 kN): like the linear and surface rides, the FE ride is
+computed about the static equilibrium, so all of them ride the spring at the operating point of its surfaces.
+
 Coupling (co-simulation, exchange step h)
 -----------------------------------------
 At each exchange step t_n -> t_n+1 (h = the wagon's RK4 step, default 1 ms):
