@@ -30,7 +30,7 @@ KEYS = ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz", "bo
         "spring_force_rms_N")
 
 
-def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4):
+def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4, stored_only=False):
     from leafspring.io import write_json
     from leafspring.vehicle.fe_loop import FERideConfig, ride_fe
     from leafspring.vehicle.track import random_track
@@ -39,6 +39,8 @@ def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4):
     if os.path.exists(path) and not fresh:
         with open(path) as fh:
             return json.load(fh)
+    if stored_only:
+        return None
     os.makedirs(RUNS, exist_ok=True)
     track = random_track(track_class, length, 0)
     cfg = FERideConfig(speed=speed, dt=h, workers=workers, output_rate=None)
@@ -65,6 +67,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=float, nargs="+", default=[2e-3, 1e-3, 5e-4],
                     help="exchange steps of the halving part [s] (rides not stored are run)")
     ap.add_argument("--fresh", action="store_true", help="rerun rides whose summaries are stored")
+    ap.add_argument("--stored-only", action="store_true", help="tabulate the stored rides only, run none")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results",
                                                   "ride_fe.md"))
     args = ap.parse_args(argv)
@@ -79,24 +82,31 @@ def main(argv=None) -> int:
         rows = []
         for h in sorted(args.steps, reverse=True):
             s = _ride(f"halving_{D:g}s_h{h * 1e3:g}ms", speed=20.0, duration=D, length=20.0 * D + 60.0, h=h,
-                      workers=args.workers, fresh=args.fresh)
-            rows.append((h, s))
+                      workers=args.workers, fresh=args.fresh, stored_only=args.stored_only)
+            if s is not None:
+                rows.append((h, s))
         lines += [f"## Exchange-step halving ({D:g} s rides)", "",
                   "| h [ms] | FE sub-steps per h | body RMS [m/s^2] | change on halving | Wz | bogie RMS [m/s^2] "
-                  "| spring-force RMS [N] | change | FE energy-balance error (max of 4) | wall [s] |",
-                  "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+                  "| spring-force RMS [N] | change | FE energy-balance error (max of 4) | wall [s] | CPU per process "
+                  "per ride second [s] |",
+                  "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
         prev = None
         for h, s in rows:
             ch = "" if prev is None else f"{100 * (s['body_accel_rms_m_per_s2'] / prev['body_accel_rms_m_per_s2'] - 1):+.3f} %"
+            per_second = ", ".join(f"{c / s['duration_s']:.2f}" for c in s["cpu_time_s"])
             chf = "" if prev is None else f"{100 * (s['spring_force_rms_N'] / prev['spring_force_rms_N'] - 1):+.3f} %"
             lines.append(f"| {h * 1e3:g} | {s['fe_substeps_per_exchange']} | {s['body_accel_rms_m_per_s2']:.5f} | {ch} | "
                          f"{s['sperling_wz']:.4f} | {s['bogie_accel_rms_m_per_s2']:.5f} | {s['spring_force_rms_N']:.1f} "
-                         f"| {chf} | {s['energy_balance_error_max']:.2e} | {s['wall_time_s']:.0f} |")
+                         f"| {chf} | {s['energy_balance_error_max']:.2e} | {s['wall_time_s']:.0f} | "
+                         f"{per_second} |")
             prev = s
         lines.append("")
     if args.part in ("timing", "all"):
         s = _ride("timing_60s", speed=20.0, duration=60.0, length=1300.0, h=1e-3, workers=args.workers,
-                  fresh=args.fresh)
+                  fresh=args.fresh, stored_only=args.stored_only)
+    if args.part in ("timing", "all") and s is None:
+        lines += ["## A 60 s ride at 20 m/s, class 4", "", "Not run (no stored result).", ""]
+    elif args.part in ("timing", "all"):
         cpu = s["cpu_time_s"]
         lines += ["## A 60 s ride at 20 m/s, class 4", "",
                   "| ride [s] | processes | wall [s] | CPU per process [s] | load average (start, end) | body RMS "

@@ -1,9 +1,12 @@
 """How far the linear and the surface rides are from the FE spring in the loop (not a test; slow). Run::
 
-    leafspring sweep --workers 2 --out results/default_sweep        # the surfaces of (b)
-    nice -n 10 python benchmarks/ride_comparison.py --surfaces results/default_sweep \\
+    nice -n 10 python benchmarks/ride_comparison.py --surfaces benchmarks/results/ride_comparison_surfaces \\
         [--classes 3 4 5] [--speeds 10 20 30 40] [--duration 60] [--bump-speeds 10 20] [--no-random]
         [--element FILE] [--out benchmarks/results/ride_comparison.md]
+
+The surfaces of (b) in benchmarks/results/ride_comparison_surfaces/ are a sweep of the reference spring,
+``leafspring sweep --amplitudes log:0.00005:0.02:6 --frequencies 2:14:3 --workers 2 --out DIR`` (6 amplitudes
+0.05-20 mm x 2, 5, 8, 11, 14 Hz; its surfaces.json records the run); any sweep folder can be given instead.
 
 Every case (a rail: class C at V m/s for --duration s, seed 0; or the paper's Fig. 20 bump, 20 mm x 1 m,
 ridden to the end of its 120 m track) is ridden with
@@ -147,6 +150,11 @@ def main(argv=None) -> int:
     from leafspring.fem.surfaces import load
 
     surf = load(a.surfaces)
+    import hashlib
+
+    # (b)'s stored results are keyed by the surfaces they were ridden on
+    tag = hashlib.sha256(b"".join(np.ascontiguousarray(v, dtype=float).tobytes() for _, v in
+                                  sorted(surf.grids.items()))).hexdigest()[:8]
     cases = [] if a.no_random else [{"kind": "rail", "class": c, "speed": v, "duration": a.duration}
                                      for c in a.classes for v in a.speeds]
     cases += [{"kind": "bump", "speed": v} for v in a.bump_speeds]
@@ -154,8 +162,8 @@ def main(argv=None) -> int:
     for case in cases:
         name = _case_name(case)
         r = {"a": _cached(name + "_a", lambda: _ride_linear_or_surfaces(case, "linear", surf)),
-             "b": _cached(name + "_b", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf)),
-             "b-fp": _cached(name + "_bfp", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf, True))}
+             "b": _cached(name + f"_b_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf)),
+             "b-fp": _cached(name + f"_bfp_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf, True))}
         if a.element:
             r["c"] = _cached(name + "_c", lambda: _ride_element(case, a.element))
         r["d"] = _cached(name + "_d", lambda: _ride_fe(case, a.workers))
