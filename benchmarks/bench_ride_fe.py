@@ -30,7 +30,7 @@ KEYS = ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz", "bo
         "spring_force_rms_N")
 
 
-def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4, stored_only=False):
+def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4, stored_only=False, **config):
     from leafspring.io import write_json
     from leafspring.vehicle.fe_loop import FERideConfig, ride_fe
     from leafspring.vehicle.track import random_track
@@ -43,7 +43,7 @@ def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4, st
         return None
     os.makedirs(RUNS, exist_ok=True)
     track = random_track(track_class, length, 0)
-    cfg = FERideConfig(speed=speed, dt=h, workers=workers, output_rate=None)
+    cfg = FERideConfig(speed=speed, dt=h, workers=workers, output_rate=None, **config)
     t0 = time.perf_counter()
     load0 = os.getloadavg()[0]
     def progress(done, total):
@@ -61,7 +61,7 @@ def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4, st
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("halving", "timing", "all"), default="all")
+    ap.add_argument("--part", choices=("halving", "timing", "schemes", "all"), default="all")
     ap.add_argument("--halving-duration", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--steps", type=float, nargs="+", default=[2e-3, 1e-3, 5e-4],
@@ -100,6 +100,38 @@ def main(argv=None) -> int:
                          f"| {chf} | {s['energy_balance_error_max']:.2e} | {s['wall_time_s']:.0f} | "
                          f"{per_second} |")
             prev = s
+        lines.append("")
+    if args.part in ("schemes", "all"):
+        lines += ["## Coupling schemes (2 s rides, 50 mm elements)", "",
+                  "Body RMS [m/s^2] at each exchange step h and its change from the step before. k_ref: the "
+                  "coupling's reference stiffness (secant F_pre/d_pre = 2.3 kN/mm, or the reversal stiffness "
+                  "6.5 kN/mm, the default); residual: the FE force beyond k_ref q held over the wagon's step, or "
+                  "extrapolated linearly with its slope over one step or over 1 ms (the default).", "",
+                  "| k_ref | residual | clamp motion | h = 2 ms | 1 ms | 0.5 ms |", "|---|---|---|---:|---:|---:|"]
+        from leafspring.fem.spring import load_spring
+        from leafspring.vehicle.fe_loop import FESpring
+
+        sec = None
+        for kname, resid, base, motion in (("secant", "hold", 1e-3, "linear"), ("reversal", "hold", 1e-3, "hermite"),
+                                           ("reversal", "linear", 0.0, "hermite"),
+                                           ("reversal", "linear", 1e-3, "hermite")):
+            if kname == "secant" and sec is None:
+                fs = FESpring(load_spring(), 0.05)
+                sec = fs.F_pre / fs.d_pre
+            cells, prev = [], None
+            for h in (2e-3, 1e-3, 5e-4):
+                tag = f"scheme_{kname}_{resid}{'' if resid == 'hold' else f'_base{base * 1e3:g}ms'}_{motion}_h{h * 1e3:g}ms"
+                s = _ride(tag, speed=20.0, duration=2.0, length=100.0, h=h, workers=args.workers, fresh=args.fresh,
+                          stored_only=args.stored_only, element_size=0.05, k_ref=sec if kname == "secant" else None,
+                          extrapolation=resid, extrapolation_base=max(base, h), clamp_motion=motion)
+                if s is None:
+                    cells.append("")
+                    continue
+                v = s["body_accel_rms_m_per_s2"]
+                cells.append(f"{v:.5f}" + ("" if prev is None else f" ({100 * (v / prev - 1):+.2f} %)"))
+                prev = v
+            base_s = "" if resid == "hold" else (" (slope over one step)" if base == 0.0 else " (slope over 1 ms)")
+            lines.append(f"| {kname} | {resid}{base_s} | {motion} | " + " | ".join(cells) + " |")
         lines.append("")
     if args.part in ("timing", "all"):
         s = _ride("timing_60s", speed=20.0, duration=60.0, length=1300.0, h=1e-3, workers=args.workers,

@@ -39,21 +39,27 @@ Coupling (co-simulation, exchange step h)
 -----------------------------------------
 At each exchange step t_n -> t_n+1 (h = the wagon's RK4 step, default 1 ms):
 
-1. the wagon takes one RK4 step with each spring's force F(t) = F_bar + k_ref (q(t) - q_bar): the FE force
-   averaged over the previous interval, F_bar, extrapolated along a reference stiffness k_ref from the mean
-   deflection q_bar of that interval. A force held constant over the step would lag the spring by h/2 and
-   put a negative damping of about omega h / 4 into every mode (0.04 at the 25 Hz bogie-on-pivot mode, more
-   than half of its damping); along k_ref the lag acts only on the part of the force that k_ref does not
-   predict (friction, damping, the stuck/slipping stiffness difference). k_ref is the spring's stiffness for
-   a small reversal at the preload (:func:`reversal_stiffness`): with friction the stuck stiffness, which most
-   of a ride's small, fast motions see (Masing's rule), so the lag acts mainly on the slip phases. On the
-   reference spring (mu = 0.3, 0.5 s ride, 50 mm elements) the secant 2.3 kN/mm as k_ref gave body RMS
-   0.1456 / 0.1429 m/s^2 at h = 1 / 0.5 ms (1.9 %), the reversal stiffness 6.5 kN/mm 0.14263 / 0.14262;
+1. the wagon takes one RK4 step with each spring's force F(t) = k_ref q(t) + r(t): a reference stiffness
+   k_ref times the deflection, plus the residual r (the FE's force beyond k_ref q: friction, damping, the
+   stuck/slipping stiffness difference), known as the interval means of the past exchange steps and
+   extrapolated linearly to the RK4 stages (its slope the secant over the last EXTRAPOLATION_BASE = 1 ms,
+   not over one step: at h = 0.5 ms the one-step slope amplified the interval-to-interval noise of the
+   FE's force until the coupling broke down, body RMS 0.154 against 0.252 m/s^2). k_ref is the spring's
+   stiffness for a small reversal at the preload (:func:`reversal_stiffness`): with friction the stuck
+   stiffness, which most of a ride's small, fast motions see (Masing's rule). Why both: a force held over
+   the step lags the spring by about h and puts a negative damping of about omega h / 2 into every mode;
+   along k_ref the elastic part has no lag, and the extrapolation removes the residual's first-order lag.
+   Body RMS of a 2 s class-4 ride at 20 m/s (reference spring, 50 mm elements) at h = 2 / 1 / 0.5 ms:
+   secant 2.3 kN/mm as k_ref, residual held: 0.1456 / 0.1429 m/s^2 at 1 / 0.5 ms already on a 0.5 s ride
+   (1.9 %); reversal stiffness, residual held: 0.25436 / 0.25353 / 0.25274 (-0.33 %, -0.31 %); reversal
+   stiffness, residual extrapolated (the default): 0.25205 / 0.25193 / 0.25186 (-0.05 %, -0.03 %);
 2. each FE spring advances over [t_n, t_n+1] (its own stable step, an integer number of sub-steps per h)
-   with its clamp interpolated linearly from q_n to q_n+1, and returns its force averaged over the interval
-   (the average, not the end value: the instantaneous force carries the leaves' bending modes at 50-250 Hz
-   and the contact's, which a sample every h would alias into the ride band; the average is a first-order
-   low-pass at the exchange rate and exact for the impulse the interval transfers).
+   with its clamp on the cubic Hermite curve through the axle's deflections and deflection rates at both
+   ends (``clamp_motion="hermite"``, the default: the clamp velocity is continuous across exchange steps;
+   ``"linear"``: linear in time, velocity jumps of the order a h at every exchange), and returns its force
+   averaged over the interval (the average, not the end value: the instantaneous force carries the
+   leaves' bending modes at 50-250 Hz and the contact's, which a sample every h would alias into the ride
+   band; the average is exact for the impulse the interval transfers).
 
 The four springs run in parallel in worker processes (:class:`SpringPool`; they die with the command, even
 on SIGKILL, as every worker of :mod:`leafspring.parallel` does). The ride checkpoints every few seconds of
@@ -81,6 +87,7 @@ __all__ = ["FERideConfig", "FESpring", "SpringPool", "ride_fe", "write_fe_ride",
 CHANNELS = ("supports", "actuator")
 CHECKPOINT_NAME = "fe_ride.checkpoint"
 CHECKPOINT_EVERY = 2.0  # [s] of ride time between checkpoints
+EXTRAPOLATION_BASE = 1.0e-3  # [s] the baseline of the residual force's extrapolation slope
 PROGRESS_EVERY = 100  # exchange steps between progress reports
 MAX_EXCHANGE_STEP = 0.01  # [s] the wagon's RK4 step must resolve its 25 Hz modes
 
@@ -93,7 +100,9 @@ class FERideConfig:
     reference spring); element_size [m] of the FE mesh; channel: ``supports`` (default) or ``actuator``
     (module docstring); workers: processes for the four springs (1: in this process); output_rate [Hz] of
     the kept histories (None: every step); k_ref [N/m]: the coupling's reference stiffness (None: the spring's
-    reversal stiffness, :func:`reversal_stiffness`);
+    reversal stiffness, :func:`reversal_stiffness`); extrapolation: of the residual force over the wagon's step,
+    ``linear`` (default) or ``hold``, extrapolation_base [s] the baseline of its slope; clamp_motion: ``hermite``
+    (default) or ``linear`` (module docstring);
     params: the wagon.
     """
 
@@ -105,6 +114,9 @@ class FERideConfig:
     workers: int = 2
     output_rate: float | None = 50.0
     k_ref: float | None = None
+    extrapolation: str = "linear"
+    extrapolation_base: float = EXTRAPOLATION_BASE
+    clamp_motion: str = "hermite"
     params: WagonParams = WagonParams()
 
     def __post_init__(self):
@@ -112,6 +124,10 @@ class FERideConfig:
             raise ValueError(f"speed {self.speed!r} m/s must be positive")
         if not (0 < self.dt <= MAX_EXCHANGE_STEP):
             raise ValueError(f"exchange step dt = {self.dt!r} s: give 0 < dt <= {MAX_EXCHANGE_STEP} (default 1e-3)")
+        if self.clamp_motion not in ("hermite", "linear"):
+            raise ValueError(f"clamp motion {self.clamp_motion!r}: 'hermite' or 'linear'")
+        if self.extrapolation not in ("linear", "hold"):
+            raise ValueError(f"extrapolation {self.extrapolation!r}: 'linear' or 'hold'")
         if self.channel not in CHANNELS:
             raise ValueError(f"force channel {self.channel!r}: one of {', '.join(CHANNELS)}")
         if not (self.element_size > 0 and math.isfinite(self.element_size)):
@@ -199,13 +215,21 @@ class FESpring:
         q, v = self.state.q, self.state.v
         return q[self._fy] - self.dt * v[self._fy], q[self._g0] - self.dt * v[self._g0]
 
-    def advance(self, d0: float, d1: float):
-        """Advance one exchange step with the clamp compression going linearly from ``d0`` to ``d1`` [m]
-        about the preload (compression positive). Returns (support force, actuator force), each averaged
-        over the interval, full spring, compression positive, about the preload [N]."""
+    def advance(self, d0: float, d1: float, v0: float | None = None, v1: float | None = None):
+        """Advance one exchange step with the clamp compression going from ``d0`` to ``d1`` [m] about the
+        preload (compression positive): linearly, or with the compression rates ``v0``, ``v1`` [m/s] at the
+        ends given, along the cubic Hermite curve through both (a clamp motion without velocity jumps).
+        Returns (support force, actuator force), each averaged over the interval, full spring, compression
+        positive, about the preload [N]."""
         n = self.n_sub
         s = np.arange(1, n + 1) / n
-        u = self.qs.clamp_uy(self.d_pre + d0 + (d1 - d0) * s)   # clamp uy at the end of each step
+        if v0 is None:
+            d = d0 + (d1 - d0) * s
+        else:
+            s2, s3 = s * s, s * s * s
+            d = ((2 * s3 - 3 * s2 + 1) * d0 + (s3 - 2 * s2 + s) * self.h * v0 + (3 * s2 - 2 * s3) * d1
+                 + (s3 - s2) * self.h * v1)
+        u = self.qs.clamp_uy(self.d_pre + d)   # clamp uy at the end of each step
         P0 = self.momentum()
         lf0, lg0 = self._lagged() if self.alpha > 0 else (None, None)
         rec, _ = self.solver.run(self.state, n, mode=0, drive=lambda t: u[:t.size], sample_every=n, dt=self.dt)
@@ -217,8 +241,8 @@ class FESpring:
         R = impulse / self.h                      # y force of the supports on the spring (half model), mean
         return self.factor * R - self.F_pre, -self.factor * f_act - self.F_pre
 
-    def force(self, d0, d1):
-        sup, act = self.advance(d0, d1)
+    def force(self, d0, d1, v0=None, v1=None):
+        sup, act = self.advance(d0, d1, v0, v1)
         return sup if self.channel == "supports" else act
 
     def get_state(self):
@@ -267,8 +291,8 @@ def _w_build(axles, spring, element_size, channel, h):
             "spring": str(spec.source), "friction": float(spec.friction)}
 
 
-def _w_advance(axles, d0, d1):
-    return [_SPRINGS[a].force(x0, x1) for a, x0, x1 in zip(axles, d0, d1)]
+def _w_advance(axles, d0, d1, v0, v1):
+    return [_SPRINGS[a].force(*z) for a, *z in zip(axles, d0, d1, v0, v1)]
 
 
 def _w_get_state(axles):
@@ -321,9 +345,14 @@ class SpringPool:
         """CPU time [s] each process has spent (this one first)."""
         return self._all(_w_cpu, [()] * self.workers)
 
-    def forces(self, d0, d1) -> np.ndarray:
-        """One exchange step of all four springs: compression d0 -> d1 (4,) [m]; returns forces (4,) [N]."""
-        rep = self._all(_w_advance, [(g, [d0[a] for a in g], [d1[a] for a in g]) for g in self.groups])
+    def forces(self, d0, d1, v0, v1) -> np.ndarray:
+        """One exchange step of all four springs: compression d0 -> d1 (4,) [m] with the rates v0, v1 (4,)
+        [m/s] at the ends (None: linear in time); returns the forces (4,) [N]."""
+        def part(v, g):
+            return [None] * len(g) if v is None else [float(v[a]) for a in g]
+
+        rep = self._all(_w_advance, [(g, [d0[a] for a in g], [d1[a] for a in g], part(v0, g), part(v1, g))
+                                     for g in self.groups])
         f = np.empty(N_AXLES)
         for g, r in zip(self.groups, rep):
             f[g] = r
@@ -429,12 +458,17 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         info = pool.info
         k_ref = float(config.k_ref) if config.k_ref is not None else info["k_reversal"]
         model, A, B0, b = _wagon(p, k_ref)
+        linear = config.extrapolation == "linear"
+        m_base = max(1, int(round(config.extrapolation_base / h)))
+        hermite = config.clamp_motion == "hermite"
+        assert not np.any(b[list(Q_AXLE)]), "the force columns must not enter the spring rows"
         # RK4 of the linear part with the forces' offset held over the step: x' = A x + B0 u(t) + b f
         n_out = n // stride + 1
         if resume is None:
             x = np.zeros(N_STATES)
             f_bar = np.zeros(N_AXLES)      # FE force (model convention, per spring) averaged over the last interval
             q_bar = np.zeros(N_AXLES)      # mean axle extension over that interval
+            r_hist = np.zeros((m_base + 1, N_AXLES))   # the residuals f_bar - k_ref q_bar of the last intervals
             k0 = 0
             body = np.empty(n + 1)
             keep = np.full((n_out, N_STATES), np.nan)
@@ -446,7 +480,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
             wall_before = 0.0
         else:
             pool.set_state(resume["fe"])
-            x, f_bar, q_bar, k0 = resume["x"], resume["f_bar"], resume["q_bar"], resume["k"]
+            x, f_bar, q_bar, r_hist, k0 = resume["x"], resume["f_bar"], resume["q_bar"], resume["r_hist"], resume["k"]
             body, keep, keep_xd, keep_f, acc = (resume[k] for k in ("body", "keep", "keep_xd", "keep_f", "acc"))
             wall_before = resume["wall"]
         fast = isinstance(track, RandomTrack)
@@ -471,20 +505,34 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
                 raise ValueError("rail slope not finite along the run (track shorter than the run?)")
             for j in range(nb):
                 k = g0 + j
-                off = b @ (f_bar - k_ref * q_bar)
+                # the residual (the force beyond k_ref q) of the last interval, centred half a step before
+                # t_n, extrapolated linearly (or held) to the RK4 stages at t_n, t_n + h/2, t_n + h
+                r = f_bar - k_ref * q_bar
+                r_hist = np.roll(r_hist, -1, axis=0)
+                r_hist[-1] = r
+                # its rate per step from the secant over EXTRAPOLATION_BASE (m_base steps): the slope of a
+                # single step amplifies the force's interval-to-interval noise at small h
+                dr = (r - r_hist[0]) / m_base if linear else 0.0 * r
+                off0, offm, off1 = b @ (r + 0.5 * dr), b @ (r + dr), b @ (r + 1.5 * dr)
                 u0, um, u1 = uh[2 * j], uh[2 * j + 1], uh[2 * j + 2]
-                k1 = A @ x + B0 @ u0 + off
-                k2 = A @ (x + 0.5 * h * k1) + B0 @ um + off
-                k3 = A @ (x + 0.5 * h * k2) + B0 @ um + off
-                k4 = A @ (x + h * k3) + B0 @ u1 + off
-                q0 = x[qa]
+                k1 = A @ x + B0 @ u0 + off0
+                k2 = A @ (x + 0.5 * h * k1) + B0 @ um + offm
+                k3 = A @ (x + 0.5 * h * k2) + B0 @ um + offm
+                k4 = A @ (x + h * k3) + B0 @ u1 + off1
+                q0, w0 = x[qa], k1[qa]
                 x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                 q1 = x[qa]
+                w1 = (A[qa] @ x + B0[qa] @ u1)       # extension rates: kinematics, no force in these rows
                 # the FE springs over the interval; compression is minus the extension
-                f_comp = pool.forces(-q0, -q1)
+                if hermite:
+                    f_comp = pool.forces(-q0, -q1, -w0, -w1)
+                    q_bar = 0.5 * (q0 + q1) + h * (w0 - w1) / 12.0   # the mean of the Hermite curve
+                else:
+                    f_comp = pool.forces(-q0, -q1, None, None)
+                    q_bar = 0.5 * (q0 + q1)
                 f_bar = -f_comp
-                q_bar = 0.5 * (q0 + q1)
-                xd = A @ x + B0 @ u1 + b @ (f_bar - k_ref * q_bar)
+                r_new = f_bar - k_ref * q_bar
+                xd = A @ x + B0 @ u1 + b @ (r_new + 0.5 * (r_new - r_hist[1]) / m_base if linear else r_new)
                 a_body = xd[P_BODY_BOUNCE] / p.body_mass
                 body[k + 1] = a_body
                 a_b = (xd[b1] / p.bogie_mass, xd[b2] / p.bogie_mass)
@@ -507,7 +555,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
             if ckpt is not None and done < n:
                 from leafspring.io import atomic_write
 
-                state = {"key": key, "x": x, "f_bar": f_bar, "q_bar": q_bar, "k": done, "body": body, "keep": keep,
+                state = {"key": key, "x": x, "f_bar": f_bar, "q_bar": q_bar, "r_hist": r_hist, "k": done, "body": body, "keep": keep,
                          "keep_xd": keep_xd, "keep_f": keep_f, "acc": acc, "fe": pool.get_state(),
                          "wall": wall_before + time.perf_counter() - t_wall}
                 with atomic_write(ckpt, "wb") as fh:
@@ -557,6 +605,8 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "deflection_max_m": float(np.nanmax(np.abs(keep[:, qa]))),
         "force_channel": config.channel,
         "k_ref_N_per_m": k_ref,
+        "residual_extrapolation": config.extrapolation,
+        "clamp_motion": config.clamp_motion,
         "reversal_stiffness_N_per_m": info["k_reversal"],
         "fe_time_step_s": info["fe_dt"],
         "fe_substeps_per_exchange": info["n_sub"],
