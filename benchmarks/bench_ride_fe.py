@@ -121,7 +121,7 @@ def main(argv=None) -> int:
             cells, prev = [], None
             for h in (2e-3, 1e-3, 5e-4):
                 tag = f"scheme_{kname}_{resid}{'' if resid == 'hold' else f'_base{base * 1e3:g}ms'}_{motion}_h{h * 1e3:g}ms"
-                s = _ride(tag, speed=20.0, duration=2.0, length=100.0, h=h, workers=args.workers, fresh=args.fresh,
+                s = _ride(tag, speed=20.0, duration=2.0, length=200.0, h=h, workers=args.workers, fresh=args.fresh,
                           stored_only=args.stored_only, element_size=0.05, k_ref=sec if kname == "secant" else None,
                           extrapolation=resid, extrapolation_base=max(base, h), clamp_motion=motion)
                 if s is None:

@@ -89,7 +89,9 @@ def _ride_fe(case, workers):
                   duration=case.get("duration"))
     s = {k: res["summary"][k] for k in ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz",
                                         "bogie_accel_rms_m_per_s2", "spring_force_rms_N",
-                                        "energy_balance_error_max", "wall_time_s", "cpu_time_s")}
+                                        "energy_balance_error_max", "wall_time_s", "cpu_time_s",
+                                        "residual_extrapolation", "clamp_motion")}
+    s["ride_s"] = res["summary"]["duration_s"]
     s["psd"] = _psd(res["body"], res["summary"]["dt_s"])
     return s
 
@@ -192,12 +194,23 @@ def main(argv=None) -> int:
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += ["FE energy-balance error (max of the 4 springs) and cost of (d):", "",
-              "| case | energy-balance error | wall [s] | CPU per process [s] |", "|---|---:|---:|---|"]
+              "| case | energy-balance error | wall [s] | CPU per process [s] | coupling (residual, clamp motion) |",
+              "|---|---:|---:|---|---|"]
     for name, r in rides.items():
         d = r["d"]
         lines.append(f"| {name} | {d['energy_balance_error_max']:.1e} | {d['wall_time_s']:.0f} | "
-                     f"{', '.join(f'{c:.0f}' for c in d['cpu_time_s'])} |")
+                     f"{', '.join(f'{c:.0f}' for c in d['cpu_time_s'])} | {d.get('residual_extrapolation', '?')}, "
+                     f"{d.get('clamp_motion', '?')} |")
     lines.append("")
+    # what the full table costs, from the stored (d) rides' CPU per ride second of their busiest process
+    rate = max(max(r["d"]["cpu_time_s"]) / r["d"]["ride_s"] for r in rides.values() if "ride_s" in r["d"]) \
+        if any("ride_s" in r["d"] for r in rides.values()) else None
+    if rate is not None:
+        full = 12 * a.duration + 107.6 / 20.0
+        lines += [f"Ran: {', '.join(rides)}. The full table (classes 3, 4, 5 x 10, 20, 30, 40 m/s x {a.duration:g} s, "
+                  f"and the bump at 20 m/s) is {full:.0f} s of FE ride; at {rate:.1f} s of CPU per ride second "
+                  f"in the busiest process (the rides above) that is about {full * rate / 3600:.1f} h on 2 free "
+                  f"cores.", ""]
     _plot(rides, label, Path(a.out).with_suffix(".png"))
     lines.append(f"Body-acceleration PSDs: `{Path(a.out).with_suffix('.png').name}`.")
     emit(lines, a.out)

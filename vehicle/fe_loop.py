@@ -49,10 +49,11 @@ At each exchange step t_n -> t_n+1 (h = the wagon's RK4 step, default 1 ms):
    stiffness, which most of a ride's small, fast motions see (Masing's rule). Why both: a force held over
    the step lags the spring by about h and puts a negative damping of about omega h / 2 into every mode;
    along k_ref the elastic part has no lag, and the extrapolation removes the residual's first-order lag.
-   Body RMS of a 2 s class-4 ride at 20 m/s (reference spring, 50 mm elements) at h = 2 / 1 / 0.5 ms:
-   secant 2.3 kN/mm as k_ref, residual held: 0.1456 / 0.1429 m/s^2 at 1 / 0.5 ms already on a 0.5 s ride
-   (1.9 %); reversal stiffness, residual held: 0.25436 / 0.25353 / 0.25274 (-0.33 %, -0.31 %); reversal
-   stiffness, residual extrapolated (the default): 0.25205 / 0.25193 / 0.25186 (-0.05 %, -0.03 %);
+   Body RMS of a 2 s class-4 ride at 20 m/s (reference spring, 50 mm elements; ``python
+   benchmarks/bench_ride_fe.py --part schemes``) at h = 2 / 1 / 0.5 ms: reversal stiffness, residual held
+   0.25436 / 0.25353 / 0.25274 m/s^2 (-0.33 %, -0.31 %: first order, slowly); residual extrapolated (the
+   default) 0.25205 / 0.25193 / 0.25186 (-0.05 %, -0.03 %); the secant stiffness F_pre / d_pre (2.3 kN/mm)
+   as k_ref with the residual held is worse still (its residual is the larger part of the force);
 2. each FE spring advances over [t_n, t_n+1] (its own stable step, an integer number of sub-steps per h)
    with its clamp on the cubic Hermite curve through the axle's deflections and deflection rates at both
    ends (``clamp_motion="hermite"``, the default: the clamp velocity is continuous across exchange steps;
