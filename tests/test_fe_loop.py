@@ -173,3 +173,11 @@ def test_worker_process_runs_calls_in_another_process_and_reraises():
         assert w.result() == w.pid
     finally:
         w.close()
+
+
+def test_cli_refuses_fe_options_without_fe_spring(tmp_path, capsys):
+    out = tmp_path / "never"
+    code = main(["ride", "--duration", "5", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "--duration" in err and "--fe-spring" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()

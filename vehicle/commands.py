@@ -163,10 +163,11 @@ def _check_ride_common(args):
 def _check_ride(args):
     from leafspring.cli import check_number
 
-    if getattr(args, "fe_spring", None) is not None:
-        from .fe_commands import check_fe
+    from .fe_commands import check_fe, check_not_fe
 
+    if getattr(args, "fe_spring", None) is not None:
         return check_fe(args)
+    check_not_fe(args)
     check_number("--speed", args.speed, unit="m/s", example=10)
     mode = "linear" if (args.linear or args.surfaces is None) else "nonlinear"
     if mode == "nonlinear" and (args.k1 is not None or args.c1 is not None):

@@ -20,16 +20,29 @@ def add_fe_arguments(ride) -> None:
                         "step, the FE sub-cycles at its own stable step); SPRING_FILE: a spring file (TOML), "
                         "default the shipped reference spring. The clamp is driven by the axle's deflection about "
                         "the preload, the tips sit on the bogie frame; slow: ~5-10 s per ride second on 2 cores")
-    g.add_argument("--fe-element-size", type=float, default=0.020, metavar="M",
+    g.add_argument("--fe-element-size", type=float, default=None, metavar="M",
                    help="FE element size [m], default 0.020 (the rig tests' default)")
-    g.add_argument("--fe-force", choices=("supports", "actuator"), default="supports",
+    g.add_argument("--fe-force", choices=("supports", "actuator"), default=None,
                    help="force returned to the wagon: supports (default: the reaction at the spring's tips, the "
                         "force it puts into the bogie frame) or actuator (the clamp force, clamp-side inertia in it)")
     g.add_argument("--fe-workers", type=int, default=None, metavar="N",
                    help="processes for the four FE springs, this one included (default: all cores, at most 4)")
     g.add_argument("--duration", type=float, default=None, metavar="S",
-                   help="ride time [s] (default: until the leading axle reaches the end of the track)")
+                   help="with --fe-spring: ride time [s] (default: until the leading axle reaches the end of the "
+                        "track)")
     ride.epilog = (ride.epilog or "") + "\n" + FE_EPILOG
+
+
+FE_ONLY = ("--fe-element-size", "--fe-force", "--fe-workers", "--duration")
+
+
+def check_not_fe(args) -> None:
+    """A ride without --fe-spring refuses the FE-in-the-loop options (one line, exit 2)."""
+    from leafspring.cli import UserError
+
+    for opt in FE_ONLY:
+        if getattr(args, opt[2:].replace("-", "_"), None) is not None:
+            raise UserError(f"{opt} goes with --fe-spring (the FE spring in the loop); add --fe-spring or drop {opt}")
 
 
 def check_fe(args) -> None:
@@ -104,7 +117,8 @@ def run_fe(args) -> int:
         else:
             track = random_track(args.track_class, args.length or 1000.0, args.seed, constants=args.class_constants)
         cfg = FERideConfig(speed=args.speed, dt=args.dt, spring=args.fe_spring or None,
-                           element_size=args.fe_element_size, channel=args.fe_force, workers=workers,
+                           element_size=args.fe_element_size or 0.020, channel=args.fe_force or "supports",
+                           workers=workers,
                            output_rate=rate)
         Path(args.out).mkdir(parents=True, exist_ok=True)
         res = ride_fe(track, cfg, duration=args.duration, out_dir=args.out, progress=progress)
