@@ -61,7 +61,7 @@ def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4, st
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("halving", "timing", "schemes", "all"), default="all")
+    ap.add_argument("--part", choices=("halving", "timing", "schemes", "all"), nargs="+", default=["all"])
     ap.add_argument("--halving-duration", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--steps", type=float, nargs="+", default=[2e-3, 1e-3, 5e-4],
@@ -77,7 +77,8 @@ def main(argv=None) -> int:
              f"{platform.machine()}, {os.cpu_count()} cores (shared with other work: wall times are upper bounds); "
              f"reference spring (mu = 0.3, 20 mm elements, half model), supports force channel, class 4 rail "
              f"(seed 0), 20 m/s.", ""]
-    if args.part in ("halving", "all"):
+    args.part = set(args.part)
+    if args.part & {"halving", "all"}:
         D = args.halving_duration
         rows = []
         for h in sorted(args.steps, reverse=True):
@@ -101,7 +102,7 @@ def main(argv=None) -> int:
                          f"{per_second} |")
             prev = s
         lines.append("")
-    if args.part in ("schemes", "all"):
+    if args.part & {"schemes", "all"}:
         lines += ["## Coupling schemes (2 s rides, 50 mm elements)", "",
                   "Body RMS [m/s^2] at each exchange step h and its change from the step before. k_ref: the "
                   "coupling's reference stiffness (secant F_pre/d_pre = 2.3 kN/mm, or the reversal stiffness "
@@ -133,21 +134,23 @@ def main(argv=None) -> int:
             base_s = "" if resid == "hold" else (" (slope over one step)" if base == 0.0 else " (slope over 1 ms)")
             lines.append(f"| {kname} | {resid}{base_s} | {motion} | " + " | ".join(cells) + " |")
         lines.append("")
-    if args.part in ("timing", "all"):
+    if args.part & {"timing", "all"}:
         s = _ride("timing_60s", speed=20.0, duration=60.0, length=1300.0, h=1e-3, workers=args.workers,
                   fresh=args.fresh, stored_only=args.stored_only)
-    if args.part in ("timing", "all") and s is None:
+    if args.part & {"timing", "all"} and s is None:
         lines += ["## A 60 s ride at 20 m/s, class 4", "", "Not run (no stored result).", ""]
-    elif args.part in ("timing", "all"):
+    elif args.part & {"timing", "all"}:
         cpu = s["cpu_time_s"]
         lines += ["## A 60 s ride at 20 m/s, class 4", "",
                   "| ride [s] | processes | wall [s] | CPU per process [s] | load average (start, end) | body RMS "
-                  "[m/s^2] | Wz | bogie RMS | spring-force RMS [N] | FE energy-balance error (max) |",
-                  "|---:|---:|---:|---|---|---:|---:|---:|---:|---:|",
+                  "[m/s^2] | Wz | bogie RMS | spring-force RMS [N] | FE energy-balance error (max) | coupling "
+                  "(residual, clamp motion) |",
+                  "|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---|",
                   f"| {s['duration_s']:g} | {s['workers']} | {s['wall_time_s']:.0f} | "
                   f"{', '.join(f'{c:.0f}' for c in cpu)} | {s['load_start']:.1f}, {s['load_end']:.1f} | "
                   f"{s['body_accel_rms_m_per_s2']:.4f} | {s['sperling_wz']:.3f} | {s['bogie_accel_rms_m_per_s2']:.4f} "
-                  f"| {s['spring_force_rms_N']:.0f} | {s['energy_balance_error_max']:.2e} |", "",
+                  f"| {s['spring_force_rms_N']:.0f} | {s['energy_balance_error_max']:.2e} | "
+                  f"{s.get('residual_extrapolation', 'linear')}, {s.get('clamp_motion', 'hermite')} |", "",
                   f"Goal: < 600 s wall on 2 cores. Measured wall {s['wall_time_s']:.0f} s "
                   f"({'met' if s['wall_time_s'] < 600 else 'not met'} as measured); the busiest process's CPU time "
                   f"{max(cpu):.0f} s is the wall time on 2 free cores up to the exchange latency "
