@@ -28,10 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -97,22 +94,22 @@ def _ride_fe(case, workers):
 
 
 def _ride_element(case, element_file):
-    """(c) through the command line of the element ride (``leafspring ride --element FILE``)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        argv = [sys.executable, "-m", "leafspring.cli", "ride", "--element", element_file, "--speed",
-                str(case["speed"]), "--full-rate", "--out", tmp]
-        if case["kind"] == "bump":
-            argv.append("--bump")
-        else:
-            argv += ["--track-class", str(case["class"]), "--length",
-                     str(case["speed"] * case["duration"] + 60.0)]
-        p = subprocess.run(argv, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(f"leafspring ride --element: {p.stderr.strip()}")
-        with open(os.path.join(tmp, "summary.json")) as fh:
-            s = json.load(fh)
-        cols = np.genfromtxt(os.path.join(tmp, "ride.csv"), delimiter=",", names=True)
-        s["psd"] = _psd(cols["body_centre_accel_m_per_s2"], float(cols["t_s"][1] - cols["t_s"][0]))
+    """(c) the element ride (what ``leafspring ride --element FILE`` runs), over the same rail and ride time as
+    the others, every step kept; bogie and spring-force RMS with the FE ride's definitions (the two bogies'
+    RMS in quadrature; one spring's force about its preload, the four axles' RMS in quadrature)."""
+    from leafspring.vehicle.element import read_element
+    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+
+    res = simulate_element(_track(case), ElementRideConfig(speed=case["speed"], output_rate=None),
+                           read_element(element_file), duration=case.get("duration"))
+    sm = res.summary
+    s = {k: sm[k] for k in ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz")}
+    s["bogie_accel_rms_m_per_s2"] = float(np.sqrt((sm["bogie1_accel_rms_m_per_s2"] ** 2
+                                                   + sm["bogie2_accel_rms_m_per_s2"] ** 2) / 2))
+    s["spring_force_rms_N"] = float(np.sqrt(np.mean(np.square(sm["spring_force_rms_N"]))))
+    s["spring_force_rms_axle_N"] = [float(v) for v in sm["spring_force_rms_N"]]
+    s["ride_s"] = sm["duration_s"]
+    s["psd"] = _psd(res.outputs["body_centre"], sm["dt_s"])
     return s
 
 
