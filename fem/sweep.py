@@ -92,10 +92,14 @@ def resolve_point_function(point_fn):
 
 
 def point_key(spring_text: str, point_function: str, point_kwargs: dict, amplitude: float, frequency: float) -> str:
-    """Cache key of one grid point: SHA-256 of the spring text, the point function's name, its keyword
-    arguments and the point (JSON, sorted keys). A point file is reused only if its key matches."""
-    payload = json.dumps({"spring": spring_text, "point_function": point_function, "point_kwargs": point_kwargs,
-                          "amplitude_m": float(amplitude), "frequency_Hz": float(frequency)},
+    """Cache key of one grid point: SHA-256 of the model code (:func:`leafspring.model_code.model_key`), the
+    spring text, the point function's name, its keyword arguments and the point (JSON, sorted keys). A point
+    file is reused only if its key matches."""
+    from leafspring.model_code import model_key
+
+    payload = json.dumps({"model": model_key(), "spring": spring_text, "point_function": point_function,
+                          "point_kwargs": point_kwargs, "amplitude_m": float(amplitude),
+                          "frequency_Hz": float(frequency)},
                          sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(payload.encode()).hexdigest()
 
@@ -233,7 +237,7 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     -----
     Resuming: each finished point is written atomically to ``points/<point_filename>`` holding
     its :func:`point_key`. A rerun reuses every point file whose key matches and recomputes the
-    rest (missing, or made with another spring, point function, point kwargs or point), so a
+    rest (missing, or made with another model version, spring, point function, point kwargs or point), so a
     killed sweep rerun with the same arguments ends with the same ``surfaces.csv`` byte for byte,
     and results of different inputs are never mixed. ``surfaces.csv`` is always built from the
     point files read back, whichever executor computed them; floats are written as their

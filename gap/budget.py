@@ -53,8 +53,10 @@ PENALTY_FACTORS = (2.0, 0.5)  # contact penalty x2 (stiffer) and x0.5 (softer) f
 
 
 def _key(settings, version) -> str:
-    return hashlib.sha256(json.dumps({"v": version, "settings": settings.cache_fields()}, sort_keys=True,
-                                     default=str).encode()).hexdigest()[:16]
+    from leafspring.model_code import model_key
+
+    return hashlib.sha256(json.dumps({"v": version, "model": model_key(), "settings": settings.cache_fields()},
+                                     sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def budget_path(rig, version: int = BUDGET_VERSION) -> Path | None:

@@ -4,8 +4,8 @@ Both expose ``record(conditions, friction=None)`` returning a :class:`~leafsprin
 for a test's manifest conditions (kind, preload, amplitude, frequency). ``friction`` is either
 ``None`` (the spring's mu), ``{"mu": m}`` or a Stribeck dict ``{"mu_static", "mu_kinetic", "v_stribeck"}``.
 
-FE results are cached on disk, keyed by the spring's content hash, the solver settings
-(``dataclasses.asdict``), the test conditions and the friction law, and written atomically
+FE results are cached on disk, keyed by the model code (``leafspring.model_code.model_key``), the
+spring's content hash, the solver settings (``dataclasses.asdict``), the test conditions and the friction law, and written atomically
 (``leafspring.io.atomic_write``), so a later campaign of the same spring reuses them.
 """
 from __future__ import annotations
@@ -96,8 +96,11 @@ class FERig:
         return {"model": "fe", "settings": self.settings.cache_fields(), "spring_hash": self.spring.content_hash()}
 
     def _key(self, cond, friction, fixture_mass=0.0):
-        payload = {"v": CACHE_VERSION, "spring": self.spring.content_hash(), "settings": self.settings.cache_fields(),
-                   "test": _cond_key(cond), "friction": friction or None, "max_cycles": self.max_cycles}
+        from leafspring.model_code import model_key
+
+        payload = {"v": CACHE_VERSION, "model": model_key(), "spring": self.spring.content_hash(),
+                   "settings": self.settings.cache_fields(), "test": _cond_key(cond), "friction": friction or None,
+                   "max_cycles": self.max_cycles}
         if fixture_mass:
             payload["fixture_mass"] = float(fixture_mass)
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:24]
@@ -240,9 +243,12 @@ def fitted_surrogate(rig, conds: list[dict]):
 
     from .surrogate import fit_surrogate, from_dict, surrogate_error
 
+    from leafspring.model_code import model_key
+
     if isinstance(rig, SurrogateRig):
         return rig.surrogate, {c["name"]: 0.0 for c in conds}
-    key = hashlib.sha256(json.dumps({"v": CACHE_VERSION, "s": SURROGATE_VERSION, "rig": rig.describe(),
+    key = hashlib.sha256(json.dumps({"v": CACHE_VERSION, "s": SURROGATE_VERSION, "model": model_key(),
+                                     "rig": rig.describe(),
                                      "conds": [_cond_key(c) for c in conds]}, sort_keys=True,
                                     default=str).encode()).hexdigest()[:24]
     path = rig.cache_dir / rig.spring.content_hash() / f"surrogate-{key}.json"

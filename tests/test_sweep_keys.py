@@ -1,6 +1,13 @@
-"""Cache keys of sweep points stay what they were when the sweep engine left fem/surfaces.py (issue 15)."""
+"""Cache keys of sweep points stay what they were when the sweep engine left fem/surfaces.py (issue 15).
+
+The keys hold the model version since issue 22 (``leafspring.model_code``): they changed once then, on
+purpose (a point made by other model code is recomputed); the digests below are those of MODEL_VERSION 1.
+"""
 from __future__ import annotations
 
+import pytest
+
+from leafspring import model_code
 from leafspring.fem.rig import cyclic_point
 from leafspring.fem.sweep import point_key, resolve_point_function
 from leafspring.fem.synthetic import synthetic_point
@@ -9,12 +16,13 @@ SPRING = '[spring]\nname = "x"\n'
 OLD_NAME = "leafspring.fem.surfaces:synthetic_point"  # where synthetic_point lived; its keys carry this name
 
 
+@pytest.mark.skipif(model_code.MODEL_VERSION != 1, reason="keys pinned at model version 1")
 def test_point_key_unchanged():
-    # computed with fem/surfaces.py's point_key before the split
+    # recorded when the model version entered the key (before: 7cfd209b..., 075aa619...)
     assert point_key(SPRING, OLD_NAME, {"max_cycles": 3}, 0.005, 2.0) == \
-        "7cfd209bb2d81a33d9d711c302b7092b5a0de32286f9012c4a6f79fcdf87b1b1"
+        "6af2d5458c97b81011b448e66293092151bc956646dbcb5790134dcadf223479"
     assert point_key(SPRING, "leafspring.fem.rig:cyclic_point", {}, 0.0025, 15.0) == \
-        "075aa619cdfdaaac155ca26a79b19c7176ebecdfbadde180a68aeef30e51cd52"
+        "b4c602439b3126d02426b7a1f35d50ba7043e4fefae3c66a7b8f657be5cb5f49"
 
 
 def test_moved_point_function_keeps_its_name():
