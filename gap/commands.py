@@ -84,7 +84,8 @@ def _check_make(args):
 
     from .effects import EFFECTS, OUTSIDE
 
-    if args.effect != "none" and args.effect not in EFFECTS and args.effect not in OUTSIDE:
+    if args.effect != "none" and args.effect not in EFFECTS and args.effect not in OUTSIDE \
+            and not _combination(args.effect):
         raise _user_error(f"--effect {args.effect!r}: expected none, {', '.join(EFFECTS)} or displacement_drift")
     check_number("--noise", args.noise, positive=False, minimum=0.0, example=0.002)
     params = _parse_params(args.effect, args.param)
@@ -132,10 +133,23 @@ def _user_error(msg):
     return UserError(msg)
 
 
-def _parse_params(effect, items):
-    from .effects import EFFECTS, OUTSIDE
+def _combination(effect) -> bool:
+    """Whether ``--effect`` names several effects (``a+b``); a bad combination is a user error."""
+    from .effects import effect_def
 
-    d = EFFECTS.get(effect) or OUTSIDE.get(effect)
+    if "+" not in effect:
+        return False
+    try:
+        effect_def(effect)
+    except ValueError as exc:
+        raise _user_error(f"--effect: {exc}") from None
+    return True
+
+
+def _parse_params(effect, items):
+    from .effects import EFFECTS, OUTSIDE, effect_def
+
+    d = EFFECTS.get(effect) or OUTSIDE.get(effect) or (effect_def(effect) if _combination(effect) else None)
     if d is None:
         return {}
     out = {}

@@ -24,7 +24,16 @@ Method
    parameters is the verdict and the ties are reported with the test that would separate them. Only
    candidates that explain the data tie with one that does. Of a nested pair the simpler wins outright
    when it leaves no held-out gap in excess of the noise.
-5. **Uncertainty.** Bootstrap over tests of the held-out gap and shrink.
+5. **Several effects** (:func:`_combinations`). Unless one effect leaves no held-out gap in excess of the
+   noise, combinations of up to three effects are fitted jointly (starting from their parts' fits) and
+   scored the same way: pairs of each of the best-ranked single effects with every other, then the best
+   pair with every third. A richer set is taken only when it beats each of its nested subsets and the
+   verdict so far by more than the tie margin (:func:`~leafspring.gap.verdict.beats_subsets`, the rule of
+   nested friction laws); among pairs (triples) the verdict's Occam, nested and tie rules apply as among
+   single effects. The verdict is the set's names joined by ``+``, or ``unexplained`` if even the chosen
+   set does not explain the held-out data; ``steps`` gives the gap after each addition and
+   ``unexplained`` what stays above the floor.
+6. **Uncertainty.** Bootstrap over tests of the held-out gap and shrink.
 
 This module runs those steps (:func:`diagnose`, :func:`run_diagnosis`) and turns a verdict into a
 calibrated spring (:func:`calibration`); :func:`leafspring.gap.report.write_report` writes what
@@ -38,16 +47,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .effects import LIBRARY
+from .effects import LIBRARY, MAX_COMBINED, SPRING_LEVEL, combined_name, compatible, components, join_params, \
+    nominal_params, split_params
 from .fit import parameter_uncertainty
 from .localize import localize, separating_test
 from .predict import Problem, anchor_laws
-from .verdict import DEFAULTS, Candidate, choose, plausibility, within_floor
+from .verdict import DEFAULTS, Candidate, Choice, beats_subsets, choose, explains, plausibility, simpler_of, \
+    within_floor
 
 __all__ = ["diagnose", "run_diagnosis", "DiagnosisResult", "Problem", "DEFAULTS", "anchor_laws", "campaign_jobs",
            "within_floor", "parameter_uncertainty", "calibration"]
 
 N_BOOT = 300  # bootstrap resamples over tests
+N_SEEDS = 2  # best-ranked single effects each paired with every other effect
+N_SCORED = 3  # combinations of one size scored by K-fold: the best by their fit on all tests (and nested simpler)
 
 
 @dataclass(eq=False)
@@ -90,16 +103,17 @@ def _shrink(before, after):
     return float(1.0 - np.sqrt(ea / eb)) if eb > 0 else float("nan")
 
 
-def _score(pb: Problem, eff, boots, ss_before, cnt, gap_before) -> Candidate:
-    """Fit an effect on all tests and on each fold's training tests; score it on the held-out tests
-    (gap, shrink and their bootstrap intervals over tests ``boots``), flag and bound its parameters."""
+def _score(pb: Problem, eff, boots, ss_before, cnt, gap_before, seeds=None) -> Candidate:
+    """Fit an effect (or a combination, from ``seeds``: parameter sets to start from) on all tests and on
+    each fold's training tests; score it on the held-out tests (gap, shrink and their bootstrap intervals
+    over tests ``boots``), flag and bound its parameters."""
     n = len(pb.cases)
     all_idx = list(range(n))
     heldout_ss = np.zeros(n)
     heldout_ss_noise = np.zeros(n)
     z_after = [None] * n
     fold_params = []
-    full_params, _ = pb.fit(eff, all_idx)
+    full_params, _ = pb.fit(eff, all_idx) if seeds is None else pb.fit(eff, all_idx, seeds=seeds)
     for k in range(pb.n_folds):
         train = [i for i in all_idx if pb.cases[i].fold != k]
         test = [i for i in all_idx if pb.cases[i].fold == k]
@@ -162,20 +176,36 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
             progress.update(1, eff)
     results.sort(key=lambda r: r.row["gap_after_heldout"])
     choice = choose(results, boots, gap_before, zmax_before, opt)
+    combos, chain = [], [choice.best]
+    if choice.verdict != "none" and len(effects) > 1:
+        choice, combos, chain = _combinations(pb, results, choice, effects, boots, ss_before, cnt, gap_before,
+                                              zmax_before, opt)
     verdict, best, ties = choice.verdict, choice.best, choice.ties
 
     separating = None
-    if verdict not in ("none", "unexplained") and ties:
+    if verdict not in ("none", "unexplained") and ties and "+" not in verdict and "+" not in ties[0]:
         other = next(r for r in results if r.effect == ties[0])
         separating = separating_test(pb, best.row, other.row)
 
     localization = localize(pb, best if verdict not in ("none",) else None)
-    ranking = [dict(r.row) for r in results]
+    ranking = [dict(r.row) for r in results + sorted(combos, key=lambda r: r.row["gap_after_heldout"])]
     # put the chosen effect first if parsimony moved it
     ranking.sort(key=lambda r: (r["effect"] != best.effect, r["gap_after_heldout"]))
     ss_noise = np.array([float(z @ z) for z in z_noise_before])
+    last = chain[-1].row
     report = {
         "verdict": verdict,
+        "effects": _effects_of(best.row) if verdict not in ("none", "unexplained") else [],
+        "steps": [] if verdict == "none" else [
+            {"effects": list(components(c.effect)), "added": components(c.effect)[-1] if k else c.effect,
+             "parameters": c.row["parameters"], "gap_after_heldout": c.row["gap_after_heldout"],
+             "gap_after_heldout_noise_only": c.row["gap_after_heldout_noise_only"], "shrink": c.row["shrink"],
+             "zmax_after": c.row["zmax_after"]} for k, c in enumerate(chain)],
+        "unexplained": None if verdict == "none" or within_floor(last["gap_after_heldout"], last["zmax_after"], opt)
+        else {"after": last["effect"], "gap_after_heldout": last["gap_after_heldout"],
+              "zmax_after": last["zmax_after"],
+              "note": "held-out gap left above the noise-and-model floor after the effects found; where it lies: "
+                      "localization"},
         "ranking": ranking,
         "gap_before": gap_before,
         "gap_before_noise_only": _rms(ss_noise.sum(), cnt.sum()),
@@ -198,6 +228,117 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
         "gap_unit": "RMS z-score over features and tests (1 = noise level)",
     }
     return DiagnosisResult(report, pb, best)
+
+
+def _effects_of(row) -> list[dict]:
+    """The ``effects`` list of report.json: each effect of a candidate's row with its parameters, their
+    intervals and weakly-identified flags."""
+    pu = row.get("parameter_uncertainty") or {}
+    out = []
+    for e, p in split_params(row["effect"], row["parameters"]):
+        key = (lambda k: k) if "+" not in row["effect"] else (lambda k, e=e: f"{e}.{k}")
+        u = {k: pu.get(key(k), {}) for k in p}
+        out.append({"effect": e, "parameters": p, "interval": {k: u[k].get("interval") for k in p},
+                    "weakly_identified": {k: u[k].get("weakly_identified") for k in p}})
+    return out
+
+
+def _combinations(pb, singles, choice, effects, boots, ss_before, cnt, gap_before, zmax_before, opt):
+    """The search over sets of up to ``MAX_COMBINED`` effects (module docstring, step 5); returns (choice,
+    the scored combinations, the chain of accepted sets from the single effect on)."""
+    by = {r.effect: r for r in singles}
+    chain = [choice.best]
+
+    def settled(c):  # explains the data and leaves nothing above the floor: no richer set can beat it by more
+        return explains(c, gap_before, zmax_before, opt) and within_floor(c.row["gap_after_heldout"],
+                                                                          c.row["zmax_after"], opt)
+
+    if settled(choice.best):
+        return choice, [], chain
+    scored = {}
+
+    def fitted(e):
+        return by[e].row["parameters"] if e in by else nominal_params(e, pb.mu_nom)
+
+    screened = {}
+
+    def screen(parts, seed_items):
+        """(name, seeds, sum z^2 of the fit on all tests): the cheap first look at a combination."""
+        name = combined_name(parts)
+        if name not in screened:
+            seeds = [join_params(items)[1] for items in seed_items]
+            params, cost = pb.fit(name, list(range(len(pb.cases))), seeds=seeds)
+            screened[name] = (name, [params] + seeds, cost)
+        return screened[name]
+
+    def score(parts, seed_items):
+        name = combined_name(parts)
+        if name not in scored:
+            _, seeds, _ = screen(parts, seed_items)
+            scored[name] = _score(pb, name, boots, ss_before, cnt, gap_before, seeds=seeds)
+        return scored[name]
+
+    n_feat = max(int(cnt.sum()), 1)
+
+    def score_best(looks):
+        """K-fold scores of the best-fitting combinations (the fit on all tests within the tie margin of the
+        best's, at most ``N_SCORED``) and of their nested simpler ones."""
+        looks = sorted(looks, key=lambda x: x[2])
+        g0 = np.sqrt(looks[0][2] / n_feat) if looks else 0.0
+        names = [x[0] for x in looks[:N_SCORED]
+                 if np.sqrt(x[2] / n_feat) <= max(g0 * (1 + opt["tie_rel"]), g0 + opt["tie_abs"])]
+        names += [simpler_of(n) for n in names if simpler_of(n) in screened and simpler_of(n) not in names]
+        return [score(components(n), []) for n in names]
+
+    def pair_seeds(a, b):
+        return [[(a, fitted(a)), (b, fitted(b))], [(a, fitted(a)), (b, nominal_params(b, pb.mu_nom))],
+                [(a, nominal_params(a, pb.mu_nom)), (b, fitted(b))]]
+
+    def step(cands, subsets_of):
+        cands = sorted(cands, key=lambda r: r.row["gap_after_heldout"])
+        ch = choose(cands, boots, gap_before, zmax_before, opt)
+        rich, prev = ch.best, chain[-1]
+        subs = subsets_of(rich) + [prev]
+        ok = beats_subsets(rich, subs, gap_before, zmax_before, opt) and (
+            explains(rich, gap_before, zmax_before, opt) or not explains(prev, gap_before, zmax_before, opt))
+        return ch, ok
+
+    seeds = [r.effect for r in singles[:N_SEEDS]]
+    seeds += [choice.best.effect] if choice.best.effect not in seeds else []
+    pairs = score_best([screen((a, b), pair_seeds(a, b)) for a in seeds for b in effects
+                        if b != a and compatible((a, b))])
+    if not pairs:
+        return choice, list(scored.values()), chain
+    pc, ok = step(pairs, lambda r: [by[e] for e in components(r.effect) if e in by])
+    if not ok:
+        return choice, list(scored.values()), chain
+    chain.append(pc.best)
+    current = pc
+    if MAX_COMBINED >= 3 and not settled(pc.best):
+        P = pc.best
+        pp = split_params(P.effect, P.row["parameters"])
+        triples = score_best([screen(components(P.effect) + (c,), [pp + [(c, fitted(c))],
+                                                                     pp + [(c, nominal_params(c, pb.mu_nom))]])
+                              for c in effects if c not in components(P.effect)
+                              and compatible(components(P.effect) + (c,))])
+
+        def subsets3(r):
+            parts = components(r.effect)
+            subs = [by[e] for e in parts if e in by]
+            for drop in parts:
+                rest = tuple(e for e in parts if e != drop)
+                subs.append(score(rest, [[(e, p) for e, p in split_params(r.effect, r.row["parameters"]) if e != drop],
+                                         [(e, fitted(e)) for e in rest]]))
+            return subs
+
+        if triples:
+            tc, ok = step(triples, subsets3)
+            if ok:
+                chain.append(tc.best)
+                current = tc
+    best = current.best
+    verdict = best.effect if explains(best, gap_before, zmax_before, opt) else "unexplained"
+    return Choice(verdict, best, current.ties), list(scored.values()), chain
 
 
 def campaign_jobs(campaign) -> list[tuple]:
@@ -229,31 +370,31 @@ def run_diagnosis(campaign, model: str = "auto", element_size=None, cache_dir=No
     return rep
 
 
-SPRING_EFFECTS = ("friction_coefficient", "stribeck_friction")  # properties of the spring itself
+SPRING_EFFECTS = SPRING_LEVEL  # properties of the spring itself
 RIG_EFFECTS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
                "force_gain")  # corrections of the rig (fixture, sensors), not of the spring
 
 
 def calibration(rep: dict, spring) -> tuple:
     """(calibrated SpringSpec, calibration dict) from a diagnosis: the nominal spring with the fitted
-    spring-level properties (friction law) of the verdict; the rig-level corrections (series compliance,
-    bushing, damper, delay, fixture mass, gain) listed separately. A Stribeck law is not a spring-file
-    key: the spring gets mu_kinetic (what a sliding interface carries) and the full law is returned for
-    ``SolverSettings(mu_static, mu_kinetic, v_stribeck)``."""
+    spring-level properties (friction law) of the verdict, one effect or several; the rig-level corrections
+    (series compliance, bushing, damper, delay, fixture mass, gain) listed separately. A Stribeck law is not a
+    spring-file key: the spring gets mu_kinetic (what a sliding interface carries) and the full law is returned
+    for ``SolverSettings(mu_static, mu_kinetic, v_stribeck)``."""
     v = rep["verdict"]
     cal = {"verdict": v, "spring_properties": {}, "rig_corrections": {}, "solver_settings": None}
     best = next((r for r in rep["ranking"] if r["effect"] == v), None)
     spec = spring
-    if best is not None and v == "friction_coefficient":
-        spec = spring.with_friction(best["parameters"]["mu"])
-        cal["spring_properties"] = {"contact.friction": best["parameters"]["mu"]}
-    elif best is not None and v == "stribeck_friction":
-        p = best["parameters"]
-        spec = spring.with_friction(p["mu_kinetic"])
-        cal["spring_properties"] = {"contact.friction": p["mu_kinetic"]}
-        cal["solver_settings"] = {k: p[k] for k in ("mu_static", "mu_kinetic", "v_stribeck")}
-    elif best is not None and v in RIG_EFFECTS:
-        cal["rig_corrections"] = {f"{v}.{k}": x for k, x in best["parameters"].items()}
+    for e, p in (split_params(v, best["parameters"]) if best is not None else []):
+        if e == "friction_coefficient":
+            spec = spring.with_friction(p["mu"])
+            cal["spring_properties"] = {"contact.friction": p["mu"]}
+        elif e == "stribeck_friction":
+            spec = spring.with_friction(p["mu_kinetic"])
+            cal["spring_properties"] = {"contact.friction": p["mu_kinetic"]}
+            cal["solver_settings"] = {k: p[k] for k in ("mu_static", "mu_kinetic", "v_stribeck")}
+        elif e in RIG_EFFECTS:
+            cal["rig_corrections"].update({f"{e}.{k}": x for k, x in p.items()})
     if best is not None and best.get("plausibility"):
         cal["plausibility"] = best["plausibility"]
     return spec, cal

@@ -26,6 +26,14 @@ concern the actuator's load cell only and leave impact records unchanged.
 
 ``displacement_drift`` (a slow drift of the displacement sensor, x += rate t) is an effect
 *outside* the library: ``make-campaign`` can add it, the diagnoser never proposes it.
+
+**Several effects at once** are named by their names joined by ``+`` in the order of the rig's signal
+chain, :data:`ORDER` (``friction_coefficient+force_gain``): the spring's friction law (the model re-run),
+then what acts between the spring and the load cell (parallel damper, fixture mass), the series element
+(its deflection adds to the displacement channel), then the force channel (delay, gain). At most
+:data:`MAX_COMBINED`, no two of one exclusive group (:data:`EXCLUSIVE`: one friction law, one series
+element). :func:`effect_def` gives a combination's parameters, named ``effect.parameter``; ``make-campaign``
+and the diagnoser apply a combination in that order (:func:`split_params`).
 """
 from __future__ import annotations
 
@@ -34,7 +42,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 __all__ = ["Param", "EffectDef", "EFFECTS", "LIBRARY", "OUTSIDE", "transform_record", "surrogate_with",
-           "nominal_params", "validate_params", "IMPACT_NEUTRAL"]
+           "nominal_params", "validate_params", "IMPACT_NEUTRAL", "ORDER", "EXCLUSIVE", "MAX_COMBINED", "SPRING_LEVEL",
+           "components", "combined_name", "compatible", "effect_def", "split_params", "join_params"]
 
 
 @dataclass(frozen=True)
@@ -95,13 +104,14 @@ def _defn(name):
 
 
 def nominal_params(name: str, mu_nominal: float) -> dict:
-    """The parameters meaning "no effect" (the fit's natural start)."""
-    return {p.name: (mu_nominal if p.neutral is None else p.neutral) for p in _defn(name).params}
+    """The parameters meaning "no effect" (the fit's natural start); ``name`` may be a combination."""
+    return {p.name: (mu_nominal if p.neutral is None else p.neutral) for p in effect_def(name).params}
 
 
 def validate_params(name: str, params: dict) -> dict:
-    """Check names and bounds; returns floats. Raises ValueError naming the parameter and range."""
-    d = _defn(name)
+    """Check names and bounds (of an effect or a combination); returns floats. Raises ValueError naming the
+    parameter and range."""
+    d = effect_def(name)
     known = {p.name: p for p in d.params}
     for k in params:
         if k not in known:
@@ -163,3 +173,58 @@ def surrogate_with(s, name: str | None, params: dict):
     if name == "added_mass":
         return replace(s, mass=s.mass + params["mass"])
     raise ValueError(f"unknown effect {name!r}")
+
+
+# ---- several effects at once ---------------------------------------------------------------------
+ORDER = ("friction_coefficient", "stribeck_friction", "viscous_damping", "added_mass", "series_compliance",
+         "bushing_viscoelastic", "signal_delay", "force_gain", "displacement_drift")
+EXCLUSIVE = (frozenset({"friction_coefficient", "stribeck_friction"}),
+             frozenset({"series_compliance", "bushing_viscoelastic"}))
+MAX_COMBINED = 3
+SPRING_LEVEL = ("friction_coefficient", "stribeck_friction")  # properties of the spring itself; the rest: rig
+
+
+def components(name: str) -> tuple[str, ...]:
+    """The effects of a (combined) effect name, in :data:`ORDER`."""
+    return tuple(name.split("+"))
+
+
+def combined_name(effects) -> str:
+    """The name of several effects together: their names in :data:`ORDER`, joined by ``+``."""
+    names = sorted(set(effects), key=ORDER.index)
+    for n in names:
+        _defn(n)
+    return "+".join(names)
+
+
+def compatible(effects) -> bool:
+    """Whether these effects can act together: distinct, at most :data:`MAX_COMBINED`, one of each exclusive group."""
+    s = set(effects)
+    return len(s) == len(tuple(effects)) and 1 <= len(s) <= MAX_COMBINED and all(len(s & g) <= 1 for g in EXCLUSIVE)
+
+
+def effect_def(name: str) -> EffectDef:
+    """The definition of an effect or of a combination (kind ``"combined"``; parameters ``effect.parameter``)."""
+    if "+" not in name:
+        return _defn(name)
+    parts = components(name)
+    if not compatible(parts) or combined_name(parts) != name:
+        raise ValueError(f"effect combination {name!r}: give up to {MAX_COMBINED} distinct effects joined by '+' in "
+                         f"the order {'+'.join(ORDER)}, at most one friction law and one series element")
+    return EffectDef(name, tuple(replace(p, name=f"{e}.{p.name}") for e in parts for p in _defn(e).params),
+                     "combined", "; ".join(_defn(e).doc for e in parts))
+
+
+def split_params(name: str, params: dict) -> list[tuple[str, dict]]:
+    """(effect, its parameters) of each component of a (combined) effect, in :data:`ORDER`."""
+    if "+" not in name:
+        return [(name, dict(params))]
+    return [(e, {p.name: params[f"{e}.{p.name}"] for p in _defn(e).params}) for e in components(name)]
+
+
+def join_params(items) -> tuple[str, dict]:
+    """(combined name, flat parameters ``effect.parameter``) of ``[(effect, parameters), ...]``; one item: as it is."""
+    items = sorted(items, key=lambda it: ORDER.index(it[0]))
+    if len(items) == 1:
+        return items[0][0], dict(items[0][1])
+    return combined_name([e for e, _ in items]), {f"{e}.{k}": v for e, p in items for k, v in p.items()}

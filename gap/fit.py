@@ -13,7 +13,7 @@ import logging
 
 import numpy as np
 
-from .effects import EFFECTS, nominal_params
+from .effects import effect_def, nominal_params
 from .features import FEATURES
 
 log = logging.getLogger(__name__)
@@ -21,12 +21,13 @@ log = logging.getLogger(__name__)
 __all__ = ["fit_effect", "parameter_uncertainty", "unit_to_params", "params_to_unit", "N_STARTS"]
 
 N_STARTS = 3  # least-squares refinements (from the best grid points) for multi-parameter effects
+N_SEED_STARTS = 2  # least-squares refinements of a combination, from its best seeds (its parts' fits)
 
 
 def unit_to_params(effect, u) -> dict:
     """An effect's parameters at the point ``u`` of the unit cube of their search ranges (clipped into it)."""
     out = {}
-    for p, ui in zip(EFFECTS[effect].params, u):
+    for p, ui in zip(effect_def(effect).params, u):
         ui = float(np.clip(ui, 0.0, 1.0))
         out[p.name] = p.lo * (p.hi / p.lo) ** ui if p.log else p.lo + ui * (p.hi - p.lo)
     return out
@@ -36,7 +37,7 @@ def params_to_unit(effect, params) -> np.ndarray:
     """The point of the unit cube of an effect's search ranges at ``params`` (clipped into it; an infinite
     value at the upper end)."""
     u = []
-    for p in EFFECTS[effect].params:
+    for p in effect_def(effect).params:
         v = params[p.name]
         if not np.isfinite(v):
             u.append(1.0)
@@ -47,17 +48,20 @@ def params_to_unit(effect, params) -> np.ndarray:
     return np.array(u)
 
 
-def fit_effect(pb, effect, idx, start=None):
+def fit_effect(pb, effect, idx, start=None, seeds=None):
     """Fit an effect's parameters on tests ``idx`` of the problem ``pb``; returns (params, sum z^2).
 
-    Without ``start``: a coarse grid in the unit cube of the (log-)bounded parameters, then
+    Without ``start``: a coarse grid in the unit cube of the (log-)bounded parameters (or, given
+    ``seeds``, those parameter sets: a combination of effects starts from its parts' fits), then
     bounded least squares from the best grid points. With ``start`` (parameters, e.g. the
     all-tests fit warm-starting a training fold): least squares from there, plus the
     no-effect point as a guard.
     """
     from scipy.optimize import least_squares
 
-    d = len(EFFECTS[effect].params)
+    d = len(effect_def(effect).params)
+    if start is None and seeds is not None:
+        return _fit_from_seeds(pb, effect, idx, seeds)
     if start is not None:
         starts = np.vstack([params_to_unit(effect, start)[None],
                             params_to_unit(effect, nominal_params(effect, pb.mu_nom))[None]])
@@ -103,6 +107,31 @@ def fit_effect(pb, effect, idx, start=None):
     return unit_to_params(effect, u), cost
 
 
+def _fit_from_seeds(pb, effect, idx, seeds):
+    """Bounded least squares from the best ``N_STARTS`` of ``seeds`` and the no-effect point."""
+    from scipy.optimize import least_squares
+
+    d = len(effect_def(effect).params)
+    starts = np.vstack([params_to_unit(effect, s)[None] for s in seeds]
+                       + [params_to_unit(effect, nominal_params(effect, pb.mu_nom))[None]])
+    costs = [float(r @ r) for r in (pb.residuals(idx, effect, unit_to_params(effect, u)) for u in starts)]
+    order = np.argsort(costs)
+    u, cost = starts[order[0]], costs[order[0]]
+
+    def res(uu):
+        return pb.residuals(idx, effect, unit_to_params(effect, uu))
+
+    for j in order[:N_SEED_STARTS]:
+        try:
+            sol = least_squares(res, starts[j], bounds=(0.0, 1.0), diff_step=1e-3, max_nfev=20 * d, x_scale=0.1)
+        except (ValueError, FloatingPointError) as exc:
+            log.warning("refining %s failed (%s); keeping the best start", effect, exc)
+            continue
+        if 2 * sol.cost < cost:
+            u, cost = sol.x, float(2 * sol.cost)
+    return unit_to_params(effect, u), cost
+
+
 UNCERTAINTY_STEP = 1e-3  # finite-difference step of the parameter Jacobian, in the unit cube of the search range
 PARAM_TOLERANCE = 0.1  # a parameter is "weakly identified" when its interval's half-width exceeds this share of
 PARAM_TOLERANCE_MU = 0.02  # its distance from the no-effect value (of the value for a stiffness; mu: this absolute)
@@ -128,7 +157,7 @@ def parameter_uncertainty(pb, effect, params, idx) -> dict:
     log-scaled parameter); ``weakly_identified`` when its half-width exceeds ``PARAM_TOLERANCE`` of the
     parameter's distance from its no-effect value (its value, for a stiffness; mu: ``PARAM_TOLERANCE_MU``).
     """
-    defs = EFFECTS[effect].params
+    defs = effect_def(effect).params
     u0 = params_to_unit(effect, params)
     d = len(defs)
     r0 = pb.residuals(idx, effect, params)
@@ -170,7 +199,7 @@ def parameter_uncertainty(pb, effect, params, idx) -> dict:
             interval = [v - 2 * sd - mf, v + 2 * sd + mf]
             rel_half = None
         half_abs = 0.5 * (interval[1] - interval[0])
-        if p.name in ("mu", "mu_static", "mu_kinetic"):
+        if p.name.rsplit(".", 1)[-1] in ("mu", "mu_static", "mu_kinetic"):
             weak = half_abs > PARAM_TOLERANCE_MU
         elif p.neutral is not None and np.isfinite(p.neutral):
             weak = (half_abs > PARAM_TOLERANCE * abs(v - p.neutral)) if rel_half is None else \

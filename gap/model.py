@@ -5,8 +5,9 @@ for a test's manifest conditions (kind, preload, amplitude, frequency). ``fricti
 ``None`` (the spring's mu), ``{"mu": m}`` or a Stribeck dict ``{"mu_static", "mu_kinetic", "v_stribeck"}``.
 
 FE results are cached on disk, keyed by the model code (``leafspring.model_code.model_key``), the
-spring's content hash, the solver settings (``dataclasses.asdict``), the test conditions and the friction law, and written atomically
-(``leafspring.io.atomic_write``), so a later campaign of the same spring reuses them.
+spring's content hash, the solver settings (``dataclasses.asdict``), the test conditions and the friction
+law, and written atomically (``leafspring.io.atomic_write``), so a later campaign of the same spring reuses
+them.
 """
 from __future__ import annotations
 

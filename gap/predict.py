@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .budget import load_budget, relative_for
-from .effects import IMPACT_NEUTRAL, surrogate_with, transform_record
+from .effects import IMPACT_NEUTRAL, SPRING_LEVEL, split_params, surrogate_with, transform_record
 from .features import FEATURES, feature_scales, noise_sigma, record_features
 from .surrogate import Record
 
@@ -128,9 +128,14 @@ class Problem:
         # campaign's tests are also run at MU_ANCHORS (both candidates) and STRIBECK_ANCHORS (Stribeck).
         nominal = (_friction_coords({"mu": self.mu_nom}, self.mu_nom), self.base_feats, s0)
         self.anchor_sets = {"friction_coefficient": [nominal], "stribeck_friction": [nominal]}
+        self.anchor_law_sets = {"friction_coefficient": [None], "stribeck_friction": [None]}  # None: the spring's
+        self._records = {}  # (friction law, test) -> (model record, surrogate record), for combined effects
         if getattr(rig, "name", "") == "fe":
             for law in anchor_laws(self.mu_nom):
                 eff = "friction_coefficient" if "mu" in law else "stribeck_friction"
+                if eff == "friction_coefficient":
+                    self.anchor_law_sets[eff].append(law)
+                self.anchor_law_sets["stribeck_friction"].append(law)
                 sm = surrogate_with(surrogate, eff, law)
                 anchor = (_friction_coords(law, self.mu_nom),
                           [record_features(c.test.kind, rig.record(c.cond, friction=law), c.cond) for c in self.cases],
@@ -229,6 +234,9 @@ class Problem:
         """Standard deviation of a friction candidate's own prediction of test i: the erratic part at
         the law (the anchors' variance, blended) and at the anchors it is bridged from,
         sqrt(sum w s_j^2 + sum w^2 s_j^2) (see :meth:`_bridge_errors`); zero at an anchor itself."""
+        if effect and "+" in effect:  # a combination: the uncertainty of its friction law's bridge, if any
+            fr = [(e, p) for e, p in split_params(effect, params) if e in SPRING_LEVEL]
+            return self.prediction_sigma(i, *fr[0]) if fr else {}
         var = self.bridge_error.get(effect)
         if not var:
             return {}
@@ -291,6 +299,8 @@ class Problem:
         base, s0 = self.base_feats[i], c.s0
         if effect is None:
             return base
+        if "+" in effect:
+            return self._predict_combined(i, effect, params)
         kind = c.test.kind
         if effect in ("friction_coefficient", "stribeck_friction"):
             if kind == "impact" and effect in IMPACT_NEUTRAL:
@@ -308,6 +318,72 @@ class Problem:
         if kind == "static" and effect in ("viscous_damping", "added_mass", "signal_delay"):
             return base  # quasi-static: rate effects vanish
         return record_features(kind, transform_record(c.base, effect, params), c.cond)
+
+    def _anchor_records(self, i, eff, m):
+        """(model record, surrogate record) of test i at anchor m of friction family ``eff`` (kept in memory)."""
+        law = self.anchor_law_sets[eff][m]
+        key = (None if law is None else tuple(sorted(law.items())), i)
+        if key not in self._records:
+            c = self.cases[i]
+            if law is None:
+                self._records[key] = (c.base, self.surrogate.run(c.cond))
+            else:
+                le = "friction_coefficient" if "mu" in law else "stribeck_friction"
+                self._records[key] = (self.rig.record(c.cond, friction=law),
+                                      surrogate_with(self.surrogate, le, law).run(c.cond))
+        return self._records[key]
+
+    def _predict_combined(self, i, effect, params) -> dict:
+        """Features of test i with several effects at once (``a+b``, :func:`~leafspring.gap.effects.split_params`).
+
+        Static and cyclic tests: the transform effects act exactly, in the order of the signal chain, on the
+        model record at each friction anchor the law is bridged from and on the surrogate records at the
+        anchor and at the law; the prediction is the blend of anchor (transformed) + surrogate increment
+        (transformed at the law - transformed at the anchor). With the nominal law alone (no friction
+        effect, or the surrogate as the model) that is the transformed model record itself. Impacts: the
+        bridge with the surrogate carrying every effect that acts on the clamp (the fixture mass's
+        accelerance 1/a -> 1/a + m, as for the mass alone)."""
+        c = self.cases[i]
+        kind = c.test.kind
+        items = split_params(effect, params)
+        fr = [(e, p) for e, p in items if e in SPRING_LEVEL]
+        rest = [(e, p) for e, p in items if e not in SPRING_LEVEL]
+        fam = fr[0][0] if fr else "friction_coefficient"
+        weights = self._weights(*fr[0]) if fr else {0: 1.0}
+        s_law = surrogate_with(self.surrogate, *fr[0]) if fr else self.surrogate
+        if kind == "impact":
+            dyn = [(e, p) for e, p in rest if e not in IMPACT_NEUTRAL]
+            s1 = s_law
+            for e, p in dyn:
+                if e != "added_mass":
+                    s1 = surrogate_with(s1, e, p)
+            mass = sum(p["mass"] for e, p in dyn if e == "added_mass")
+            if mass:  # the mass's frequency shift by the surrogate, its accelerance exactly (as alone)
+                no_mass = self._bridged(self.anchor_sets[fam], i, weights,
+                                        record_features(kind, s1.run(c.cond), c.cond))
+                s1 = surrogate_with(s1, "added_mass", {"mass": mass})
+            out = self._bridged(self.anchor_sets[fam], i, weights, record_features(kind, s1.run(c.cond), c.cond))
+            if mass:
+                out["accelerance"] = 1.0 / (1.0 / no_mass["accelerance"] + mass)
+            return out
+        tr = [(e, p) for e, p in rest
+              if not (kind == "static" and e in ("viscous_damping", "added_mass", "signal_delay"))]
+
+        def feats(rec):
+            for e, p in tr:
+                rec = transform_record(rec, e, p)
+            return record_features(kind, rec, c.cond)
+
+        s1 = feats(s_law.run(c.cond)) if fr else None
+        out = dict.fromkeys(FEATURES[kind], 0.0)
+        for m, w in weights.items():
+            model_rec, sur_rec = self._anchor_records(i, fam, m)
+            p = feats(model_rec)
+            if fr:
+                p = self._bridge(kind, p, feats(sur_rec), s1)
+            for k in out:
+                out[k] += w * p[k]
+        return out
 
     def z(self, i, pred, effect=None, params=None, noise_only=False) -> np.ndarray:
         """z-scores of test i's features against a prediction (of ``effect`` with ``params``, whose
@@ -330,9 +406,9 @@ class Problem:
     def residuals(self, idx, effect, params) -> np.ndarray:
         return np.concatenate([self.zc(i, effect, params) for i in idx])
 
-    def fit(self, effect, idx, start=None):
-        """Fit an effect's parameters on tests ``idx``; returns (params, sum z^2)
-        (:func:`leafspring.gap.fit.fit_effect`)."""
+    def fit(self, effect, idx, start=None, seeds=None):
+        """Fit an effect's parameters on tests ``idx`` (a combination: from ``seeds``); returns (params,
+        sum z^2) (:func:`leafspring.gap.fit.fit_effect`)."""
         from .fit import fit_effect
 
-        return fit_effect(self, effect, idx, start)
+        return fit_effect(self, effect, idx, start, seeds=seeds)

@@ -117,6 +117,8 @@ def _candidate_record(pb, i, best):
 
     c = pb.cases[i]
     e, p = best.effect, best.row["parameters"]
+    if "+" in e:
+        return _combined_record(pb, i, e, p)
     if e in ("friction_coefficient", "stribeck_friction"):
         s0 = pb.surrogate.run(c.cond)
         s1 = surrogate_with(pb.surrogate, e, p).run(c.cond)
@@ -124,6 +126,53 @@ def _candidate_record(pb, i, best):
         df = np.interp(c.base.time - c.base.time[0], s0.time - s0.time[0], s1.force - s0.force)
         return Record("cyclic", c.base.time, displacement=c.base.displacement, force=c.base.force + df)
     return transform_record(c.base, e, p)
+
+
+def _combined_record(pb, i, effect, params):
+    """A cyclic test's record with several effects: the friction law's surrogate delta on the model record (as
+    for friction alone), then the rig effects' transforms in the order of the signal chain."""
+    from .effects import SPRING_LEVEL, split_params, transform_record
+    from .verdict import Candidate
+
+    rec = pb.cases[i].base
+    items = split_params(effect, params)
+    for e, p in items:
+        if e in SPRING_LEVEL:
+            rec = _candidate_record(pb, i, Candidate({"effect": e, "parameters": p}, None, None))
+    for e, p in items:
+        if e not in SPRING_LEVEL:
+            rec = transform_record(rec, e, p)
+    return rec
+
+
+def _combined_lines(rep) -> list:
+    """The verdict paragraph of several effects: each with its parameters, interval and flag."""
+    b = next(r for r in rep["ranking"] if r["effect"] == rep["verdict"])
+    lines = [f"**{rep['verdict']}** — {len(rep['effects'])} effects together (fitted jointly). Held-out gap "
+             f"{b['gap_before']:.2f} -> {b['gap_after_heldout']:.2f} (90 % CI {_fmt(b['gap_after_ci90'][0])}.."
+             f"{_fmt(b['gap_after_ci90'][1])}), shrink of the excess over noise {_fmt(b['shrink'])}.", ""]
+    for e in rep["effects"]:
+        ps = "; ".join(f"{k} = {_fmt(v, 4)} (interval {_fmt(e['interval'][k][0], 4)}..{_fmt(e['interval'][k][1], 4)}"
+                       + (", **weakly identified**" if e["weakly_identified"].get(k) else "") + ")"
+                       for k, v in e["parameters"].items() if e["interval"].get(k))
+        lines.append(f"- `{e['effect']}` ({EFFECTS[e['effect']].doc}): {ps}")
+    return lines
+
+
+def _steps_lines(rep) -> list:
+    """The gap after each added effect, and what stays above the floor."""
+    if len(rep.get("steps") or []) < 2 and not rep.get("unexplained"):
+        return []
+    lines = ["", "Effects added one by one (each set fitted jointly; a richer set is taken only when it beats "
+                 "its subsets by more than the tie margin):", ""]
+    for st in rep.get("steps") or []:
+        lines.append(f"- {' + '.join('`' + e + '`' for e in st['effects'])}: held-out gap "
+                     f"{st['gap_after_heldout']:.2f} (largest feature {st['zmax_after']:.1f} sigma)")
+    u = rep.get("unexplained")
+    if u:
+        lines.append(f"- **unexplained**: after `{u['after']}` a held-out gap of {u['gap_after_heldout']:.2f} "
+                     f"(largest feature {u['zmax_after']:.1f} sigma) stays above the noise-and-model floor")
+    return lines
 
 
 def write_report(result, out, figures: bool = True) -> dict:
@@ -168,6 +217,8 @@ def write_report(result, out, figures: bool = True) -> dict:
                      f"`{L['summary']['worst_test']}` and feature `{L['summary']['worst_feature']}`"
                      + (f"; against the model as it is, the loop phase furthest off is "
                         f"`{L['summary']['worst_loop_phase']}`." if L['summary']['worst_loop_phase'] else "."))
+    elif "+" in v:
+        lines += _combined_lines(rep)
     else:
         b = rep["ranking"][0]
         params = ", ".join(f"{k} = {_fmt(val, 4)} {p.unit}" for (k, val), p in zip(b["parameters"].items(),
@@ -191,6 +242,7 @@ def write_report(result, out, figures: bool = True) -> dict:
             lines += ["", f"Tie: {', '.join('`' + t + '`' for t in rep['ties'])} explain(s) the data about as well. "
                           f"The test that would separate `{v}` from `{rep['ties'][0]}`: **{s.get('test', {}).get('name')}** "
                           f"(predicted difference {_fmt(s.get('separation_z'))} sigma)."]
+    lines += _steps_lines(rep)
     flagged = [r for r in rep["ranking"] if r.get("plausibility")]
     lines += ["", "## Which effect: ranking by held-out gap", "",
               "| effect | parameters | gap before | gap after (held out) | shrink | 90 % CI shrink |",

@@ -15,13 +15,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .effects import EFFECTS
+from .effects import EFFECTS, combined_name, components, effect_def, split_params
 from .fit import params_to_unit
 from .predict import MU_ANCHORS
 
-__all__ = ["DEFAULTS", "NESTED", "Candidate", "Choice", "choose", "within_floor", "plausibility"]
+__all__ = ["DEFAULTS", "NESTED", "Candidate", "Choice", "choose", "within_floor", "plausibility", "simpler_of",
+           "beats_subsets", "explains"]
 
 NESTED = {"stribeck_friction": "friction_coefficient", "bushing_viscoelastic": "series_compliance"}
+
+
+def simpler_of(effect):
+    """The nested simpler law of an effect or of a combination (its richer parts replaced), or None."""
+    if "+" not in effect:
+        return NESTED.get(effect)
+    parts = components(effect)
+    if not any(p in NESTED for p in parts):
+        return None
+    return combined_name([NESTED.get(p, p) for p in parts])
 
 DEFAULTS = dict(
     none_rms=1.5,  # gap before (RMS z) at or below which data and model agree within the noise ...
@@ -93,6 +104,8 @@ def plausibility(effect, params, mu_nom=None, fe_anchors=False) -> list[str]:
     """Flags on a fitted candidate: a parameter at its search bound, a Stribeck law whose kinetic friction
     is a small fraction of its static one, and (with FE anchors) a Coulomb mu at or beyond the outermost
     FE anchor, where the prediction is the surrogate's extrapolation from that anchor."""
+    if "+" in effect:  # a combination: the flags of its parts
+        return [f for e, p in split_params(effect, params) for f in plausibility(e, p, mu_nom, fe_anchors)]
     flags = []
     if effect == "friction_coefficient" and fe_anchors and mu_nom:
         lo, hi = min(MU_ANCHORS) * mu_nom, max(MU_ANCHORS) * mu_nom
@@ -139,14 +152,14 @@ def choose(candidates, boots, gap_before, zmax_before, opt) -> Choice:
     top = candidates[0]
     tied = [top] + [r for r in candidates[1:] if tie(top, r)]
     pool = [r for r in tied if explains(r)] or tied
-    best = min(pool, key=lambda r: (len(EFFECTS[r.effect].params), r.row["gap_after_heldout"]))
+    best = min(pool, key=lambda r: (len(effect_def(r.effect).params), r.row["gap_after_heldout"]))
     # Of a nested pair, the richer effect cannot explain more than the simpler one when the simpler
     # already leaves no held-out gap in excess of the noise (RMS z <= 1, a noise-corrected shrink of 100 %).
     # It cannot either when it beats the simpler by no more than the tie margin (in units of noise and
     # model-form budget together: what the model's known error could produce), or when its law is
     # implausible (a parameter at its bound, a kinetic friction a small fraction of the static) while the
     # simpler explains the data.
-    simpler = next((r for r in candidates if r.effect == NESTED.get(best.effect)), None)
+    simpler = next((r for r in candidates if r.effect == simpler_of(best.effect)), None)
     if simpler is not None and explains(simpler) and (
             simpler.row["gap_after_heldout"] <= 1.0 or best.row["plausibility"]
             or simpler.row["gap_after_heldout"] - best.row["gap_after_heldout"] <= opt["tie_abs"]):
@@ -154,8 +167,8 @@ def choose(candidates, boots, gap_before, zmax_before, opt) -> Choice:
         if best not in pool:
             pool.append(best)
     # nested pairs (mu in Stribeck, series spring in the Kelvin bushing) are one explanation, not a tie
-    ties = [r.effect for r in pool if r is not best and NESTED.get(best.effect) != r.effect
-            and NESTED.get(r.effect) != best.effect]
+    ties = [r.effect for r in pool if r is not best and simpler_of(best.effect) != r.effect
+            and simpler_of(r.effect) != best.effect]
 
     if within_floor(gap_before, zmax_before, opt):
         verdict = "none"
@@ -164,3 +177,25 @@ def choose(candidates, boots, gap_before, zmax_before, opt) -> Choice:
     else:
         verdict = "unexplained"
     return Choice(verdict, best, ties)
+
+
+def explains(c, gap_before, zmax_before, opt) -> bool:
+    """Does a scored candidate explain the held-out data (the rule of :func:`choose`)?"""
+    return _explains(c.row, gap_before, zmax_before, opt)
+
+
+def beats_subsets(rich, subsets, gap_before, zmax_before, opt) -> bool:
+    """Whether a richer set of effects (a scored :class:`Candidate`) is preferred to each of ``subsets`` (scored
+    candidates it contains, and the verdict so far): the rule of :func:`choose` for nested laws. It is not when
+    a subset explains the data and leaves no held-out gap in excess of the noise (RMS z <= 1), when the richer
+    set's held-out gap is not below the subset's by more than the tie margin ``tie_abs`` (in units of noise and
+    model-form budget: what the model's known error could produce), or when a part of the richer set is
+    implausible (a parameter at its bound, ...) while the subset explains the data."""
+    g = rich.row["gap_after_heldout"]
+    for s in subsets:
+        s_ok = _explains(s.row, gap_before, zmax_before, opt)
+        if s_ok and (s.row["gap_after_heldout"] <= 1.0 or rich.row["plausibility"]):
+            return False
+        if s.row["gap_after_heldout"] - g <= opt["tie_abs"]:
+            return False
+    return True

@@ -1,0 +1,162 @@
+"""Several effects at once: names, the joint prediction, and the diagnosis of two withheld effects (surrogate)."""
+import json
+
+import numpy as np
+import pytest
+
+from leafspring.cli import main
+from leafspring.fem.spring import load_spring
+from leafspring.gap.campaign import read_campaign
+from leafspring.gap.diagnose import calibration, diagnose
+from leafspring.gap.effects import combined_name, compatible, effect_def, join_params, split_params
+from leafspring.gap.features import FEATURES, record_features
+from leafspring.gap.model import SurrogateRig
+from leafspring.gap.predict import Problem
+from leafspring.gap.report import write_report
+from leafspring.gap.synth import make_campaign
+
+# a subset of the library keeps the suite fast; it holds each withheld effect and rivals of each
+EFFECTS = ("friction_coefficient", "stribeck_friction", "series_compliance", "signal_delay", "force_gain")
+TWO = {
+    "friction+gain": {"friction_coefficient.mu": 0.25, "force_gain.gain": 1.03},
+    "series+delay": {"series_compliance.stiffness": 2e7, "signal_delay.delay": 0.0008},
+}
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return SurrogateRig(load_spring())
+
+
+def test_combination_names():
+    assert combined_name(["force_gain", "friction_coefficient"]) == "friction_coefficient+force_gain"
+    d = effect_def("series_compliance+signal_delay")
+    assert [p.name for p in d.params] == ["series_compliance.stiffness", "signal_delay.delay"]
+    name, flat = join_params([("signal_delay", {"delay": 1e-3}), ("series_compliance", {"stiffness": 2e7})])
+    assert name == "series_compliance+signal_delay"
+    assert split_params(name, flat) == [("series_compliance", {"stiffness": 2e7}), ("signal_delay", {"delay": 1e-3})]
+    assert not compatible(["friction_coefficient", "stribeck_friction"])  # one friction law
+    assert not compatible(["series_compliance", "bushing_viscoelastic", "force_gain"])  # one series element
+    assert not compatible(["friction_coefficient", "added_mass", "signal_delay", "force_gain"])  # at most three
+    for bad in ("force_gain+friction_coefficient", "friction_coefficient+stribeck_friction", "force_gain+warp"):
+        with pytest.raises(ValueError):
+            effect_def(bad)
+
+
+@pytest.mark.parametrize("effect,params", [
+    ("friction_coefficient+force_gain", TWO["friction+gain"]),
+    ("series_compliance+signal_delay", TWO["series+delay"]),
+    ("stribeck_friction+viscous_damping+force_gain", {"stribeck_friction.mu_static": 0.35,
+                                                      "stribeck_friction.mu_kinetic": 0.25,
+                                                      "stribeck_friction.v_stribeck": 0.05,
+                                                      "viscous_damping.damping": 300.0, "force_gain.gain": 0.97}),
+])
+def test_joint_prediction_is_the_campaign_without_noise(tmp_path, rig, effect, params):
+    """With the surrogate as the model the joint prediction at the true parameters is the noise-free record
+    make-campaign wrote (the same effects applied to the model in the same order), for static and cyclic tests
+    exactly up to the CSV's rounding; impacts through the first-mode map, which keeps their three features."""
+    out = tmp_path / "c"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect=effect, params=params, noise=0.0, seed=1, grid="small")
+    pb = Problem(read_campaign(out), rig, rig.surrogate)
+    moved = 0
+    for i, c in enumerate(pb.cases):
+        pred, base = pb.predict(i, effect, params), pb.base_feats[i]
+        for k in FEATURES[c.test.kind]:
+            m = c.meas[k]
+            if not np.isfinite(m):
+                continue
+            # 1e-6 of the scale: the CSV's significant digits. Static tests 1e-4 with a rate effect, which the
+            # diagnoser neglects there (quasi-static, as for one effect). Impacts 5e-3 (damping ratio: 0.002, the
+            # diagnoser's floor on it): make-campaign's first-mode map is not exact, for one effect alike (a 2e7
+            # N/m series spring alone: 0.2 % on the frequency, 0.001 on the damping ratio of impact_2t; 0.34 % on the
+            # accelerance with Stribeck friction and a damper).
+            rate = any(e in effect for e in ("signal_delay", "viscous_damping", "added_mass"))
+            tol = (0.002 if k == "damping_ratio" else 5e-3 * c.scale[k] if c.test.kind == "impact"
+                   else (1e-4 if c.test.kind == "static" and rate else 1e-6) * c.scale[k])
+            assert abs(pred[k] - m) <= tol, (c.test.name, k, pred[k], m)
+            moved += abs(base[k] - m) > 100 * tol
+    assert moved >= 5  # the effects did move the features (the check above is not vacuous)
+
+
+@pytest.mark.parametrize("case", list(TWO))
+def test_two_withheld_effects_both_named_and_none_extra(tmp_path, rig, case):
+    params = TWO[case]
+    effect = combined_name([k.split(".")[0] for k in params])
+    out = tmp_path / "camp"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect=effect, params=params, noise=0.002, seed=23,
+                  grid="small")
+    res = diagnose(read_campaign(out), rig, rig.surrogate, effects=EFFECTS)
+    assert res["verdict"] == effect
+    assert [e["effect"] for e in res["effects"]] == effect.split("+")
+    for e in res["effects"]:
+        for k, v in e["parameters"].items():
+            true = params[f"{e['effect']}.{k}"]
+            assert abs(v - true) <= (0.02 if k == "mu" else 0.1 * abs(true)), (e, true)
+            assert e["interval"][k][0] <= v <= e["interval"][k][1]
+            assert isinstance(e["weakly_identified"][k], bool)
+    steps = res["steps"]
+    assert len(steps) == 2 and steps[1]["effects"] == effect.split("+")
+    assert steps[1]["gap_after_heldout"] < steps[0]["gap_after_heldout"] - 0.5 < res["gap_before"]
+    assert res["unexplained"] is None and res["ranking"][0]["effect"] == effect
+    # report.json carries the list; the calibrated spring carries the friction, rig corrections apart
+    js = write_report(res, tmp_path / "rep", figures=False)
+    assert json.loads((tmp_path / "rep" / "report.json").read_text())["effects"] == json.loads(
+        json.dumps(js["effects"]))
+    assert effect in (tmp_path / "rep" / "report.md").read_text()
+    spec, cal = calibration(res.report, rig.spring)
+    fitted = {f"{e['effect']}.{k}": v for e in res["effects"] for k, v in e["parameters"].items()}
+    if "friction_coefficient.mu" in params:
+        assert spec.friction == pytest.approx(fitted["friction_coefficient.mu"])
+        assert cal["spring_properties"] == {"contact.friction": fitted["friction_coefficient.mu"]}
+    else:
+        assert spec.friction == rig.spring.friction and not cal["spring_properties"]
+    assert cal["rig_corrections"] == {k: v for k, v in fitted.items() if not k.startswith("friction")}
+
+
+def test_cli_makes_a_campaign_of_several_effects(tmp_path, capsys):
+    camp = tmp_path / "c"
+    assert main(["make-campaign", "--effect", "friction_coefficient+force_gain", "--param",
+                 "friction_coefficient.mu=0.25", "--param", "force_gain.gain=1.03", "--grid", "small", "--model",
+                 "surrogate", "--out", str(camp)]) == 0
+    label = json.loads((tmp_path / "c.label.json").read_text())
+    assert label["effect"] == "friction_coefficient+force_gain" and label["in_library"] is True
+    assert label["parameters"] == {"friction_coefficient.mu": 0.25, "force_gain.gain": 1.03}
+    for argv, msg in ((["--effect", "force_gain+friction_coefficient"], "order"),
+                      (["--effect", "friction_coefficient+force_gain", "--param", "mu=0.25"], "unknown parameter")):
+        assert main(["make-campaign", *argv, "--model", "surrogate", "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err
+        assert msg in err and "Traceback" not in err
+
+
+class _PosingAsFE(SurrogateRig):
+    """The surrogate posing as the FE, so that the problem runs its friction anchors and bridges from them."""
+
+    name = "fe"
+
+
+def test_joint_prediction_bridged_from_friction_anchors(tmp_path):
+    """With friction anchors (the FE path) a friction law plus rig effects is bridged from the two nearest
+    anchors, the rig effects applied to each anchor's record and to the surrogate's; with a model that is the
+    surrogate itself every bridge is exact, so the prediction is the transformed record at the law."""
+    from leafspring.gap.effects import transform_record
+
+    rig = _PosingAsFE(load_spring())
+    out = tmp_path / "c"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect=None, params={}, noise=0.0, seed=1, grid="small")
+    pb = Problem(read_campaign(out), rig, rig.surrogate)
+    assert len(pb.anchor_sets["friction_coefficient"]) > 1
+    mu = 1.05 * pb.mu_nom  # between two anchors
+    assert len(pb._weights("friction_coefficient", {"mu": mu})) == 2
+    effect = "friction_coefficient+series_compliance+force_gain"
+    params = {"friction_coefficient.mu": mu, "series_compliance.stiffness": 3e7, "force_gain.gain": 1.02}
+    for i, c in enumerate(pb.cases):
+        if c.test.kind == "impact":
+            continue
+        rec = rig.record(c.cond, friction={"mu": mu})
+        rec = transform_record(transform_record(rec, "series_compliance", {"stiffness": 3e7}), "force_gain",
+                               {"gain": 1.02})
+        want = record_features(c.test.kind, rec, c.cond)
+        got = pb.predict(i, effect, params)
+        for k in FEATURES[c.test.kind]:
+            if np.isfinite(want[k]):  # the same arithmetic on the same records, up to round-off
+                assert got[k] == pytest.approx(want[k], rel=1e-9, abs=1e-12 * c.scale[k]), (c.test.name, k)
