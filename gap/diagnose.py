@@ -287,7 +287,13 @@ def _combinations(pb, singles, choice, effects, boots, ss_before, cnt, gap_befor
         g0 = np.sqrt(looks[0][2] / n_feat) if looks else 0.0
         names = [x[0] for x in looks[:N_SCORED]
                  if np.sqrt(x[2] / n_feat) <= max(g0 * (1 + opt["tie_rel"]), g0 + opt["tie_abs"])]
-        names += [simpler_of(n) for n in names if simpler_of(n) in screened and simpler_of(n) not in names]
+        for n in list(names):  # the nested simpler set too (fitted here if it was not a candidate), so that
+            s = simpler_of(n)  # the nested rule can prefer it
+            if s and s not in names:
+                rich = dict(split_params(n, screened[n][1][0]))
+                screen(components(s), [[(e, rich.get(e, fitted(e))) for e in components(s)],
+                                       [(e, fitted(e)) for e in components(s)]])
+                names.append(s)
         return [score(components(n), []) for n in names]
 
     def pair_seeds(a, b):
