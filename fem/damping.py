@@ -9,7 +9,7 @@ term a user sets in the spring file and identifies from an impact test::
     frequency = 50.0         # [Hz] lower end of the band (e.g. the spring-on-clamp mode of the impact test)
     upper_frequency = 250.0  # [Hz] upper end (0: mass-proportional only, xi = ratio * frequency / f)
 
-Model: a frequency-range damping, as explicit codes offer it (LS-DYNA *DAMPING_FREQUENCY_RANGE): the damping
+Model: a frequency-range damping, as explicit codes offer it (LS-DYNA ``*DAMPING_FREQUENCY_RANGE``): the damping
 ratio of a mode at f is
 
     xi(f) = A / f + B f / (1 + (f / f_c)^2),   f_c = FILTER_CORNER_FACTOR * upper_frequency,
@@ -56,7 +56,7 @@ References: Belytschko, Liu & Moran, *Nonlinear Finite Elements for Continua and
 sec. 6.2 (central difference with damping); EN 1991-1-4:2005 Annex F, Table F.2, as in ENV 1991-2-4:1995
 Annex C before it (structural logarithmic decrement 0.03 of steel bridges with high-resistance bolts:
 xi = 0.03 / 2 pi = 0.0048, the default; no published figure for leaf springs alone was found, so this is
-an assumption at the low end of bolted steel); LS-DYNA Keyword User's Manual, *DAMPING_FREQUENCY_RANGE.
+an assumption at the low end of bolted steel); LS-DYNA Keyword User's Manual, ``*DAMPING_FREQUENCY_RANGE``.
 """
 from __future__ import annotations
 

@@ -16,7 +16,7 @@ def first_mode_frequency(y, dt: float, *, f_min: float, nfft: int, f_max: float 
     """Frequency [Hz] of the first mode in an acceleration record ``y`` sampled at ``dt`` [s].
 
     The acceleration of a multi-mode structure is dominated by its higher modes (weighted by omega^2), so the
-    first mode is taken where the *displacement* spectrum |A(f)| / (2 pi f)^2 peaks in ``[f_min, f_max)``
+    first mode is taken where the *displacement* spectrum ``|A(f)| / (2 pi f)^2`` peaks in ``[f_min, f_max)``
     (Hann window, zero padded to ``nfft`` points), refined by a parabola through the log magnitudes of the
     peak bin and its two neighbours. ``y`` should have its mean (or trend) removed.
 
@@ -46,7 +46,7 @@ def identify_decay(t, a, t_start=0.0):
 
     The clamp acceleration carries the spring-on-clamp mode and, stronger in acceleration (weighted by
     omega^2), the leaves' own bending modes. The natural frequency is therefore taken where the clamp
-    *displacement* spectrum |A(f)| / (2 pi f)^2 peaks (above IDENT_MIN_FREQUENCY; parabolic interpolation of
+    *displacement* spectrum ``|A(f)| / (2 pi f)^2`` peaks (above IDENT_MIN_FREQUENCY; parabolic interpolation of
     the peak; :func:`first_mode_frequency`) to pick the band, then refined from the spacing of the filtered
     peaks; the damping ratio from the acceleration low-passed above it (4th-order Butterworth at 2 f_n, zero
     phase; a band-pass rings too long for a short record): a damped sine A exp(-sigma t) cos(omega_d t + phi)

@@ -10,7 +10,7 @@ name (``as_dict`` key)             definition                                  s
 =================================  ==========================================  ===========================
 ``amplitude_m``         x0         half the peak-to-peak of x over the period  paper Fig. 8 / Berg 1998
 ``force_amplitude_N``   F0         half the peak-to-peak of F over the period  paper Fig. 8 / Berg 1998
-                                   (rig tests: of F low-passed at FORCE_CUTOFF)
+                                   (rig tests: F low-passed at FORCE_CUTOFF)
 ``loop_energy_J``       E          closed-loop integral of F dx (loop area)    Berg 1998
 ``stiffness_N_per_m``   S          F0 / x0                                     paper eq. 2
 ``damping_D``           D          E / (F0 x0)                                 paper eq. 3, Berg 1998
@@ -35,7 +35,7 @@ back to the first (this is the shoelace formula of the polygon). With x to the
 right and F up, a loop traversed clockwise gives E > 0: the work the actuator puts
 into the spring per cycle, i.e. the energy dissipated. A dissipative spring run
 forward in time always gives E >= 0; the same samples in reverse order give -E
-(and D, loss factor, c_eq, xi change sign with it); |E| is the loop area either way.
+(and D, loss factor, c_eq, xi change sign with it); ``|E|`` is the loop area either way.
 
 Force channel filter (rig tests)
 --------------------------------
@@ -282,8 +282,8 @@ def cycle_metrics(t, x, F, frequency, t_start=0.0, mass=None) -> list[LoopMetric
 def is_steady(metrics_list, tol=STEADY_TOL) -> bool:
     """Whether the last two loops agree: relative change of S and of D below ``tol``.
 
-    The change of S is relative to |S| of the last cycle; the change of D relative to
-    max(|D|, :data:`D_FLOOR`) (see there). Fewer than two cycles are never steady.
+    The change of S is relative to ``|S|`` of the last cycle; the change of D relative to
+    ``max(|D|, D_FLOOR)`` (:data:`D_FLOOR`) (see there). Fewer than two cycles are never steady.
 
     Parameters
     ----------

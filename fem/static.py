@@ -62,7 +62,7 @@ def static_test(spec: SpringSpec, settings: SolverSettings | None = None, *, ste
     ``tangent_stiffness_load_N_per_m`` and ``tangent_stiffness_unload_N_per_m`` (slopes of the branches at
     that deflection), ``deflection_at_preload_m``, ``hysteresis_width_N`` (load minus unload force at that
     deflection), ``loop_energy_J`` (area between load and unload branches over the unload range),
-    ``friction_dissipation_J``, ``energy_balance_error`` (|external work - stored - friction loss| / external
+    ``friction_dissipation_J``, ``energy_balance_error`` (``|external work - stored - friction loss|`` / external
     work, over the whole path), ``dr_residual_N`` (the stated residual), ``dr_iterations``, mesh counts.
     """
     settings = settings or SolverSettings()

@@ -17,7 +17,7 @@ Method
    (coarse grid, then bounded least squares) on the training folds of a K-fold split of the tests and
    scored on the held-out fold; every test is held out once.
 4. **Verdict** (:mod:`leafspring.gap.verdict`). ``none`` when the gap before is within the noise (RMS z and
-   max |z| small); else the best-ranked effect if it explains the held-out data (gap after near the noise
+   max ``|z|`` small); else the best-ranked effect if it explains the held-out data (gap after near the noise
    or shrunk enough), otherwise ``unexplained`` with the residual localised
    (:mod:`leafspring.gap.localize`). Nested candidates (Coulomb mu inside Stribeck; series spring inside
    the Kelvin bushing) that tie go to the simpler one; among other tied candidates the one with fewest

@@ -118,7 +118,7 @@ def parameter_uncertainty(pb, effect, params, idx) -> dict:
     * ``noise_sd``: the parameter's standard deviation from the data's noise alone,
       sqrt(diag(G diag((sigma_noise / sigma)^2) G^T));
     * ``model_form_bound``: the largest shift a model error of the size of the budget can cause, with
-      its sign unknown per test and feature: sum_i |G_ji| b_i / sigma_i (b_i the budget's sigma). The
+      its sign unknown per test and feature: ``sum_i |G_ji| b_i / sigma_i`` (b_i the budget's sigma). The
       budget is a systematic error (e.g. the FE's loop energy a fraction of a percent low at every
       amplitude), not noise: it does not average out over tests, and a fit absorbs it into any
       parameter whose signature looks alike at the tested conditions (a signal delay or a Kelvin

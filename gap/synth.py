@@ -90,7 +90,7 @@ def make_campaign(spring, out, rig, surrogate, effect: str | None = None, params
     """Write a synthetic measured campaign; returns the label file path.
 
     noise : white Gaussian noise, standard deviation = ``noise`` x the channel's full scale
-        (max |value| of that channel over the campaign's tests).
+        (max ``|value|`` of that channel over the campaign's tests).
     """
     from leafspring.io import write_json
 

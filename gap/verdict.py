@@ -1,7 +1,7 @@
 """The verdict policy: which scored candidate, if any, explains the campaign, and which ones tie with it.
 
 ``none`` when the gap before is within the noise-and-model floor (:func:`within_floor`: RMS z and max
-|z| small); else the best-ranked effect if it explains the held-out data (gap after near the noise or
+``|z|`` small); else the best-ranked effect if it explains the held-out data (gap after near the noise or
 shrunk enough), otherwise ``unexplained``. Nested candidates (Coulomb mu inside Stribeck; series spring
 inside the Kelvin bushing) that tie go to the simpler one; among other tied candidates the one with fewest
 parameters is the verdict and the ties are reported (with the test that would separate them,
@@ -62,7 +62,7 @@ class Choice:
 
 
 def within_floor(gap, zmax, opt=None) -> bool:
-    """The noise-and-model floor: a gap (RMS z) and a worst feature (max |z|) that the verdict calls
+    """The noise-and-model floor: a gap (RMS z) and a worst feature (max ``|z|``) that the verdict calls
     ``none`` (``none_rms``, ``none_zmax`` of :data:`DEFAULTS`). The one definition of the floor: the verdict
     uses it on the data, the blind benchmarks on the noise-free campaign to score what lies above it."""
     opt = DEFAULTS if opt is None else opt

@@ -369,7 +369,7 @@ class WagonModel:
 
         From the eigenvalues of A; the two zero eigenvalues of the invariants are dropped,
         and one of each complex pair kept (overdamped modes appear as two real roots and
-        are reported with their geometric mean as |lambda|).
+        are reported with their geometric mean as ``|lambda|``).
         """
         lam = np.linalg.eigvals(self.A(k1, c1))
         lam = lam[np.argsort(np.abs(lam))][2:]
@@ -415,5 +415,5 @@ class WagonModel:
 
 
 def default_model(**overrides) -> WagonModel:
-    """WagonModel(WagonParams(**overrides))."""
+    """``WagonModel(WagonParams(**overrides))``."""
     return WagonModel(replace(WagonParams(), **overrides))

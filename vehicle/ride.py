@@ -6,14 +6,14 @@ numba kernel :func:`leafspring.vehicle._kernels.ride_rk4` supplies the steps.
 Integration step
 ----------------
 dt = 1 ms by default. The stiffest mode (bogie pitch/bounce on springs and pivot link,
-~24-26 Hz, |lambda| ~ 165 1/s) gives |lambda| dt = 0.17, well inside RK4's stability limit
+~24-26 Hz, ``|lambda|`` ~ 165 1/s) gives ``|lambda| dt`` = 0.17, well inside RK4's stability limit
 (2.8) and accurate to ~1e-6 per cycle; the rail input is sampled at the half steps RK4 needs.
 ``tests/test_vehicle.py`` shows 4th-order convergence in dt on a class-1 track at 40 m/s.
 
 Ride outputs
 ------------
 Body vertical acceleration at the centre and above each pivot, bogie vertical
-accelerations [m/s^2], spring extensions [m], k1/c1 per axle. ``summary``: RMS and max |.|
+accelerations [m/s^2], spring extensions [m], k1/c1 per axle. ``summary``: RMS and ``max |.|``
 of the body centre acceleration and Sperling's Wz (:mod:`leafspring.vehicle.comfort`).
 :func:`simulate_with_companion` runs a nonlinear ride and its linear companion on the same
 rail; :mod:`leafspring.vehicle.outputs` writes a ride's files.
@@ -54,7 +54,7 @@ class RideDiverged(ValueError):
 
 
 def stiffest_rate(model, k1: float, c1: float) -> float:
-    """max |lambda| [1/s] of A with every spring at k1, c1."""
+    """``max |lambda|`` [1/s] of A with every spring at k1, c1."""
     return float(np.max(np.abs(np.linalg.eigvals(model.A(np.full(N_AXLES, k1), np.full(N_AXLES, c1))))))
 
 
@@ -62,6 +62,8 @@ def stiffest_rate(model, k1: float, c1: float) -> float:
 class RideConfig:
     """What a ride simulation needs besides the track (SI units).
 
+    Attributes
+    ----------
     mode : "linear" (constant k1, c1) or "nonlinear" (k1, c1 tracked from ``surfaces``)
     k1, c1 : per spring for the linear mode; None -> the surfaces' means, or the model defaults
     fixed_point : nonlinear only: iterate offline (centred STFT windows) until k1(t), c1(t)

@@ -24,7 +24,7 @@ Amplitude conventions:
 
 * ``"paper"`` (default, eq. 6): a_k = 2 sqrt(G dOmega). Each line carries a_k^2/2 = 2 G dOmega,
   so the variance is 2 int G dOmega over the band: G is read as a **two-sided** PSD
-  (variance = int_-inf^inf G), and the one-sided PSD of the realisation is 2 G.
+  (variance = ``int_-inf^inf G``), and the one-sided PSD of the realisation is 2 G.
 * ``"one-sided"``: a_k = sqrt(2 G dOmega); variance int G dOmega, one-sided PSD of the
   realisation = G.
 

@@ -1,0 +1,25 @@
+"""Helpers the worked examples share: run a ``leafspring`` command as a user would, and a work folder."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+#: the repository's root (the examples read committed files under it)
+ROOT = Path(__file__).resolve().parents[2]
+#: where the examples write their runs (beside the built pages, not in git): a rebuild reuses finished
+#: sweep points, as ``leafspring sweep`` resumes any run
+WORK = Path(__file__).resolve().parents[1] / "_build" / "example-runs"
+
+
+def leafspring(*args) -> None:
+    """Run ``leafspring ARGS`` in a fresh process; print what it prints (without the progress bars)."""
+    cmd = [sys.executable, "-m", "leafspring.cli", *map(str, args)]
+    print("$ leafspring " + " ".join(map(str, args)))
+    r = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    for line in (r.stdout + r.stderr).splitlines():
+        line = line.split("\r")[-1].strip()
+        if line and "elapsed, ETA" not in line:
+            print(line)
+    if r.returncode != 0:
+        raise RuntimeError(f"leafspring {' '.join(map(str, args))} exited with {r.returncode}")
