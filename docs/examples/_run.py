@@ -12,14 +12,24 @@ ROOT = Path(__file__).resolve().parents[2]
 WORK = Path(__file__).resolve().parents[1] / "_build" / "example-runs"
 
 
+def _arg(a) -> str:
+    """A path under :data:`WORK` relative to it (the commands run there), anything else as text."""
+    if isinstance(a, Path) and a.is_relative_to(WORK):
+        return str(a.relative_to(WORK))
+    return str(a)
+
+
 def leafspring(*args) -> None:
-    """Run ``leafspring ARGS`` in a fresh process; print what it prints (without the progress bars)."""
-    cmd = [sys.executable, "-m", "leafspring.cli", *map(str, args)]
-    print("$ leafspring " + " ".join(map(str, args)))
-    r = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    """Run ``leafspring ARGS`` in a fresh process in :data:`WORK`; print what it prints (without the progress
+    bars)."""
+    args = [_arg(a) for a in args]
+    print("$ leafspring " + " ".join(args))
+    WORK.mkdir(parents=True, exist_ok=True)
+    r = subprocess.run([sys.executable, "-m", "leafspring.cli", *args], capture_output=True, text=True,
+                       stdin=subprocess.DEVNULL, cwd=WORK)
     for line in (r.stdout + r.stderr).splitlines():
         line = line.split("\r")[-1].strip()
         if line and "elapsed, ETA" not in line:
             print(line)
     if r.returncode != 0:
-        raise RuntimeError(f"leafspring {' '.join(map(str, args))} exited with {r.returncode}")
+        raise RuntimeError(f"leafspring {' '.join(args)} exited with {r.returncode}")

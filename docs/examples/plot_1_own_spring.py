@@ -31,11 +31,13 @@ work = WORK / "own_spring"
 work.mkdir(parents=True, exist_ok=True)
 spring_file = work / "my-spring.toml"
 shutil.copy(default_spring_path().with_name("wagon-spring-nip-shackle.toml"), spring_file)
+print(spring_file.read_text())
 spec = load_spring(spring_file)
 print(f"{spec.n_leaves} leaves, supports {spec.support_front} / {spec.support_rear}, "
       f"whole-spring model: {spec.needs_full_model}")
 for k, lf in enumerate(spec.leaves, 1):
-    print(f"leaf {k}: {lf.kind:9s} length {lf.length:.3f} m, free camber {lf.free_camber} m")
+    camber = f"{lf.free_camber} m" if lf.free_camber is not None else f"{spec.camber} m ([geometry] camber)"
+    print(f"leaf {k}: {lf.kind:9s} length {lf.length:.3f} m, free camber {camber}")
 
 # %%
 # Static test
