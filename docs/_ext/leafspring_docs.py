@@ -151,11 +151,11 @@ def cli_rst() -> str:
         return ["::", ""] + ["    " + ln if ln else "" for ln in text.rstrip().splitlines()] + [""]
 
     lines = [".. This file is written by docs/_ext/leafspring_docs.py at build time; do not edit.", "",
-             "``leafspring``", "==============", "", *block(parser.format_help())]
+             "``leafspring``", "--------------", "", *block(parser.format_help())]
     helps = {a.dest: a.help for a in sub._choices_actions}
     for name, p in sub.choices.items():
         title = f"``leafspring {name}``"
-        lines += [f".. _cli-{name}:", "", title, "-" * len(title), ""]
+        lines += [f".. _cli-{name}:", "", title, "~" * len(title), ""]
         if helps.get(name):
             lines += [helps[name].replace("*", r"\*") + ".", ""]
         lines += block(p.format_help())

@@ -40,7 +40,7 @@ axs[0].set_ylabel("k1 [kN/mm]")
 axs[1].set_ylabel("c1 [kN s/m]")
 for ax in axs:
     ax.set_xlabel("amplitude A [mm]")
-    ax.set_xscale("log")
+    ax.set_xticks(1e3 * surf.amplitudes)
     ax.legend()
 fig.suptitle("the sweep's surfaces (one spring)")
 fig.tight_layout()
@@ -77,11 +77,13 @@ fig.tight_layout()
 # %%
 # k1 and c1 as the ride drives them
 # ---------------------------------
+# ``k1c1.csv`` holds each axle's k1 and c1, updated five times a second from the tracked amplitude and
+# frequency of its spring deflection.
 k1c1 = np.genfromtxt(work / "ride" / "k1c1.csv", delimiter=",", names=True)
 fig, axs = plt.subplots(2, 1, figsize=(9, 4.6), sharex=True)
 for n in k1c1.dtype.names[1:]:
     ax = axs[0] if n.startswith("k1") else axs[1]
-    ax.plot(k1c1["t_s"], k1c1[n] / (1e6 if n.startswith("k1") else 1e3), lw=0.8, label=n)
+    ax.plot(k1c1["t_s"], k1c1[n] / (1e6 if n.startswith("k1") else 1e3), lw=0.8, label=n.split("_")[1])
 axs[0].axhline(summary["k1_linear_N_per_m"] / 1e6, color="k", ls="--", lw=0.8, label="linear (grid mean)")
 axs[1].axhline(summary["c1_linear_N_s_per_m"] / 1e3, color="k", ls="--", lw=0.8, label="linear (grid mean)")
 axs[0].set_ylabel("k1 [kN/mm]")
@@ -112,6 +114,8 @@ ax.plot(1e3 * AA.ravel(), FF.ravel(), "ks", label="sweep grid")
 ax.add_patch(plt.Rectangle((1e3 * A0, f0), 1e3 * (A1 - A0), f1 - f0, color="C1", alpha=0.35,
                            label="tracked (1st-99th percentile)"))
 ax.set_xscale("log")
+ax.set_xticks([0.1, 0.2, 0.5, 1, 2, 5, 10, 20], labels=["0.1", "0.2", "0.5", "1", "2", "5", "10", "20"])
+ax.minorticks_off()
 ax.set_xlim(0.1, 30)
 ax.set_ylim(0, 8)
 ax.set_xlabel("amplitude A [mm]")

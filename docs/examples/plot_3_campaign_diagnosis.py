@@ -107,5 +107,6 @@ axs[0].set_ylabel("S [kN/mm]")
 axs[1].set_ylabel("D [-]")
 for ax in axs:
     ax.set_xlabel("amplitude A [mm] (2 Hz)")
+    ax.set_xticks([5, 15])
     ax.legend()
 fig.tight_layout()

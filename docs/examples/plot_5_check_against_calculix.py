@@ -83,8 +83,11 @@ for mu in np.unique(summ["mu"]):
     axs[1].plot(1e3 * r["amplitude_m"], r["D"], "o-", label=f"mu = {mu:g}")
 axs[0].set_ylabel("S [kN/mm]")
 axs[1].set_ylabel("D [-]")
+amps = 1e3 * np.unique(summ["amplitude_m"])
 for ax in axs:
     ax.set_xscale("log")
+    ax.set_xticks(amps, labels=[f"{a:g}" for a in amps])
+    ax.minorticks_off()
     ax.set_xlabel("amplitude A [mm]")
     ax.legend()
 fig.suptitle("CalculiX loops of the reference spring (committed results)")
