@@ -148,7 +148,7 @@ def cli_rst() -> str:
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
 
     def block(text):
-        return ["::", ""] + ["    " + ln if ln else "" for ln in text.rstrip().splitlines()] + [""]
+        return [".. code-block:: text", ""] + ["    " + ln if ln else "" for ln in text.rstrip().splitlines()] + [""]
 
     lines = [".. This file is written by docs/_ext/leafspring_docs.py at build time; do not edit.", "",
              "``leafspring``", "--------------", "", *block(parser.format_help())]
