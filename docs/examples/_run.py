@@ -28,7 +28,7 @@ def leafspring(*args) -> None:
     r = subprocess.run([sys.executable, "-m", "leafspring.cli", *args], capture_output=True, text=True,
                        stdin=subprocess.DEVNULL, cwd=WORK)
     for line in (r.stdout + r.stderr).splitlines():
-        line = line.split("\r")[-1].strip()
+        line = line.split("\r")[-1].strip().replace(f"{WORK}/", "")  # paths as the user typed them
         if line and "elapsed, ETA" not in line:
             print(line)
     if r.returncode != 0:

@@ -35,7 +35,7 @@ for test in campaign.tests:
     print(f"{test.name:16s} {test.kind:7s} {test.time.size:6d} samples, preload {test.preload} N")
 
 # %%
-# A cyclic test as the rig records it (displacement and force against time, noise included).
+# A cyclic test as the rig records it: force against displacement over its cycles, noise included.
 cyc = next(t for t in campaign.tests if t.kind == "cyclic")
 fig, ax = plt.subplots(figsize=(6.4, 4.2))
 ax.plot(1e3 * cyc.displacement, 1e-3 * cyc.force, lw=0.6)
