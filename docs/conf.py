@@ -40,7 +40,7 @@ extensions = [
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "README-landing.md", "examples/README.rst", "**.ipynb_checkpoints"]
+exclude_patterns = ["_build", "examples/README.rst", "**.ipynb_checkpoints"]
 templates_path = []
 
 # --- API reference ---------------------------------------------------------------------------------------------
