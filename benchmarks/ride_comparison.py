@@ -208,10 +208,38 @@ def main(argv=None) -> int:
                   f"and the bump at 20 m/s) is {full:.0f} s of FE ride; at {rate:.1f} s of CPU per ride second "
                   f"in the busiest process (the rides above) that is about {full * rate / 3600:.1f} h on 2 free "
                   f"cores.", ""]
+    lines += _summary(rides, models, label)
     _plot(rides, label, Path(a.out).with_suffix(".png"))
     lines.append(f"Body-acceleration PSDs: `{Path(a.out).with_suffix('.png').name}`.")
     emit(lines, a.out)
     return 0
+
+
+def _summary(rides, models, label):
+    """The range over the random rails of each ride's difference from (d), and the bump's, per metric: the
+    summary that README and the user guide quote (written here, not typed there)."""
+    keys = (("body_accel_rms_m_per_s2", "body RMS"), ("sperling_wz", "Wz"), ("spring_force_rms_N", "spring-force RMS"))
+    rails = [n for n in rides if not n.startswith("bump")]
+    bumps = [n for n in rides if n.startswith("bump")]
+    out = ["## Summary: each ride against (d)", "",
+           f"Range over the random rails run ({', '.join(rails)}); in brackets the bump ({', '.join(bumps)}).", "",
+           "| ride | " + " | ".join(t for _, t in keys) + " |", "|---|" + "---|" * len(keys)]
+    for m in models:
+        if m == "d":
+            continue
+        cells = []
+        for key, _ in keys:
+            def rel(n):
+                r = rides[n]
+                return 100 * (r[m][key] / r["d"][key] - 1) if m in r and key in r[m] else None
+            vr = [v for v in map(rel, rails) if v is not None]
+            vb = [v for v in map(rel, bumps) if v is not None]
+            cell = f"{min(vr):+.1f} … {max(vr):+.1f} %" if vr else ""
+            if vb:
+                cell += f" (bump {', '.join(f'{v:+.1f} %' for v in vb)})"
+            cells.append(cell)
+        out.append(f"| {label[m]} | " + " | ".join(cells) + " |")
+    return out + [""]
 
 
 def _plot(rides, label, path):
