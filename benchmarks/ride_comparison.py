@@ -22,7 +22,7 @@ RMS of each, each against (d) in per cent. ride_comparison.png: body-acceleratio
 One FE ride of 60 s costs about 400 s of CPU per process on this machine (``benchmarks/results/ride_fe.md``),
 so the full table (12 rails + the bump) takes hours on 2 cores: each case's results are stored in
 benchmarks/results/ride_comparison_runs/ (small JSON, PSD included) and reused on a rerun; ``--cases`` runs a
-subset.
+subset by name, ``--stored-only`` writes the table of the cases already stored.
 """
 from __future__ import annotations
 
@@ -142,6 +142,10 @@ def main(argv=None) -> int:
     ap.add_argument("--bump-speeds", type=float, nargs="*", default=[20.0])
     ap.add_argument("--no-random", action="store_true", help="the bump only")
     ap.add_argument("--element", default=None, help="element file for (c) (leafspring ride --element FILE)")
+    ap.add_argument("--cases", nargs="+", default=None, metavar="NAME",
+                    help="only these of the cases above, by name (class4_v20_60s, bump_v20, ...)")
+    ap.add_argument("--stored-only", action="store_true",
+                    help="the table of the cases whose rides are all stored; run nothing")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "ride_comparison.md"))
     a = ap.parse_args(argv)
@@ -157,9 +161,19 @@ def main(argv=None) -> int:
     cases = [] if a.no_random else [{"kind": "rail", "class": c, "speed": v, "duration": a.duration}
                                      for c in a.classes for v in a.speeds]
     cases += [{"kind": "bump", "speed": v} for v in a.bump_speeds]
+    if a.cases:
+        unknown = sorted(set(a.cases) - {_case_name(c) for c in cases})
+        if unknown:
+            ap.error(f"--cases: {', '.join(unknown)} not among the cases of --classes/--speeds/--duration/"
+                     f"--bump-speeds ({', '.join(_case_name(c) for c in cases)})")
+        cases = [c for c in cases if _case_name(c) in a.cases]
     rides = {}
     for case in cases:
         name = _case_name(case)
+        if a.stored_only:
+            keys = [name + "_a", name + f"_b_{tag}", name + f"_bfp_{tag}", name + "_d"] + ([name + "_c"] if a.element else [])
+            if not all((RUNS / f"{k}.json").exists() for k in keys):
+                continue
         r = {"a": _cached(name + "_a", lambda: _ride_linear_or_surfaces(case, "linear", surf)),
              "b": _cached(name + f"_b_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf)),
              "b-fp": _cached(name + f"_bfp_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf, True))}
@@ -168,6 +182,8 @@ def main(argv=None) -> int:
         r["d"] = _cached(name + "_d", lambda: _ride_fe(case, a.workers))
         rides[name] = r
         print(f"{name}: done", file=sys.stderr, flush=True)
+    if not rides:
+        ap.error("no case has all its rides stored in " + str(RUNS) + " (run without --stored-only)")
 
     models = ["a", "b", "b-fp", "c", "d"]
     label = {"a": "(a) linear", "b": "(b) surfaces", "b-fp": "(b) surfaces, fixed point", "c": "(c) element",
