@@ -67,21 +67,10 @@ def impact_with_effect(base: Record, surrogate, cond, effect, params) -> Record:
     ``a(t) = g a_model(r t) exp(-dzeta 2 pi f t)``. This keeps the model's higher modes and maps
     exactly the three impact features; it is not an FE solution of the augmented system.
     """
-    from .features import impact_features
-
     if effect in (None, "none") or effect in IMPACT_NEUTRAL or effect in ("friction_coefficient", "stribeck_friction",
                                                                            "added_mass"):
         return base
-    r0 = surrogate.run(cond)
-    r1 = surrogate_with(surrogate, effect, params).run(cond)
-    f0 = impact_features(r0.time, r0.acceleration, r0.hammer_force)
-    f1 = impact_features(r1.time, r1.acceleration, r1.hammer_force)
-    r = f1["natural_frequency_Hz"] / f0["natural_frequency_Hz"]
-    g = f1["accelerance"] / f0["accelerance"]
-    dz = np.nan_to_num(f1["damping_ratio"] - f0["damping_ratio"])
-    t = base.time - base.time[0]
-    a = g * np.interp(r * t, t, base.acceleration) * np.exp(-dz * 2 * np.pi * f1["natural_frequency_Hz"] * t)
-    return Record("impact", base.time, acceleration=a, hammer_force=base.hammer_force)
+    return _impact_mapped(base, surrogate.run(cond), surrogate_with(surrogate, effect, params).run(cond))
 
 
 def combined_record(rig, surrogate, cond, effect, params) -> Record:

@@ -23,6 +23,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from ._kernels import csr_deriv, keep_peak
+
 # Bundles of ride_element_rk4 (its docstring gives shapes and units).
 ElementSystem = namedtuple("ElementSystem", ["rowptr", "cols", "vals", "browptr", "bcols", "bvals", "axle_states",
                                              "force_rows", "force_cols"])
@@ -88,17 +90,11 @@ def element_history(q, qdot, k_inf, k, d, c, offset, gl, s, out_force, out_slide
 
 @njit(cache=True, nogil=True, inline="always")
 def _deriv_element(system, spring, x, u, s, out, force):
-    """out = A0 x + B0 u plus each axle's element force through its column of A (trial return maps from s);
-    force (n_axles,) receives the force of one spring per axle [N]."""
+    """out = A0 x + B0 u (:func:`leafspring.vehicle._kernels.csr_deriv`) plus each axle's element force through its
+    column of A (trial return maps from s); force (n_axles,) receives the force of one spring per axle [N]."""
     rowptr, cols, vals, browptr, bcols, bvals, idx, frows, fcols = system
     k_inf, k, d, c, offset, gl = spring
-    for i in range(out.size):
-        acc = 0.0
-        for e in range(rowptr[i], rowptr[i + 1]):
-            acc += vals[e] * x[cols[e]]
-        for e in range(browptr[i], browptr[i + 1]):
-            acc += bvals[e] * u[bcols[e]]
-        out[i] = acc
+    csr_deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u, out)
     for a in range(idx.size):
         q = x[idx[a]]
         qd = out[idx[a]]              # the axle spring's extension rate (kinematics: no force terms in its row)
@@ -165,15 +161,15 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
         body = k1v[iz] / m_body
         out.body[g] = body
         pitch = lw * k1v[ith] / i_body
-        _peak(out.peak, 0, body)
-        _peak(out.peak, 1, body + pitch)
-        _peak(out.peak, 2, body - pitch)
-        _peak(out.peak, 3, k1v[ib1] / m_bogie)
-        _peak(out.peak, 4, k1v[ib2] / m_bogie)
+        keep_peak(out.peak, 0, body)
+        keep_peak(out.peak, 1, body + pitch)
+        keep_peak(out.peak, 2, body - pitch)
+        keep_peak(out.peak, 3, k1v[ib1] / m_bogie)
+        keep_peak(out.peak, 4, k1v[ib2] / m_bogie)
         out.bogie_sq[0] += (k1v[ib1] / m_bogie) ** 2
         out.bogie_sq[1] += (k1v[ib2] / m_bogie) ** 2
         for a in range(na):
-            _peak(out.peak, 5 + a, x[idx[a]])
+            keep_peak(out.peak, 5 + a, x[idx[a]])
             out.force_sq[a] += force[a] * force[a]
         if g % stride == 0:
             r = g // stride
@@ -210,12 +206,3 @@ def ride_element_rk4(system, spring, x, s, out, u_half, dt, step0, n_steps):
                 elif e < -dj:
                     out.work[a] += k[j] * dj * (-dj - e)
                     sa[j] = q + dj
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _peak(peaks, j, v):
-    """peaks[j] = max(peaks[j], |v|) (NaN sticks), as the linear ride kernel keeps its maxima."""
-    if v < 0:
-        v = -v
-    if v > peaks[j] or v != v:
-        peaks[j] = v

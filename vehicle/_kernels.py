@@ -85,7 +85,7 @@ def czt_combine(conv, off, wj, k0, dk, s, m, out_r, out_d1, out_d2):
 
 
 @njit(cache=True)
-def _deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u, out):
+def csr_deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u, out):
     """out = A x + B u with A, B in compressed-row form (the wagon's A is ~30 % full)."""
     for i in range(out.size):
         acc = 0.0
@@ -311,18 +311,18 @@ def ride_rk4(system, tracker, surfaces, schedule, state, out, u_half, dt, step0,
     m_body, lw, i_body, m_bogie = out.body_mass, out.half_pivot_distance, out.body_inertia, out.bogie_mass
     iz, ith, ib1, ib2 = out.output_states[0], out.output_states[1], out.output_states[2], out.output_states[3]
     for n in range(n_steps + 1):
-        _deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u_half[2 * n], k1v)
+        csr_deriv(rowptr, cols, vals, browptr, bcols, bvals, x, u_half[2 * n], k1v)
         g = step0 + n                       # the outputs of step g (x and dx/dt with the k1, c1 in force)
         body = k1v[iz] / m_body            # the same arithmetic as the outputs of ride.simulate
         out_body[g] = body
         pitch = lw * k1v[ith] / i_body
-        _peak(out_peak, 0, body)
-        _peak(out_peak, 1, body + pitch)
-        _peak(out_peak, 2, body - pitch)
-        _peak(out_peak, 3, k1v[ib1] / m_bogie)
-        _peak(out_peak, 4, k1v[ib2] / m_bogie)
+        keep_peak(out_peak, 0, body)
+        keep_peak(out_peak, 1, body + pitch)
+        keep_peak(out_peak, 2, body - pitch)
+        keep_peak(out_peak, 3, k1v[ib1] / m_bogie)
+        keep_peak(out_peak, 4, k1v[ib2] / m_bogie)
         for a in range(na):
-            _peak(out_peak, 5 + a, x[idx_defl[a]])
+            keep_peak(out_peak, 5 + a, x[idx_defl[a]])
         if g % stride == 0:
             r = g // stride
             for i in range(nx):
@@ -332,13 +332,13 @@ def ride_rk4(system, tracker, surfaces, schedule, state, out, u_half, dt, step0,
             break
         for i in range(nx):
             tmp[i] = x[i] + h2 * k1v[i]
-        _deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 1], k2v)
+        csr_deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 1], k2v)
         for i in range(nx):
             tmp[i] = x[i] + h2 * k2v[i]
-        _deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 1], k3v)
+        csr_deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 1], k3v)
         for i in range(nx):
             tmp[i] = x[i] + dt * k3v[i]
-        _deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 2], k4v)
+        csr_deriv(rowptr, cols, vals, browptr, bcols, bvals, tmp, u_half[2 * n + 2], k4v)
         for i in range(nx):
             x[i] += dt / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
         for a in range(na):
@@ -381,7 +381,8 @@ def ride_rk4(system, tracker, surfaces, schedule, state, out, u_half, dt, step0,
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _peak(peaks, j, v):
+def keep_peak(peaks, j, v):
+    """peaks[j] = max(peaks[j], |v|) (NaN sticks): the running maxima of the ride kernels."""
     if v < 0:
         v = -v
     if v > peaks[j] or v != v:

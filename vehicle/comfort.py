@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-__all__ = ["SPERLING_BAND", "sperling_weighting", "sperling_wz", "sperling_wz_rms", "ride_comfort"]
+__all__ = ["SPERLING_BAND", "sperling_weighting", "sperling_wz", "sperling_wz_rms", "ride_comfort", "ride_summary_head",
+           "ride_timing"]
 
 SPERLING_BAND = (0.5, 30.0)  # Hz, range of Sperling's weighting
 
@@ -140,3 +141,32 @@ def ride_comfort(acc, dt: float) -> dict:
     spec = _spectrum(acc, dt)
     return {"sperling_wz": sperling_wz(acc, dt, _spec=spec),
             "sperling_wz_rms_form": sperling_wz_rms(acc, dt, _spec=spec)}
+
+
+def ride_summary_head(mode: str, speed: float, dt: float, n_steps: int, stride: int, body,
+                      output_samples: int | None = None) -> dict:
+    """The keys every ride's summary starts with (the surface, element and FE rides alike): mode, speed
+    [m/s], duration [s], step [s], steps, output rate [Hz] (and the kept samples, if given), then the
+    body-centre acceleration's RMS and maximum [m/s^2] over every step and its Sperling Wz (both forms, from
+    one spectrum: :func:`ride_comfort`)."""
+    body = np.asarray(body, dtype=float)
+    comfort = ride_comfort(body, dt)
+    head = {"mode": mode, "speed_m_per_s": speed, "duration_s": float(dt * n_steps), "dt_s": dt,
+            "n_steps": n_steps, "output_rate_Hz": 1.0 / (stride * dt)}
+    if output_samples is not None:
+        head["output_samples"] = int(output_samples)
+    head.update({"body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body**2))),
+                 "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
+                 "sperling_wz": comfort["sperling_wz"],
+                 "sperling_wz_rms_form": comfort["sperling_wz_rms_form"]})
+    return head
+
+
+def ride_timing(duration_s: float, wall: float, cpu: float, kernel: tuple[float, float]) -> dict:
+    """Wall and CPU time [s] of a ride and of its kernel alone, with their real-time factors (ride seconds
+    per wall second; inf for a zero time)."""
+    def factor(t):
+        return float(duration_s / t) if t > 0 else float("inf")
+
+    return {"wall_time_s": wall, "real_time_factor": factor(wall), "cpu_time_s": cpu,
+            "kernel_wall_time_s": kernel[0], "kernel_cpu_time_s": kernel[1], "kernel_real_time_factor": factor(kernel[0])}

@@ -169,7 +169,7 @@ def _check_ride_common(args):
 def _check_ride(args):
     from leafspring.cli import check_number
 
-    from .fe_commands import check_fe, check_not_fe
+    from .fe_commands import check_fe, check_not_fe, spring_options_given
 
     if getattr(args, "fe_spring", None) is not None:
         return check_fe(args)
@@ -178,8 +178,7 @@ def _check_ride(args):
     if args.element is not None:
         from .element import ElementFileError, read_element
 
-        clash = [o for o, v in (("--surfaces", args.surfaces), ("--linear", args.linear), ("--k1", args.k1),
-                                ("--c1", args.c1), ("--fixed-point", args.fixed_point)) if v not in (None, False)]
+        clash = spring_options_given(args)
         if clash:
             raise _user_error(f"--element sets every spring; drop {', '.join(clash)}")
         try:

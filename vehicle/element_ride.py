@@ -95,7 +95,7 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
     """
     from ._element_kernels import ElementOutputs, ElementSpring, ride_element_rk4
     from ._kernels import rail_velocity_half_steps
-    from .comfort import ride_comfort
+    from .comfort import ride_summary_head, ride_timing
     from .track import GRID_SPACING, RandomTrack
 
     track.slope(np.array([0.0]))
@@ -177,24 +177,13 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
     t = dt * stride * np.arange(n_out)
     rail = track.profile(V * t[:, None] + p.axle_delays[None, :])
     nan = np.full((n_out, N_AXLES), np.nan)
-    comfort = ride_comfort(body, dt)
     names = list(outputs)
     peaks = dict(zip(names, (float(v) for v in peak)))
     wall, cpu = time.perf_counter() - t_wall, time.thread_time() - t_cpu
     dur = float(dt * n)
     f_rms = np.sqrt(force_sq / (n + 1))
-    summary = {
-        "mode": "element",
-        "speed_m_per_s": V,
-        "duration_s": dur,
-        "dt_s": dt,
-        "n_steps": n,
-        "output_rate_Hz": 1.0 / (stride * dt),
-        "output_samples": int(t.size),
-        "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body ** 2))),
-        "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
-        "sperling_wz": comfort["sperling_wz"],
-        "sperling_wz_rms_form": comfort["sperling_wz_rms_form"],
+    summary = ride_summary_head("element", V, dt, n, stride, body, output_samples=t.size)
+    summary.update({
         "bogie1_accel_max_m_per_s2": peaks["bogie1"],
         "bogie2_accel_max_m_per_s2": peaks["bogie2"],
         "body_pivot_accel_max_m_per_s2": max(peaks["body_pivot1"], peaks["body_pivot2"]),
@@ -207,15 +196,9 @@ def simulate_element(track, config: ElementRideConfig, element, *, duration: flo
         "element_stuck_stiffness_N_per_m": k_stuck,
         "element_sliders": int(spring.stiffness.size),
         "stiffest_rate_dt": lam * dt,
-        "wall_time_s": wall,
-        "real_time_factor": float(dur / wall) if wall > 0 else float("inf"),
-        "cpu_time_s": cpu,
-        "kernel_wall_time_s": kernel[0],
-        "kernel_cpu_time_s": kernel[1],
-        "kernel_real_time_factor": float(dur / kernel[0]) if kernel[0] > 0 else float("inf"),
-        "element": config.element or None,
-        "element_spring_digest": element.info.get("spring_digest"),
-    }
+    })
+    summary.update(ride_timing(dur, wall, cpu, kernel))
+    summary.update({"element": config.element or None, "element_spring_digest": element.info.get("spring_digest")})
     for arr in (t, keep_x, keep_f, rail, nan, *outputs.values()):
         arr.setflags(write=False)
     res = RideResult(config, t, outputs, nan, nan, rail, keep_x, np.zeros(0), np.zeros((0, N_AXLES)),

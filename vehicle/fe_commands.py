@@ -36,6 +36,14 @@ def add_fe_arguments(ride) -> None:
 FE_ONLY = ("--fe-element-size", "--fe-force", "--fe-workers", "--duration")
 
 
+def spring_options_given(args) -> list[str]:
+    """The options that set the ride's spring the surface way (surfaces, linear k1/c1, fixed point) given on
+    the command line: what ``--fe-spring`` and ``--element`` each replace, so either refuses them."""
+    given = (("--surfaces", args.surfaces is not None), ("--linear", bool(args.linear)),
+             ("--k1", args.k1 is not None), ("--c1", args.c1 is not None), ("--fixed-point", bool(args.fixed_point)))
+    return [opt for opt, on in given if on]
+
+
 def check_not_fe(args) -> None:
     """A ride without --fe-spring refuses the FE-in-the-loop options (one line, exit 2)."""
     from leafspring.cli import UserError
@@ -50,12 +58,10 @@ def check_fe(args) -> None:
     from leafspring.cli import UserError, check_number, check_out_dir
     from leafspring.fem.spring import SpringFileError, load_spring
 
-    for opt, bad in (("--surfaces", args.surfaces is not None), ("--linear", args.linear),
-                     ("--k1", args.k1 is not None), ("--c1", args.c1 is not None),
-                     ("--fixed-point", args.fixed_point), ("--element", getattr(args, "element", None) is not None)):
-        if bad:
-            raise UserError(f"{opt} does not go with --fe-spring (the FE spring replaces k1, c1 and the surfaces); "
-                            f"drop one of the two")
+    clash = spring_options_given(args) + (["--element"] if getattr(args, "element", None) is not None else [])
+    if clash:
+        raise UserError(f"{clash[0]} does not go with --fe-spring (the FE spring replaces k1, c1 and the surfaces); "
+                        f"drop one of the two")
     check_number("--speed", args.speed, unit="m/s", example=20)
     check_number("--length", args.length, unit="m", example=1300)
     check_number("--dt", args.dt, unit="s", example=1e-3)

@@ -430,7 +430,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     :class:`~leafspring.vehicle.ride.RideResult`), ``spring_force`` (n, 4) [N], ``body`` (every step),
     ``summary``; None if stopped by ``stop_after``.
     """
-    from .comfort import ride_comfort
+    from .comfort import ride_summary_head
     from .ride import output_stride
     from .track import RandomTrack
 
@@ -579,20 +579,10 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     }
     for a in range(N_AXLES):
         outputs[f"deflection_axle{a + 1}"] = keep[:, Q_AXLE[a]]
-    comfort = ride_comfort(body, h)
     f_rms = np.sqrt(acc["sum2"][2:] / n)
     duration_s = float(h * n)
-    summary = {
-        "mode": "fe",
-        "speed_m_per_s": V,
-        "duration_s": duration_s,
-        "dt_s": h,
-        "n_steps": n,
-        "output_rate_Hz": 1.0 / (stride * h),
-        "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body**2))),
-        "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
-        "sperling_wz": comfort["sperling_wz"],
-        "sperling_wz_rms_form": comfort["sperling_wz_rms_form"],
+    summary = ride_summary_head("fe", V, h, n, stride, body)
+    summary.update({
         "bogie1_accel_rms_m_per_s2": float(math.sqrt(acc["sum2"][0] / n)),
         "bogie2_accel_rms_m_per_s2": float(math.sqrt(acc["sum2"][1] / n)),
         "bogie_accel_rms_m_per_s2": float(math.sqrt((acc["sum2"][0] + acc["sum2"][1]) / (2 * n))),
@@ -628,7 +618,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "loop_wall_time_s": loop_wall,
         "real_time_factor": duration_s / wall if wall > 0 else float("inf"),
         "resumed": resume is not None,
-    }
+    })
     return {"t": t, "outputs": outputs, "spring_force": keep_f, "body": body, "summary": summary,
             "config": config, "checkpoint": ckpt}
 

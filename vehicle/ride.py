@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .comfort import ride_comfort
+from .comfort import ride_summary_head, ride_timing
 from .model import N_AXLES, N_STATES, P_BODY_BOUNCE, P_BODY_PITCH, P_BOGIE_BOUNCE, Q_AXLE, WagonModel, WagonParams
 from .tracker import PEAK_BAND, SurfaceTable, TrackerSettings, constant_table, grid_coverage, stft_estimates
 
@@ -391,21 +391,10 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
                 "advice": None}
     if online:
         coverage = grid_coverage(tab.amplitudes, tab.frequencies, oa, of)
-    comfort = ride_comfort(body, dt)
     sim_wall, sim_cpu = time.perf_counter() - t_wall, time.thread_time() - t_cpu
     duration_s = float(dt * n)
-    summary = {
-        "mode": config.mode,
-        "speed_m_per_s": V,
-        "duration_s": duration_s,
-        "dt_s": dt,
-        "n_steps": n,
-        "output_rate_Hz": 1.0 / (stride * dt),
-        "output_samples": int(t.size),
-        "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body**2))),
-        "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
-        "sperling_wz": comfort["sperling_wz"],
-        "sperling_wz_rms_form": comfort["sperling_wz_rms_form"],
+    summary = ride_summary_head(config.mode, V, dt, n, stride, body, output_samples=t.size)
+    summary.update({
         "bogie1_accel_max_m_per_s2": peak["bogie1"],
         "bogie2_accel_max_m_per_s2": peak["bogie2"],
         "body_pivot_accel_max_m_per_s2": max(peak["body_pivot1"], peak["body_pivot2"]),
@@ -422,14 +411,9 @@ def simulate(track, config: RideConfig, surfaces=None, *, duration: float | None
         "tracker_grid_advice": coverage["advice"],
         "fixed_point_iterations": iterations,
         "fixed_point_rms_change": change,
-        "wall_time_s": sim_wall,
-        "real_time_factor": float(duration_s / sim_wall) if sim_wall > 0 else float("inf"),
-        "cpu_time_s": sim_cpu,
-        "kernel_wall_time_s": kernel_time[0],
-        "kernel_cpu_time_s": kernel_time[1],
-        "kernel_real_time_factor": float(duration_s / kernel_time[0]) if kernel_time[0] > 0 else float("inf"),
-        "surfaces": None if table is None else table.source,
-    }
+    })
+    summary.update(ride_timing(duration_s, sim_wall, sim_cpu, kernel_time))
+    summary["surfaces"] = None if table is None else table.source
     ut = dt * per_update * np.arange(n_upd)
     for arr in (ok, oc, oa, of, ut):
         arr.setflags(write=False)
