@@ -245,6 +245,7 @@ def test_cli_element_bad_input_is_one_line_exit_2(tmp_path, capsys):
     for argv, what in ((["ride", "--element", str(bad)], "elastic_stiffness_N_per_m"),
                        (["ride", "--element", str(tmp_path / "none.toml")], "not found"),
                        (["ride", "--element", str(bad), "--surfaces", str(tmp_path)], "drop --surfaces"),
+                       (["ride", "--element", str(bad), "--k1", "0"], "drop --k1"),  # a zero is still given
                        (["element", "--amplitudes", "-1", "0.01"], "--amplitudes")):
         out = tmp_path / "out"
         assert main(argv + ["--out", str(out)]) == 2
