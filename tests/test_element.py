@@ -291,3 +291,28 @@ def test_load_gain_is_recovered_from_a_large_loop():
     for a, f0, e in zip(A, F0, E):     # and the element fitted with it meets the S and E goals on those loops
         m = el.loop_metrics(a, 2.0)
         assert m.force_amplitude == pytest.approx(f0, rel=0.02) and m.loop_energy == pytest.approx(e, rel=0.1)
+
+
+def test_fe_history_supports_channel_is_the_force_without_the_springs_inertia():
+    """fe_history's supports record (the force into the frame) follows the actuator force but for the spring's
+    inertia: the same sign and size (the sign or offset of F_supports wrong would fail the first two by orders of
+    magnitude), differing by the momentum mass times the clamp acceleration, which at 15 Hz, 2 mm is a few %
+    of the force range (test_force_channels checks the channel itself against the momentum law)."""
+    from leafspring.fem.assemble import SolverSettings
+    from leafspring.fem.spring import load_spring
+    from leafspring.vehicle.element import fe_history
+
+    w = 2 * np.pi * 15.0
+    rec = fe_history(load_spring(), lambda t: 0.002 * (1 - np.cos(w * t)) / 2, 0.2,
+                     settings=SolverSettings(element_size=0.04))
+    F, Fs, x = rec["F"], rec["F_supports"], rec["x"]
+    rng = np.ptp(F)
+    assert rng > 1e3
+    assert abs(Fs[0]) < 1e-2 * rng      # about the relaxed preload (the actuator's F[0] holds m a(0) of the drive)
+    assert np.sqrt(np.mean((F - Fs) ** 2)) < 0.2 * rng               # the same force up to inertia
+    d = F - Fs
+    a = np.gradient(np.gradient(x, rec["t"]), rec["t"])
+    m_fit = float(np.dot(d - d.mean(), a - a.mean()) / np.dot(a - a.mean(), a - a.mean()))
+    # the momentum mass m_clamp + sum m phi_y of the full spring, 54.6 kg (force_channels.md); measured 53.1 kg on this
+    # coarse mesh (the leaves' shape under friction and the ringing of the spring's modes are not exactly phi)
+    assert m_fit == pytest.approx(54.6, rel=0.1)

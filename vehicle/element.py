@@ -432,9 +432,12 @@ def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, setti
 
     deflection : callable t [s] -> deflection about the preload [m] (vectorised; down = compression positive,
     the rig's convention), which should start at 0 with zero velocity. ``rate`` [Hz]: samples kept (each the
-    mean over its solver steps). Returns dict(t, x, F, F_filtered, energy_balance_error) with x the clamp
-    deflection about the preload [m] and F the actuator force about the preload [N] (F_filtered: the rig's
-    100 Hz channel, :func:`low_pass`), as :func:`leafspring.fem.rig.cyclic_test` measures them.
+    mean over its solver steps). Returns dict(t, x, F, F_filtered, F_supports, F_supports_filtered,
+    energy_balance_error) with x the clamp deflection about the preload [m], F the actuator force about the
+    preload [N] and F_supports the force the spring puts into the frame through its tips about the preload (the
+    ``supports`` channel of :mod:`leafspring.fem.cyclic`: the actuator force less the rate of change of the
+    spring's momentum, so without the spring's inertia, as the wagon model's k1 needs it); ``*_filtered``: the
+    rig's 100 Hz channel (:func:`low_pass`), as :func:`leafspring.fem.rig.cyclic_test` measures them.
     """
     from leafspring.fem.damping import solver_damping
     from leafspring.fem.dynamic_run import preloaded_start, run_in_pieces
@@ -455,5 +458,7 @@ def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, setti
                         dt=dt)
     x = qs.rig_displacement(rec.group_u) - d_pre
     F = -qs.factor * rec.group_force - F_pre
-    return {"t": rec.time, "x": x, "F": F, "F_filtered": low_pass(F, rate), "rate": rate,
+    Fs = qs.factor * rec.support_force - F_pre   # relaxed preload: supports = actuator = F_pre
+    return {"t": rec.time, "x": x, "F": F, "F_filtered": low_pass(F, rate), "F_supports": Fs,
+            "F_supports_filtered": low_pass(Fs, rate), "rate": rate,
             "energy_balance_error": float(st.energy_balance_error())}
