@@ -1,12 +1,13 @@
 """How far the linear and the surface rides are from the FE spring in the loop (not a test; slow). Run::
 
-    nice -n 10 python benchmarks/ride_comparison.py --surfaces benchmarks/results/ride_comparison_surfaces \\
+    nice -n 10 python benchmarks/ride_comparison.py --surfaces benchmarks/results/ride_comparison_surfaces_supports \\
         [--classes 3 4 5] [--speeds 10 20 30 40] [--duration 60] [--bump-speeds 10 20] [--no-random]
         [--element FILE] [--out benchmarks/results/ride_comparison.md]
 
-The surfaces of (b) in benchmarks/results/ride_comparison_surfaces/ are a sweep of the reference spring,
-``leafspring sweep --amplitudes log:0.00005:0.02:6 --frequencies 2:14:3 --workers 2 --out DIR`` (6 amplitudes
-0.05-20 mm x 2, 5, 8, 11, 14 Hz; its surfaces.json records the run); any sweep folder can be given instead.
+The surfaces of (b) in benchmarks/results/ride_comparison_surfaces_supports/ are a sweep of the reference spring on
+the channel the wagon model needs, ``leafspring sweep --amplitudes log:0.00005:0.02:6 --frequencies 0.7 2 4 6 8 11
+14 --force-channel supports --workers 2 --no-plots --out DIR`` (6 amplitudes 0.05-20 mm x 7 frequencies 0.7-14
+Hz, covering what the rides track; its surfaces.json records the run); any sweep folder can be given instead.
 
 Every case (a rail: class C at V m/s for --duration s, seed 0; or the paper's Fig. 20 bump, 20 mm x 1 m,
 ridden to the end of its 120 m track) is ridden with
@@ -87,7 +88,7 @@ def _ride_fe(case, workers):
     s = {k: res["summary"][k] for k in ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz",
                                         "bogie_accel_rms_m_per_s2", "spring_force_rms_N",
                                         "energy_balance_error_max", "wall_time_s", "cpu_time_s",
-                                        "residual_extrapolation", "clamp_motion")}
+                                        "residual_extrapolation", "clamp_motion", "cpu_time_scope")}
     s["ride_s"] = res["summary"]["duration_s"]
     s["psd"] = _psd(res["body"], res["summary"]["dt_s"])
     return s
@@ -209,15 +210,20 @@ def main(argv=None) -> int:
     lines += ["FE energy-balance error (max of the 4 springs) and cost of (d):", "",
               "| case | energy-balance error | wall [s] | CPU per process [s] | coupling (residual, clamp motion) |",
               "|---|---:|---:|---|---|"]
+    scoped = {n for n, r in rides.items() if r["d"].get("cpu_time_scope") == "ride"}
     for name, r in rides.items():
         d = r["d"]
+        cpu = d["cpu_time_s"] if name in scoped else ["-"] + d["cpu_time_s"][1:]
         lines.append(f"| {name} | {d['energy_balance_error_max']:.1e} | {d['wall_time_s']:.0f} | "
-                     f"{', '.join(f'{c:.0f}' for c in d['cpu_time_s'])} | {d.get('residual_extrapolation', '?')}, "
-                     f"{d.get('clamp_motion', '?')} |")
-    lines.append("")
-    # what the full table costs, from the stored (d) rides' CPU per ride second of their busiest process
-    rate = max(max(r["d"]["cpu_time_s"]) / r["d"]["ride_s"] for r in rides.values() if "ride_s" in r["d"]) \
-        if any("ride_s" in r["d"] for r in rides.values()) else None
+                     f"{', '.join(c if isinstance(c, str) else f'{c:.0f}' for c in cpu)} | "
+                     f"{d.get('residual_extrapolation', '?')}, {d.get('clamp_motion', '?')} |")
+    lines += ["", "CPU per process: this process first (its springs), then the worker's, over the ride. \"-\": "
+              "not known for rides stored before the ride's own CPU was recorded (that figure included the "
+              "script's earlier work in the same process); the worker's is the ride's.", ""]
+    # what the full table costs, from the stored (d) rides' CPU per ride second of their busiest known process
+    rates = [max(r["d"]["cpu_time_s"] if n in scoped else r["d"]["cpu_time_s"][1:]) / r["d"]["ride_s"]
+             for n, r in rides.items() if "ride_s" in r["d"]]
+    rate = max(rates) if rates else None
     if rate is not None:
         full = 12 * a.duration + 107.6 / 20.0
         lines += [f"Ran: {', '.join(rides)}. The full table (classes 3, 4, 5 x 10, 20, 30, 40 m/s x {a.duration:g} s, "
@@ -267,23 +273,29 @@ def _plot(rides, label, path):
     from leafspring.io import save_figure
 
     n = len(rides)
-    cols = min(3, n)
+    cols = min(4, n)   # the four speeds of a rail class side by side
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
-    for ax, (name, r) in zip(axes.flat, rides.items()):
+    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.3 * rows), squeeze=False, layout="constrained")
+    for k, (ax, (name, r)) in enumerate(zip(axes.flat, rides.items())):
         for m in ("a", "b", "b-fp", "c", "d"):
             if m in r and "psd" in r[m]:
                 ax.semilogy(r[m]["psd"]["f_Hz"], r[m]["psd"]["psd"], lw=1.4 if m == "d" else 0.9, label=label[m],
                             color="k" if m == "d" else None)
         ax.set_title(name, fontsize=9)
-        ax.set_xlabel("f [Hz]")
-        ax.set_ylabel("body accel PSD [(m/s$^2$)$^2$/Hz]")
+        if k >= n - cols:
+            ax.set_xlabel("f [Hz]", fontsize=8)
+        if k % cols == 0:
+            ax.set_ylabel("body accel PSD\n[(m/s$^2$)$^2$/Hz]", fontsize=8)
+        ax.tick_params(labelsize=7)
         ax.set_xlim(0, 30)
+        top = max(max(r[m]["psd"]["psd"]) for m in r if "psd" in r[m])
+        ax.set_ylim(top * 1e-8, top * 3)   # eight decades: the linear ride's spectrum ends where the rail's does
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[n:]:
-        ax.set_visible(False)
-    axes.flat[0].legend(fontsize=7)
-    save_figure(fig, path)
+        ax.set_axis_off()
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    (axes.flat[n] if n < rows * cols else axes.flat[0]).legend(handles, labels, fontsize=8, loc="center")
+    save_figure(fig, path, dpi=90)   # a committed figure of 13 panels: kept to a few hundred kB
 
 
 if __name__ == "__main__":

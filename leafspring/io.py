@@ -133,8 +133,8 @@ def _write_csv_fast(path, header, cols, digits) -> None:
             fh.write(buf[:nb].tobytes())
 
 
-def save_figure(fig, path, tight: bool = True) -> None:
-    """Save a matplotlib figure atomically (PNG, 120 dpi) and close it.
+def save_figure(fig, path, tight: bool = True, dpi: int = 120) -> None:
+    """Save a matplotlib figure atomically (PNG, 120 dpi unless ``dpi`` says otherwise) and close it.
 
     ``tight``: crop to the drawn area (costs a second layout pass); figures laid out by
     ``fig.subplots_adjust`` can skip it.
@@ -143,5 +143,5 @@ def save_figure(fig, path, tight: bool = True) -> None:
 
     path = Path(path)
     with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=120, bbox_inches="tight" if tight else None)
+        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight" if tight else None)
     plt.close(fig)

@@ -456,6 +456,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     t_wall = time.perf_counter()
     pool = SpringPool(config.spring, config.element_size, config.channel, h, config.workers)
     try:
+        cpu0 = pool.cpu_times()   # this process may have run other work before: the ride's own CPU is the difference
         info = pool.info
         k_ref = float(config.k_ref) if config.k_ref is not None else info["k_reversal"]
         model, A, B0, b = _wagon(p, k_ref)
@@ -565,7 +566,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
                 return None
         loop_wall = time.perf_counter() - t_loop
         energy = pool.energy()
-        cpu = pool.cpu_times()
+        cpu = [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())]
     finally:
         pool.close()
     wall = wall_before + time.perf_counter() - t_wall
@@ -613,7 +614,8 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "energy_balance_error_max": float(max(e["energy_balance_error"] for e in energy)),
         "fe_energies_J": energy,
         "workers": pool.workers,
-        "cpu_time_s": [float(c) for c in cpu],
+        "cpu_time_s": [float(c) for c in cpu],   # each process's CPU over the ride (after the springs were built)
+        "cpu_time_scope": "ride",
         "wall_time_s": wall,
         "loop_wall_time_s": loop_wall,
         "real_time_factor": duration_s / wall if wall > 0 else float("inf"),
