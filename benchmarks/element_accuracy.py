@@ -50,7 +50,8 @@ def fe_record(work: Path, name: str, spec, deflection, duration):
     path = work / f"{name}.npz"
     if path.exists():
         d = np.load(path)
-        return {k: d[k] for k in d.files}
+        if "F_supports_filtered" in d.files:   # records of before the supports channel: recomputed
+            return {k: d[k] for k in d.files}
     print(f"FE drive {name}: {duration:g} s ...", flush=True)
     rec = fe_history(spec, deflection, duration)
     np.savez(path.with_suffix(".tmp.npz"), **{k: np.asarray(v) for k, v in rec.items()})
@@ -62,9 +63,11 @@ def rise(t, T):
     return np.where(t < T, 0.5 * (1.0 - np.cos(np.pi * np.clip(t, 0, T) / T)), 1.0)
 
 
-def compare_drive(el, rec, t_settle):
-    """Force RMS error / FE force range after t_settle, and the minor loops' secant stiffnesses."""
-    t, x, F = rec["t"], rec["x"], rec["F_filtered"]
+def compare_drive(el, rec, t_settle, channel="supports"):
+    """Force RMS error / FE force range after t_settle, and the minor loops' secant stiffnesses, on the FE's
+    ``channel`` (``actuator`` or ``supports``, each on the rig's 100 Hz channel)."""
+    t, x = rec["t"], rec["x"]
+    F = rec["F_filtered"] if channel == "actuator" else rec["F_supports_filtered"]
     v = np.gradient(x, t)
     Fe, _ = el.force_history(x, v, preloaded=True)      # the FE starts from its relaxed preload, loaded to it
     sel = t >= t_settle
@@ -156,18 +159,24 @@ def main(argv=None):
     results = {}
     for name, label, fn, dur, settle in drives:
         rec = fe_record(work, name, spec, fn, dur)
-        for tag, e in ((f"g = {el.load_gain:.2g}", el), ("g = 0", el0)):
-            c = compare_drive(e, rec, settle)
-            if e is el:
+        for channel, tag, e in (("actuator", f"g = {el.load_gain:.2g}", el), ("supports", f"g = {el.load_gain:.2g}", el),
+                                ("supports", "g = 0", el0)):
+            c = compare_drive(e, rec, settle, channel)
+            if e is el and channel == "supports":
                 results[name] = c
-            L.append(f"| {label}, {tag} | {c['range'] / 1e3:.2f} | {c['rms']:.0f} | {c['rel']:.2%} | {c['n_minor']} | "
+            L.append(f"| {label}, {tag}, FE {channel} | {c['range'] / 1e3:.2f} | {c['rms']:.0f} | {c['rel']:.2%} | {c['n_minor']} | "
                      f"{c['secant_fe'] / 1e6:.3f} | {c['secant_el'] / 1e6:.3f} | {c['err_median']:+.2%} | "
                      f"{c['err_max']:.2%} | {c['within']:.0%} | {c['n_big']}, {c['within_big']:.0%}, "
                      f"{c['err_max_big']:.1%} | {c['energy_balance_error']:.1e} |")
     L += ["", "Goals: force RMS error < 5 % of the force range; minor loops' secant stiffness within 5 %. Minor "
               f"loop: consecutive reversals of the deflection {MINOR_MIN * 1e3:g}-{MINOR_SPAN * 1e3:g} mm apart after the "
               "rise (secant dF/dx between them, the FE force on the 100 Hz channel). Both start from the preload "
-              "state (the element's sliders at their loading slip limits, `SpringElement.preloaded`).", ""]
+              "state (the element's sliders at their loading slip limits, `SpringElement.preloaded`). FE actuator: "
+              "the force at the driven clamp, which carries the spring's own inertia (clamp-side mass 48.7 kg: "
+              "-m w^2 is -2.4 % of the stuck stiffness at 9 Hz, more at the ride's higher frequencies); FE supports: "
+              "the force into the frame, the spring without its inertia, as the element stands for it in the ride "
+              "(whose wagon carries the spring's mass in the axle and bogie, `force_channels.md`). The actuator rows "
+              "are the comparison as first made; the supports rows the one the goal is scored on.", ""]
 
     # 3. CalculiX
     L += ["## 3. CalculiX loops (mu 0.3, quasi-static; `benchmarks/calculix/results/loop_mu0.3_A*.csv`)", "",
