@@ -93,8 +93,11 @@ def base_records(mu, amplitudes=AMPLITUDES, folder=CCX):
 
 
 def build_campaign(out, records, effect=None, params=None, noise=(NOISE_X, NOISE_F), seed=0, label_path=None,
-                   base_mu=0.3):
-    """Write a campaign from reference records + one transform effect + noise; the label outside."""
+                   base_mu=0.3, chain=None):
+    """Write a campaign from reference records + one transform effect + noise; the label outside.
+
+    ``chain``: [(effect, params), ...] transforms applied in that order instead of ``effect`` (several effects at
+    once; ``effect``, ``params`` then only name them in the label)."""
     from leafspring.fem.spring import load_spring
     from leafspring.gap.campaign import RigTest, write_campaign
     from leafspring.gap.effects import transform_record
@@ -103,8 +106,12 @@ def build_campaign(out, records, effect=None, params=None, noise=(NOISE_X, NOISE
     spring = load_spring()
     rng = np.random.default_rng(seed)
     tests = []
+    if chain is None:
+        chain = [(effect, params)] if effect and effect != "friction_coefficient" else []
     for cond, rec in records:
-        r = transform_record(rec, effect, params) if effect and effect != "friction_coefficient" else rec
+        r = rec
+        for e, p in chain:
+            r = transform_record(r, e, p)
         x = r.displacement + noise[0] * rng.standard_normal(r.time.size)
         f = r.force + noise[1] * rng.standard_normal(r.time.size)
         tests.append(RigTest(name=cond["name"], kind=cond["kind"], time=r.time, displacement=x, force=f,

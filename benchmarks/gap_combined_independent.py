@@ -1,0 +1,207 @@
+"""Several withheld effects at once on rig data the model did not make (CalculiX base records): a blind stream.
+
+    nice -n 10 python benchmarks/gap_combined_independent.py --out results/gap_combined_indep \\
+        --table benchmarks/results/gap_combined_independent_comb1.md [--stream comb1] [--limit N] [--workers 1]
+
+Each campaign is the reference spring's CalculiX records (``benchmarks/calculix/results/``: the static path and
+the quasi-static loops about the preload, 0.5-15 mm, as :mod:`bench_gap_independent` turns them into rig
+records) at friction mu 0.3, or at mu 0.2 / 0.4 for a friction effect (the friction is then CalculiX's own,
+not a transform), with two or three effects withheld at once: friction off nominal plus a rig effect, or two
+rig effects (one campaign in four a third rig effect), the rig effects applied to the records in the order of
+the signal chain (``gap.effects.ORDER``, :func:`leafspring.gap.effects.transform_record`), magnitudes random
+in ``RANGES``, then white sensor noise (2e-5 m and 50 N times a random factor 0.5..3). Two effect-free
+campaigns check that the search over combinations invents nothing. Labels go to ``OUT/labels/``, outside the
+campaign folders, and are read only after each diagnosis is stored (``OUT/results/ID.json``, atomically:
+a rerun resumes).
+
+The diagnosis is ``leafspring diagnose`` with the FE as the model (``gap.diagnose.run_diagnosis``, whole
+library, the stored model-form budget). Scored: every withheld effect named and none extra (the verdict's
+components equal the label's), each parameter within 10 % (mu within +-0.02; a delay within 10 % or 20 us; a
+gain within 10 % of its distance from 1, +-0.001), and the held-out shrink of the gap beyond the floor of the
+chosen combination; "above the floor" as in :mod:`bench_gap_independent` (the verdict's own none rule on the
+noise-free campaign against the noise-free effect-free one).
+
+Each stream is scored once, for one version of the diagnoser. "comb1": the first stream of combined effects
+on independent records (the combined search as designed on the surrogate's own campaigns,
+``gap_combined_surrogate.py`` seeds 22 and 23); nothing of comb1 seen before its run.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_gap_independent import (AMPLITUDES, NOISE_F, NOISE_X, base_records, build_campaign,  # noqa: E402
+                                   params_ok, visibility)
+
+STREAMS = {"comb1": 0xC0B1_0001_2026}
+FRICTION_PAIRS = ("force_gain", "series_compliance", "signal_delay", "viscous_damping")
+RIG_PAIRS = (("series_compliance", "signal_delay"), ("signal_delay", "force_gain"),
+             ("viscous_damping", "force_gain"), ("series_compliance", "force_gain"))
+THIRD = ("force_gain", "signal_delay", "series_compliance", "viscous_damping")
+RANGES = {"force_gain": {"gain": (0.95, 1.05)}, "series_compliance": {"stiffness": (1.5e7, 8e7)},
+          "signal_delay": {"delay": (3e-4, 1.5e-3)}, "viscous_damping": {"damping": (500.0, 3000.0)}}
+N_NONE = 2
+
+
+def plan(stream):
+    """The stream's campaigns: [{id, effects [(name, params)], mu, noise_factor, seed}], in a random order."""
+    from leafspring.gap.effects import compatible
+
+    rng = np.random.default_rng(np.random.SeedSequence(STREAMS[stream]))
+    items = [([], 0.3)] * N_NONE
+    for mu in (0.2, 0.4):
+        items += [([e], mu) for e in FRICTION_PAIRS]
+    for j, pair in enumerate(RIG_PAIRS * 2):
+        items.append((list(pair), 0.3))
+    out = []
+    for j, i in enumerate(rng.permutation(len(items))):
+        rig, mu = items[i]
+        rig = list(rig)
+        if len(rig) == 2 and rng.uniform() < 0.25:  # one in four rig pairs: a third rig effect
+            extra = [e for e in THIRD if e not in rig and compatible(rig + [e])]
+            rig.append(extra[int(rng.integers(len(extra)))])
+        effects = [(e, {k: float(rng.uniform(*r)) for k, r in RANGES[e].items()}) for e in rig]
+        out.append({"id": f"{stream}-{j:03d}", "rig_effects": effects, "mu": mu,
+                    "noise_factor": float(rng.uniform(0.5, 3.0)), "seed": int(rng.integers(1 << 31))})
+    return out
+
+
+def truth_of(item):
+    """(combined effect name, flat parameters) of an item, as the diagnosis names them (``gap.effects.join_params``)."""
+    from leafspring.gap.effects import join_params
+
+    parts = ([("friction_coefficient", {"mu": item["mu"]})] if item["mu"] != 0.3 else []) + \
+        [(e, dict(p)) for e, p in item["rig_effects"]]
+    if not parts:
+        return "none", {}
+    return join_params(parts)
+
+
+def build(out, records, item, noise, seed, label_path=None):
+    """Campaign folder from the CalculiX records: rig effects in the signal chain's order, then noise."""
+    from leafspring.gap.effects import ORDER
+
+    name, params = truth_of(item)
+    chain = sorted(item["rig_effects"], key=lambda ep: ORDER.index(ep[0]))
+    build_campaign(out, records, name, params, noise, seed, label_path, base_mu=item["mu"], chain=chain)
+
+
+def params_within(truth, tp, fp):
+    """Every withheld parameter within the stream's tolerance (per component, :func:`params_ok`)."""
+    from leafspring.gap.effects import split_params
+
+    if truth == "none":
+        return None
+    return all(params_ok(e, p, {k: fp[f"{e}.{k}"] if "+" in truth else fp[k] for k in p})
+               for e, p in split_params(truth, tp))
+
+
+def main(argv=None) -> int:
+    from leafspring.fem.spring import load_spring
+    from leafspring.gap.campaign import read_campaign
+    from leafspring.gap.diagnose import run_diagnosis, within_floor
+    from leafspring.gap.model import make_rig
+    from leafspring.io import atomic_write, write_json
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="results/gap_combined_indep")
+    ap.add_argument("--stream", choices=tuple(STREAMS), default="comb1")
+    ap.add_argument("--limit", type=int, default=None, help="the first N campaigns of the stream")
+    ap.add_argument("--workers", type=int, default=1, help="processes for the FE records")
+    ap.add_argument("--cache", default=None, help="FE record cache (default: leafspring's)")
+    ap.add_argument("--table", default=None, help="also write the summary table (markdown) here")
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    rig = make_rig(load_spring(), "fe", cache_dir=a.cache)
+    items = plan(a.stream)[: a.limit]
+    bases, rows, t_start = {}, [], time.monotonic()
+    ref_dir = out / "clean" / "reference-mu0.3"
+    for n, it in enumerate(items):
+        res_path = out / "results" / f"{it['id']}.json"
+        if res_path.exists():
+            rows.append(json.loads(res_path.read_text()))
+            continue
+        for mu in {it["mu"], 0.3}:
+            if mu not in bases:
+                bases[mu] = base_records(mu, AMPLITUDES)
+        noise = (NOISE_X * it["noise_factor"], NOISE_F * it["noise_factor"])
+        cdir, ldir = out / "campaigns" / it["id"], out / "labels"
+        build(cdir, bases[it["mu"]], it, noise, it["seed"], ldir / f"{it['id']}.json")
+        build(out / "clean" / it["id"], bases[it["mu"]], it, (0.0, 0.0), it["seed"])
+        if not (ref_dir / "campaign.toml").exists():
+            build(ref_dir, bases[0.3], {"rig_effects": [], "mu": 0.3}, (0.0, 0.0), 0)
+        t0 = time.monotonic()
+        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget="auto")
+        dt = time.monotonic() - t0
+        best = rep["ranking"][0]
+        row = {"id": it["id"], "verdict": rep["verdict"], "effects": rep["effects"], "steps": rep["steps"],
+               "unexplained": rep["unexplained"], "gap_before": rep["gap_before"],
+               "gap_before_noise_only": rep["gap_before_noise_only"], "best": best["effect"],
+               "best_parameters": best["parameters"], "best_gap_after": best["gap_after_heldout"],
+               "best_shrink": best["shrink"], "budget": rep["model_budget"] is not None, "elapsed_s": dt,
+               "tests": [c.test.name for c in rep.problem.cases]}
+        # --- scoring only from here on: the label is read after the diagnosis is stored ---
+        label = json.loads((ldir / f"{it['id']}.json").read_text())
+        vr, vz = visibility(rep.problem, out / "clean" / it["id"], ref_dir)
+        row.update({"truth": label["effect"], "truth_params": label["parameters"], "noise": label["noise_m_N"],
+                    "base": label["base"], "visible_rms": vr, "visible_zmax": vz, "visible": not within_floor(vr, vz)})
+        right = rep["verdict"] == label["effect"]
+        row["named_right"] = right
+        row["params_ok"] = params_within(label["effect"], label["parameters"], best["parameters"]) if right else None
+        row["shrink_of_verdict"] = best["shrink"] if right and best["effect"] == rep["verdict"] else None
+        write_json(res_path, row)
+        rows.append(row)
+        print(f"[{n + 1}/{len(items)}] {it['id']}: {label['effect']} -> {rep['verdict']} "
+              f"(gap {rep['gap_before']:.2f}; best {best['effect']} -> {best['gap_after_heldout']:.2f}; "
+              f"visible {vr:.2f}/{vz:.1f}; {dt:.0f} s; {time.monotonic() - t_start:.0f} s so far)", flush=True)
+    md = summary_md(rows, "nice -n 10 python benchmarks/gap_combined_independent.py "
+                    + " ".join(sys.argv[1:] if argv is None else argv))
+    write_json(out / "summary.json", {"rows": rows})
+    for path in [out / "summary.md"] + ([Path(a.table)] if a.table else []):
+        with atomic_write(path) as fh:
+            fh.write(md)
+    print(md)
+    return 0
+
+
+def summary_md(rows, command):
+    comb = [r for r in rows if "+" in r["truth"]]
+    vis = [r for r in comb if r["visible"]]
+    right = [r for r in vis if r["named_right"]]
+    pok = [r["params_ok"] for r in right if r["params_ok"] is not None]
+    shr = [r["shrink_of_verdict"] for r in right if r["shrink_of_verdict"] is not None]
+    none = [r for r in rows if r["truth"] == "none"]
+
+    def frac(k, n):
+        return f"{k}/{n}" + (f" ({k / n:.0%})" if n else "")
+
+    lines = [f"# Several withheld effects on CalculiX base records ({len(rows)} campaigns, reference spring)", "",
+             f"`{command}`", "",
+             f"- combined campaigns above the noise-and-model floor: every withheld effect named and none extra "
+             f"{frac(len(right), len(vis))} (goal >= 80 %); all combined campaigns {frac(sum(r['named_right'] for r in comb), len(comb))}",
+             f"- parameters within tolerance when named right: {frac(int(sum(pok)), len(pok))} (goal >= 80 %)",
+             f"- median held-out shrink of the gap beyond the floor when named right: "
+             f"{(f'{np.median(shr):.0%}' if shr else '-')} (goal >= 70 %)",
+             f"- effect-free campaigns with verdict none: {frac(sum(r['verdict'] == 'none' for r in none), len(none))}",
+             f"- median diagnosis time: {np.median([r['elapsed_s'] for r in rows]):.0f} s" if rows else "", "",
+             "| campaign | base | withheld | parameters | noise x | visible (rms/max z) | gap before | verdict | "
+             "fitted | after (held out) | left unexplained |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        tp = ", ".join(f"{k}={v:.4g}" for k, v in r["truth_params"].items())
+        fp = ", ".join(f"{k}={v:.4g}" for k, v in r["best_parameters"].items())
+        un = f"{r['unexplained']['gap_after_heldout']:.2f}" if r.get("unexplained") else ""
+        lines.append(f"| {r['id']} | {r['base']} | {r['truth']} | {tp} | {r['noise'][0] / NOISE_X:.2f} | "
+                     f"{r['visible_rms']:.2f}/{r['visible_zmax']:.1f} | {r['gap_before']:.2f} | {r['verdict']} | "
+                     f"{r['best']} {fp} | {r['best_gap_after']:.2f} | {un} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
