@@ -26,6 +26,52 @@ COMMAND_MODULES = (
 )
 
 
+#: What the user guide's command table shows of each subcommand beside its own one-line help (the table is
+#: written from the parsers by ``docs/_ext/leafspring_docs.py``; a subcommand missing here, or an option
+#: named here that its parser lacks, stops the docs build). Per subcommand: ``options``, the optional
+#: options its synopsis shows beside the required ones; ``outputs``, the main files it writes into ``--out``;
+#: ``modes``, further rows for an option that changes what the command does (the row's description is that
+#: option's own help): option -> (options shown with it, outputs).
+COMMAND_DOCS = {
+    "mesh": {"options": ("--spring", "--format"), "outputs": "`mesh.vtu` or `mesh.xdmf`"},
+    "static": {"options": ("--spring",),
+               "outputs": "`static.csv`, `summary.json`, `static.png`, `assembly.png`"},
+    "cyclic": {"options": ("--spring", "--force-channel"),
+               "outputs": "`cyclic.csv`, `summary.json`, `loop.png`, `assembly.png` (`--export-vtk`: "
+                          "`cyclic.xdmf`)"},
+    "impact": {"options": ("--spring", "--preload"),
+               "outputs": "`impact_<P>N.csv` per preload, `summary.json`, `impact.png`, `assembly.png`",
+               "modes": {"--identify": (("--write-spring",),
+                                        "`identify.json`; `--write-spring`: the spring file with that "
+                                        "`[damping]`")}},
+    "sweep": {"options": ("--spring", "--amplitudes", "--frequencies", "--workers", "--force-channel"),
+              "outputs": "`surfaces.csv`, `surfaces.json`, `points/` (one file a grid point, resumable), "
+                         "`S_D_*.png`"},
+    "track": {"options": ("--track-class", "--length"),
+              "outputs": "`track.csv`, `track.json`, `track.png`, `track_classes.png`"},
+    "ride": {"options": ("--surfaces", "--speed", "--track-class", "--length"),
+             "outputs": "`ride.csv`, `k1c1.csv`, `track.csv`, `summary.json`, `ride_*.png`",
+             "modes": {"--element": ((), "as `ride`, with each axle's spring force in `ride.csv`"),
+                       "--fe-spring": (("--duration",),
+                                       "as `ride`, with bogie and spring-force RMS and each spring's FE energy "
+                                       "balance in `summary.json`; `fe_ride.checkpoint` (resumable)")}},
+    "ride-study": {"options": ("--surfaces", "--speeds", "--classes", "--workers"),
+                   "outputs": "`study.csv`, `study.json`, `study_rms.png`, `study_max.png`, `study_wz.png`"},
+    "element": {"options": ("--spring", "--surfaces"),
+                "outputs": "`element.toml` (for `ride --element`), `element_fit.csv`, `element_fit.png`, "
+                           "`fe/` (the FE cyclic tests, resumable)"},
+    "export-fmu": {"options": (), "outputs": "the `.fmu` file `--out` names"},
+    "make-campaign": {"options": ("--param", "--noise", "--spring"),
+                      "outputs": "a campaign folder (`campaign.toml`, `spring.toml`, one CSV a test); the "
+                                 "label beside it (`<out>.label.json`)"},
+    "simulate-campaign": {"options": ("--spring",),
+                          "outputs": "a campaign folder of the same tests, the virtual rig's records"},
+    "diagnose": {"options": ("--calibrated-spring", "--workers"),
+                 "outputs": "`report.md`, `report.json`, `heatmap.png`, `loops.png`, `static_impact.png`; "
+                            "`--calibrated-spring`: the spring file with the fitted friction"},
+}
+
+
 class UserError(Exception):
     """An error caused by the user's input; printed without a traceback, exit code 2."""
 
