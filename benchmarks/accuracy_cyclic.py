@@ -1,4 +1,6 @@
-"""Physics checks of the cyclic test on the default mesh (issue 4), as numbers. Not a test; run::
+"""Physics checks of the cyclic test on the default mesh, as numbers: quasi-static limit, damping bounds.
+
+Issue 4. Not a test; run::
 
     python benchmarks/accuracy_cyclic.py [--out benchmarks/results/accuracy_cyclic.md]
 
@@ -14,6 +16,10 @@ from pathlib import Path
 from leafspring.fem.rig import cyclic_test, quasi_static_loop
 from leafspring.fem.spring import load_spring
 from _table import emit
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("accuracy_cyclic.md",)
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,6 @@
-"""Cyclic loops about the preload against the independent CalculiX continuum (issue 10). Not a test; run::
+"""Cyclic loops about the preload against the independent CalculiX continuum; what causes the gap.
+
+Issue 10. Not a test; run::
 
     python benchmarks/accuracy_loops.py [--workers 2] [--out benchmarks/results/accuracy_loops.md]
     python benchmarks/accuracy_loops.py --causes [--out benchmarks/results/accuracy_loops_causes.md]
@@ -29,6 +31,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("accuracy_loops.md", "accuracy_loops.png", "accuracy_loops_causes.md")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -1,5 +1,6 @@
-"""The whole-spring model (own free cambers, eyes, pin and shackle, unequal halves) against CalculiX. Not a test;
-run::
+"""The whole-spring model (own free cambers, eyes, pin and shackle, unequal halves) against CalculiX.
+
+Not a test; run::
 
     python benchmarks/accuracy_spring_shapes.py [--out benchmarks/results/accuracy_spring_shapes.md]
 
@@ -17,6 +18,10 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("accuracy_spring_shapes.md",)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402

@@ -1,4 +1,6 @@
-"""Accuracy of the static test against the independent CalculiX anchor (issue 3). Not a test; run::
+"""Accuracy of the static test against the independent CalculiX anchor, over three meshes.
+
+Issue 3. Not a test; run::
 
     python benchmarks/accuracy_static.py [--sizes 0.04 0.02 0.01] [--out benchmarks/results/accuracy_static.md]
 
@@ -20,6 +22,10 @@ from leafspring.fem.assemble import SolverSettings
 from leafspring.fem.rig import static_summary, static_test
 from leafspring.fem.spring import load_spring
 from _table import emit
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("accuracy_static.md",)
 
 ROOT = Path(__file__).resolve().parents[1]
 ANCHOR = {0.0: ROOT / "tests" / "data" / "calculix_reference_static_mu0.csv",

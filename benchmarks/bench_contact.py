@@ -1,4 +1,6 @@
-"""Cost of a whole explicit step with contact against the same step without contact (issue 3).
+"""Cost of a whole explicit step with contact against the same step without contact.
+
+Issue 3.
 
 Run from the repository root (not a test)::
 
@@ -42,6 +44,10 @@ from leafspring.fem.explicit import ExplicitSolver, State
 from leafspring.fem.rig import QuasiStatic
 from leafspring.fem.spring import load_spring
 from _table import emit
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("contact.md",)
 
 ROOT = Path(__file__).resolve().parents[1]
 REPEATS = 7  # medians of this many repetitions (issue: at least 5)

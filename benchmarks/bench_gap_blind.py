@@ -37,6 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("gap_blind*_fe.md",)
+
 # Seed entropies, never shared. "blind" replaces a first blind stream (0xB11D_5EED_2026) retired after
 # one of its campaigns had been looked at during development (the verdict rule for gaps at noise level
 # was then fixed, on the tune stream's evidence); nothing of the current blind stream was seen before

@@ -37,6 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("gap_independent_indep*.md", "gap_budget.md")
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 CCX = ROOT / "benchmarks" / "calculix" / "results"

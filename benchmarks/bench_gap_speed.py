@@ -1,4 +1,6 @@
-"""Wall time of the gap diagnosis with the FE as the model (issue 6). Run from the repository root::
+"""Wall time of the gap diagnosis with the FE as the model: a first campaign of a spring, later ones.
+
+Issue 6. Run from the repository root::
 
     python benchmarks/bench_gap_speed.py [--workers 2] [--repeats 3] [--out benchmarks/results/gap_speed.md]
 
@@ -30,6 +32,10 @@ import time
 from pathlib import Path
 
 from _table import emit
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("gap_speed.md",)
 
 
 def _cli(args, cache):

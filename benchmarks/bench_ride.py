@@ -17,6 +17,10 @@ import statistics
 import sys
 import tempfile
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("ride.md",)
+
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 

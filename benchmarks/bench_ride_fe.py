@@ -23,6 +23,10 @@ import platform
 import sys
 import time
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("ride_fe.md", "ride_fe_runs/")
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 RUNS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "ride_fe_runs")

@@ -30,6 +30,10 @@ import tempfile
 import time
 from pathlib import Path
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("ride_line.md", "ride_line_element.md")
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _table import command, emit  # noqa: E402
 

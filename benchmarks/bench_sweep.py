@@ -1,4 +1,6 @@
-"""Wall time of cyclic points and sweeps (issue 4). Run from the repository root (not a test)::
+"""Wall time of cyclic points and sweeps, 2 workers against 1.
+
+Issue 4. Run from the repository root (not a test)::
 
     python benchmarks/bench_sweep.py [--repeats 5] [--grid-amplitudes 3] [--out benchmarks/results/sweep.md]
 
@@ -33,6 +35,10 @@ from leafspring.fem.spring import load_spring
 from leafspring.fem.sweep import run_sweep
 from leafspring.fem.sweep_commands import DEFAULT_AMPLITUDES, DEFAULT_FREQUENCIES, parse_grid
 from _table import emit
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("sweep.md",)
 
 
 def time_point(spec, repeats):

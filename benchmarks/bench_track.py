@@ -28,6 +28,10 @@ import time
 
 import numpy as np
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("track.md",)
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _table import command, emit  # noqa: E402
 

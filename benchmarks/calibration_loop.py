@@ -1,5 +1,6 @@
-"""Does calibration close the loop? CalculiX data at mu != 0.3 -> diagnose -> calibrated spring -> FE loops
-against the same CalculiX loops. Not a test; run::
+"""Does calibration close the loop? CalculiX at mu != 0.3 -> diagnose -> calibrated FE against CalculiX.
+
+The calibrated spring's FE loops against the same CalculiX loops. Not a test; run::
 
     python benchmarks/calibration_loop.py --mu 0.4 [--amplitudes 5,10,15] [--out results/calibration_mu0.4]
 
@@ -17,6 +18,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("calibration_mu*.md",)
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))

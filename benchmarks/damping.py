@@ -1,4 +1,5 @@
 """Structural damping (spring file [damping]): what it does to the surfaces, the impact test and the run time.
+
 Run from the repository root (not a test)::
 
     python benchmarks/damping.py [--repeats 5] [--out benchmarks/results/damping.md]
@@ -34,6 +35,10 @@ from leafspring.fem.damping import cycle_limit, ratio_at
 from leafspring.fem.rig import cyclic_point, cyclic_test, impact_test
 from leafspring.fem.spring import load_spring
 from _table import command, emit
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("damping.md",)
 
 PRELOADS = (19613.3, 29419.95, 39226.6, 49033.25)  # [N] 2, 3, 4, 5 t
 

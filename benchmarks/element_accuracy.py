@@ -1,4 +1,6 @@
-"""The hysteretic spring element against the FE and CalculiX (issue 21, item 3). Not a test; run::
+"""The hysteretic spring element against FE cyclic tests, FE drives it was not fitted on, and CalculiX.
+
+Issue 21, item 3. Not a test; run::
 
     python benchmarks/element_accuracy.py [--work results/element_bench] [--workers 2] \\
         [--out benchmarks/results/element.md]
@@ -33,6 +35,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("element.md",)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))

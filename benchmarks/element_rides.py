@@ -1,5 +1,6 @@
-"""The element rides of the ride comparison (issue 21, item 4, case (c)): the hysteretic spring element in every
-spring, on the comparison's rails. Not a test; run::
+"""The element rides of the ride comparison: the hysteretic element as every spring, on the comparison's rails.
+
+Issue 21, item 4, case (c). Not a test; run::
 
     python benchmarks/element_rides.py [--element leafspring/data/reference-element.toml] [--duration 60] \\
         [--out benchmarks/results/element_rides.md]
@@ -15,6 +16,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("element_rides.md", "element_rides.csv")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))

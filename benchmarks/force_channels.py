@@ -1,4 +1,5 @@
 """Which force the surfaces hold: S, E, D of the actuator, supports and compensated channels over frequency.
+
 Not a test; run::
 
     python benchmarks/force_channels.py [--workers 2] [--work DIR] [--out benchmarks/results/force_channels.md]
@@ -21,6 +22,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("force_channels.md",)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402

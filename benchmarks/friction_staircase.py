@@ -1,4 +1,6 @@
-"""How smoothly the FE's static-test features depend on mu (issue 6: the gap diagnosis's floors).
+"""How smoothly the FE's static-test features depend on mu (the gap diagnosis's floors).
+
+Issue 6.
 
     python benchmarks/friction_staircase.py [--mu 0.27:0.33:0.005] [--out benchmarks/results/friction_staircase.md]
 
@@ -17,6 +19,10 @@ from leafspring.fem.rig import static_test
 from leafspring.fem.spring import load_spring
 from leafspring.gap.features import static_features
 from _table import emit
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("friction_staircase.md",)
 
 
 def _range(text):

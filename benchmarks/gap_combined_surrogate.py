@@ -21,6 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("gap_combined_surrogate_seed*.md",)
+
 PAIRS = [("friction_coefficient", "force_gain"), ("friction_coefficient", "series_compliance"),
          ("series_compliance", "signal_delay"), ("signal_delay", "force_gain"),
          ("friction_coefficient", "signal_delay"), ("viscous_damping", "force_gain")]

@@ -24,6 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("gap_param_bias.md",)
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 DEFAULT_IDS = "indep3-027,indep3-013,indep3-024,indep3-019,indep3-002,indep3-012"

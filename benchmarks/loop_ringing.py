@@ -1,5 +1,6 @@
-"""What makes S erratic above 10 Hz (issue 12): unfiltered and filtered half peak-to-peak against the first harmonic.
-Not a test; run::
+"""What makes S erratic above 10 Hz: unfiltered and filtered half peak-to-peak against the first harmonic.
+
+Issue 12. Not a test; run::
 
     python benchmarks/loop_ringing.py [--amplitude 0.00673] [--frequencies 12 12.25 12.5 13.75 14 14.25]
 
@@ -17,6 +18,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("loop_ringing*.md", "loop_ringing*.png")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402

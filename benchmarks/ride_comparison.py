@@ -1,4 +1,6 @@
-"""How far the linear and the surface rides are from the FE spring in the loop (not a test; slow). Run::
+"""How far the linear, surface and element rides are from the FE spring in the loop.
+
+Not a test; slow. Run::
 
     nice -n 10 python benchmarks/ride_comparison.py --surfaces benchmarks/results/ride_comparison_surfaces \\
         [--classes 3 4 5] [--speeds 10 20 30 40] [--duration 60] [--bump-speeds 10 20] [--no-random]
@@ -33,6 +35,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("ride_comparison.md", "ride_comparison.png", "ride_comparison_runs/", "ride_comparison_surfaces/")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402

@@ -1,4 +1,6 @@
-"""How much of a ride the surfaces' grid covers (issue 10). Not a test; run::
+"""How much of a ride's tracked time lies outside the surfaces' grid, class 4 at 10-40 m/s.
+
+Issue 10. Not a test; run::
 
     leafspring sweep --workers 2 --out results/default_sweep          # the default grid
     python benchmarks/ride_coverage.py --surfaces results/default_sweep [--out benchmarks/results/ride_coverage.md]
@@ -14,6 +16,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("ride_coverage.md",)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402

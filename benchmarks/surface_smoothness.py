@@ -1,4 +1,6 @@
-"""Is the default surface smooth in frequency, steady, and does a finer grid resolve what is not? Not a test; run::
+"""Is the default surface smooth in frequency, steady, and does a finer grid resolve what is not?
+
+Not a test; run::
 
     python benchmarks/surface_smoothness.py [--workers 2] [--out benchmarks/results/surface_smoothness.md]
 
@@ -27,6 +29,10 @@ import math
 import sys
 from dataclasses import replace
 from pathlib import Path
+
+#: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
+#: list is written from this)
+RESULTS = ("surface_smoothness.md", "surface_smoothness.png")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
