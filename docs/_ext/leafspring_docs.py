@@ -11,15 +11,31 @@ On ``builder-inited`` this extension writes, under ``docs/generated/`` (not in g
   that ``leafspring.cli.build_parser`` builds.
 * ``results.md`` -- every table under ``benchmarks/results/`` included (MyST ``include``) in one page,
   grouped by what it measures, each with the figure of the same name where there is one.
+* ``commands.md.inc`` -- the table of commands (synopsis, what it does, main outputs): the synopsis and the
+  description from the parsers (each subcommand's one-line help; a mode's row: its option's help), the
+  outputs from ``leafspring.cli.COMMAND_DOCS``. A subcommand without a help or without an entry there, an
+  entry for no subcommand, or an option there its parser lacks stops the build.
+* ``benchmarks.md.inc`` -- the list of benchmark scripts: each ``benchmarks/*.py``'s docstring's first line
+  and the files its module-level ``RESULTS`` names under ``benchmarks/results/`` (read with :mod:`ast`, the
+  scripts are not imported). A script without either, a name that matches no file, or a file under
+  ``benchmarks/results/`` that no script claims stops the build.
+
+It also adds the role ``result``, which quotes one cell of a committed table, so that prose states a
+measured number without retyping it: ``{result}`FILE|ROW|COLUMN``` (MyST) or ``:result:`FILE|ROW|COLUMN```
+(reST), with ``FILE#SECTION`` to pick the table under the heading that contains SECTION. ROW is the text of
+the row's first cell (``A & B``: its first two cells), COLUMN the header's text. A cell that is not there, or more than one, stops the build.
 """
 from __future__ import annotations
 
+import ast
+import fnmatch
 import io
 import os
 import re
 from contextlib import redirect_stdout
 from pathlib import Path
 
+from docutils import nodes
 from sphinx.errors import ExtensionError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -42,32 +58,51 @@ MEANINGS = {
                                     "frequency / f)",
     ("leaf", "kind"): '``"main"`` (leaf 1 only, its default), ``"graduated"`` (default of leaves 2..), '
                       '``"helper"`` (stacked like a graduated leaf), ``"rebound"`` (below leaf 1, listed after '
-                      'the others)',
+                      'the others; each one below the previous)',
     ("leaf", "length"): "tip-to-tip arc length of a symmetric leaf [m]",
     ("leaf", "front_length"): "arc length from the spring centre to the front tip (x < 0) [m]; with "
-                              "``rear_length`` instead of ``length``",
+                              "``rear_length`` instead of ``length``; the clamp (``[geometry] clamp_length``) "
+                              "stays centred on the spring centre",
     ("leaf", "rear_length"): "arc length from the spring centre to the rear tip [m]",
     ("leaf", "center_thickness"): "thickness h0 inside the clamp [m]",
-    ("leaf", "tip_thickness"): "thickness at the tip [m]; h = max(h0 sqrt(s_tip / l), h_tip) per half",
+    ("leaf", "tip_thickness"): "thickness at the tip [m]; h = max(h0 sqrt(s_tip / l), h_tip) per half, with that "
+                               "half's l = half length - clamp_length / 2",
     ("leaf", "profile"): "``[leaf.profile]`` table instead of the parabolic law: arrays ``s`` (arc position "
-                         "from the spring centre, front tip first, strictly increasing) [m], ``thickness`` [m], "
-                         "optional ``width`` [m], interpolated piecewise linearly",
+                         "from the spring centre, front tip first, strictly increasing; its ends are the leaf's "
+                         "tips and it must reach past both clamp edges) [m], ``thickness`` > 0 [m], optional "
+                         "``width`` > 0 [m] (default ``[geometry] width``), interpolated piecewise linearly",
     ("leaf", "free_camber"): "rise of the leaf's free mid-line at the centre above the chord through its own "
-                             "tips [m] (default: concentric with the leaf below; leaf 1: ``[geometry] camber``)",
-    ("leaf", "eye_diameter"): "main leaf: an eye at each tip [m]; the support acts at the eye centre",
+                             "tips, at right angles to that chord [m]. The free shape is the circular arc with "
+                             "that rise and the leaf's two half lengths a, b: f = (2/kappa) sin(a kappa/2) "
+                             "sin(b kappa/2) (``fem/shapes.py``). Default: concentric with the leaf it lies on, "
+                             "radius larger by (h0_k + h0_k+1)/2 (the reference geometry); leaf 1: "
+                             "``[geometry] camber``",
+    ("leaf", "eye_diameter"): "main leaf: an eye at each tip [m]; the support acts at the eye centre, "
+                              "(eye_diameter + h_tip)/2 above the tip's mid-line along its upward normal, joined "
+                              "to the tip by a rigid-like offset element",
     ("leaf", "liner_length"): "length of the pad under each tip of the leaf [m] (not on leaf 1 or rebound "
                               "leaves; 0: no liner)",
     ("leaf", "liner_thickness"): "pad thickness [m] (default: the free-state gap of the concentric stack)",
-    ("leaf", "liner_modulus"): "a polymer pad's Young's modulus [Pa] (default: steel, bonded into the leaf's "
-                               "section)",
-    ("leaf", "liner_friction"): "friction coefficient on the pad [-] (needs ``[contact] friction`` > 0)",
-    ("supports", "front"): '``"roller"`` (default), ``"pin"`` or ``"shackle"`` at the front tip or eye',
-    ("supports", "rear"): '``"roller"`` (default), ``"pin"`` or ``"shackle"`` at the rear tip or eye',
+    ("leaf", "liner_modulus"): "a polymer pad's Young's modulus [Pa]: a polymer layer whose normal and shear "
+                               "stiffness (E A / t, G A / t, nu = {POLYMER_POISSON:g}, A the pad area of each contact point) "
+                               "replace the steel penalty (default: steel, bonded into the leaf's section as in "
+                               "the reference spring)",
+    ("leaf", "liner_friction"): "friction coefficient on the pad [-]: a factor liner_friction / ``[contact] "
+                                "friction`` on the contact's friction law at the pad's points (needs ``[contact] "
+                                "friction`` > 0)",
+    ("supports", "front"): 'at the front tip or eye: ``"roller"`` (vertical support, horizontally free, rotation '
+                           'free: the default), ``"pin"`` (x and y fixed, rotation free) or ``"shackle"`` (a '
+                           'pin-ended link from a frame pin to the eye or tip)',
+    ("supports", "rear"): 'at the rear tip or eye: ``"roller"`` (default), ``"pin"`` or ``"shackle"``, as '
+                          '``front``',
     ("supports", "shackle_length"): "pin-to-pin length of a shackle link [m] (required with a shackle)",
     ("supports", "shackle_angle"): "free angle of a shackle from the vertical [deg], the frame pin above and "
-                                   "outboard of the eye",
+                                   "outboard of the eye (the link carries the upward support force in tension)",
     ("supports", "clamp_x"): '``"held"`` (default: the rig\'s clamp does not move horizontally) or ``"free"`` '
-                             '(the pins and shackles locate the spring, as on a wagon)',
+                             '(the pins and shackles locate the spring, as on a wagon: modelled as the frame, '
+                             'i.e. pins and shackle frame pins, translating horizontally as one body, a pin-ended '
+                             'link {FRAME_STIFFNESS:g}x as stiff as leaf 1\'s tip between them; needs a pin or a '
+                             'shackle)',
 }
 
 # benchmarks/results/*.md grouped by what they measure: (title, file-name prefixes). A table that matches no
@@ -112,6 +147,10 @@ def spring_keys_rst() -> str:
                 ("damping", "upper_frequency"): sp.DEFAULT_DAMPING_UPPER_FREQUENCY,
                 ("supports", "front"): "roller", ("supports", "rear"): "roller", ("supports", "clamp_x"): "held",
                 ("leaf", "kind"): "main / graduated"}
+    from leafspring.fem import fullmesh
+
+    # numbers the meanings quote from the code ({NAME} in MEANINGS)
+    consts = {"FRAME_STIFFNESS": fullmesh.FRAME_STIFFNESS, "POLYMER_POISSON": fullmesh.POLYMER_POISSON}
     rows = []
     for sect, key, status in schema:
         if sect == "leaf":
@@ -123,7 +162,7 @@ def spring_keys_rst() -> str:
         name = f"``[[leaf]] {key}``" if sect == "leaf" else f"``[{sect}] {key}``"
         d = defaults.get((sect, key))
         rows.append([name, status, f"``{val}``" if val else "", "" if d is None else f"``{d}``",
-                     MEANINGS[(sect, key)]])
+                     MEANINGS[(sect, key)].format(**consts)])
     kinds = ", ".join(f'``"{k}"``' for k in ss.KINDS)
     supports = ", ".join(f'``"{k}"``' for k in ss.SUPPORT_TYPES)
     lines = [
@@ -201,6 +240,198 @@ def results_md() -> str:
     return "\n".join(out)
 
 
+def _md_cell(text) -> str:
+    """``text`` as one cell of a markdown table (pipes escaped, one line)."""
+    return " ".join(str(text).split()).replace("|", r"\|")
+
+
+def _subcommands():
+    """(top-level parser, {name: subparser}, {name: its one-line help}) of ``leafspring``."""
+    import argparse
+
+    from leafspring.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return parser, dict(sub.choices), {a.dest: a.help for a in sub._choices_actions}
+
+
+def _synopsis(p, name, shown, mode=None) -> str:
+    """``leafspring NAME`` with its required arguments, the option ``mode`` (a row for that mode of the command)
+    and the options ``shown`` (optional, in brackets)."""
+    fmt = p._get_formatter()
+    by_opt = {o: a for a in p._actions for o in a.option_strings}
+    missing = [o for o in (*shown, *([mode] if mode else [])) if o not in by_opt]
+    if missing:
+        raise ExtensionError(f"leafspring.cli.COMMAND_DOCS[{name!r}] names options {missing} that "
+                             f"'leafspring {name}' does not have")
+
+    def arg(a):
+        opt = max(a.option_strings, key=len) if a.option_strings else ""
+        if a.nargs == 0:
+            return opt
+        meta = fmt._format_args(a, a.dest.upper() if a.option_strings else a.dest)
+        return f"{opt} {meta}".strip()
+
+    required = [arg(a) for a in p._actions if a.required or not a.option_strings]
+    optional = [f"[{arg(by_opt[o])}]" for o in shown if not by_opt[o].required]
+    return " ".join([f"leafspring {name}", *([arg(by_opt[mode])] if mode else []), *optional, *required])
+
+
+def commands_md() -> str:
+    """The command table of the reference page (see the module docstring)."""
+    from leafspring.cli import COMMAND_DOCS
+
+    os.environ["COLUMNS"] = "100"
+    _, subs, helps = _subcommands()
+    no_help = sorted(n for n in subs if not helps.get(n))
+    undocumented = sorted(set(subs) - set(COMMAND_DOCS))
+    stale = sorted(set(COMMAND_DOCS) - set(subs))
+    if no_help or undocumented or stale:
+        raise ExtensionError(f"the command table is out of step with the parsers: subcommands without a one-line "
+                             f"help {no_help}, without an entry in leafspring.cli.COMMAND_DOCS {undocumented}; "
+                             f"entries for no subcommand {stale}")
+    rows = []
+    for name, p in subs.items():
+        doc = COMMAND_DOCS[name]
+        rows.append((_synopsis(p, name, doc.get("options", ())), helps[name], doc["outputs"]))
+        by_opt = {o: a for a in p._actions for o in a.option_strings}
+        for opt, (shown, outputs) in doc.get("modes", {}).items():
+            if opt not in by_opt or not by_opt[opt].help:
+                raise ExtensionError(f"leafspring.cli.COMMAND_DOCS[{name!r}] names the mode {opt!r}, which "
+                                     f"'leafspring {name}' does not have (or has without a help)")
+            synopsis = _synopsis(p, name, shown, mode=opt)
+            rows.append((synopsis, p._get_formatter()._expand_help(by_opt[opt]), outputs))
+    out = ["<!-- written by docs/_ext/leafspring_docs.py from the argparse parsers and leafspring.cli.COMMAND_DOCS "
+           "at build time; do not edit -->", "",
+           "| command | what it does | main outputs |", "|---|---|---|"]
+    out += [f"| `{_md_cell(s)}` | {_md_cell(h)} | {_md_cell(o)} |" for s, h, o in rows]
+    return "\n".join(out) + "\n"
+
+
+BENCHMARKS = ROOT / "benchmarks"
+
+
+def _module_facts(path: Path):
+    """(first line of the module docstring, its ``RESULTS`` tuple) of a benchmark script, without importing it."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    doc = ast.get_docstring(tree)
+    results = None
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "RESULTS" for t in node.targets):
+            results = ast.literal_eval(node.value)
+    first = doc.strip().splitlines()[0].strip() if doc and doc.strip() else None
+    return first, results
+
+
+def benchmark_rows():
+    """[(script, what, [result names])] of every ``benchmarks/*.py`` (not ``_*``) and of every sub-folder with
+    a README (its first heading; its own ``results/`` folder); checked both ways against benchmarks/results."""
+    res = BENCHMARKS / "results"
+    entries = sorted(p.name + ("/" if p.is_dir() else "") for p in res.iterdir() if not p.name.startswith("."))
+    rows, problems, claimed = [], [], set()
+    for path in sorted(BENCHMARKS.glob("*.py")):
+        if path.name.startswith("_"):
+            continue
+        what, results = _module_facts(path)
+        if not what:
+            problems.append(f"{path.name}: no module docstring")
+        if not results or not isinstance(results, tuple) or not all(isinstance(r, str) for r in results):
+            problems.append(f"{path.name}: no RESULTS tuple of file names")
+            results = ()
+        for pat in results:
+            hits = [e for e in entries if fnmatch.fnmatchcase(e, pat)]
+            if not hits:
+                problems.append(f"{path.name}: RESULTS names {pat!r}, which matches nothing in benchmarks/results/")
+            claimed.update(hits)
+        rows.append((path.name, what or "", list(results)))
+    for d in sorted(p for p in BENCHMARKS.iterdir() if p.is_dir() and (p / "README.md").exists()):
+        heading = next((ln.lstrip("# ").strip() for ln in (d / "README.md").read_text(encoding="utf-8").splitlines()
+                        if ln.startswith("#")), "")
+        rows.append((f"{d.name}/", heading, [f"{d.name}/results/"] if (d / "results").is_dir() else []))
+    unclaimed = [e for e in entries if e not in claimed]
+    if unclaimed:
+        problems.append(f"benchmarks/results/ holds {unclaimed}, which no script's RESULTS names")
+    if problems:
+        raise ExtensionError("the benchmark list is out of step with benchmarks/: " + "; ".join(problems))
+    return rows
+
+
+def benchmarks_md() -> str:
+    """The benchmark-script list of the reference page (see the module docstring)."""
+    out = ["<!-- written by docs/_ext/leafspring_docs.py from benchmarks/*.py (docstring, RESULTS) at build time; "
+           "do not edit -->", "",
+           "| script | what | writes (under `benchmarks/results/`, or the folder named) |", "|---|---|---|"]
+    for script, what, results in benchmark_rows():
+        out.append(f"| `{script}` | {_md_cell(what)} | {', '.join(f'`{r}`' for r in results)} |")
+    return "\n".join(out) + "\n"
+
+
+# --- the ``result`` role: one cell of a committed table ---------------------------------------------------------
+
+def _md_tables(text):
+    """[(heading, header cells, rows of cells)] of every pipe table in a markdown text."""
+    tables, heading, lines = [], "", text.splitlines()
+    i = 0
+    while i < len(lines):
+        ln = lines[i]
+        if ln.startswith("#"):
+            heading = ln.lstrip("#").strip()
+        if ln.startswith("|") and i + 1 < len(lines) and re.match(r"^\|\s*:?-{3,}", lines[i + 1]):
+            header = _cells(ln)
+            rows = []
+            i += 2
+            while i < len(lines) and lines[i].startswith("|"):
+                rows.append(_cells(lines[i]))
+                i += 1
+            tables.append((heading, header, rows))
+            continue
+        i += 1
+    return tables
+
+
+def _cells(line):
+    parts = re.split(r"(?<!\\)\|", line.strip())
+    return [c.strip().replace(r"\|", "|") for c in parts[1:-1]]
+
+
+def quote_result(spec: str) -> str:
+    """The cell ``FILE[#SECTION]|ROW|COLUMN`` of a table under benchmarks/results (see the module docstring)."""
+    spec = " ".join(spec.split())  # a role's text may wrap over lines
+    try:
+        where, row, col = (s.strip() for s in spec.split("|"))
+    except ValueError:
+        raise ExtensionError(f"result {spec!r}: give FILE[#SECTION]|ROW|COLUMN") from None
+    fname, _, section = where.partition("#")
+    path = BENCHMARKS / "results" / fname
+    if not path.is_file():
+        raise ExtensionError(f"result {spec!r}: no file benchmarks/results/{fname}")
+    found = []
+    for heading, header, rows in _md_tables(path.read_text(encoding="utf-8")):
+        if section and section not in heading or col not in header:
+            continue
+        j = header.index(col)
+        lead = [c.strip("`* ") for c in row.split(" & ")]
+        found += [r[j] for r in rows if j < len(r) and [c.strip("`* ") for c in r[:len(lead)]] == lead]
+    if len(found) != 1:
+        raise ExtensionError(f"result {spec!r}: {len(found)} cells in benchmarks/results/{fname} match "
+                             f"(row {row!r}, column {col!r}{f', section {section!r}' if section else ''}); need 1")
+    return found[0].strip("`")
+
+
+def result_role(name, rawtext, text, lineno, inliner, options=None, content=None):
+    """``:result:`FILE|ROW|COLUMN```: the cell's text, its source file on hover."""
+    try:
+        value = quote_result(text)
+    except ExtensionError as exc:
+        msg = inliner.reporter.error(str(exc), line=lineno)
+        return [inliner.problematic(rawtext, rawtext, msg)], [msg]
+    fname = text.split("|")[0].partition("#")[0].strip()
+    node = nodes.abbreviation(value, value, explanation=f"benchmarks/results/{fname}")
+    node["classes"].append("leafspring-result")
+    return [node], []
+
+
 def _write(path: Path, text: str) -> None:
     """Write only on change, so an unchanged page does not make Sphinx rebuild it."""
     if path.exists() and path.read_text(encoding="utf-8") == text:
@@ -215,8 +446,11 @@ def generate(app) -> None:
         _write(gen / "spring_keys.rst.inc", spring_keys_rst())
         _write(gen / "cli.rst.inc", cli_rst())
         _write(gen / "results.md", results_md())
+        _write(gen / "commands.md.inc", commands_md())
+        _write(gen / "benchmarks.md.inc", benchmarks_md())
 
 
 def setup(app):
     app.connect("builder-inited", generate)
+    app.add_role("result", result_role)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
