@@ -233,6 +233,8 @@ def test_result_quotes_one_cell(ext, monkeypatch, tmp_path):
     assert ext.quote_result("t.md|width [N]|reference") == "4664"
     assert ext.quote_result("t.md#second|secant|model") == "2.83"
     assert ext.quote_result("t.md#first case|secant|\n  model") == "2.40"
+    assert ext.quote_result("t.md|sec*|model") == "2.40 … 2.83"  # a pattern: the range over its rows
+    assert ext.quote_result("t.md#first|*|reference") == "2.46 … 4664"
     for bad, why in (("t.md|secant|model", "2 cells"), ("t.md|nothing|model", "0 cells"),
                      ("t.md|secant|no column", "0 cells"), ("u.md|secant|model", "no file"),
                      ("t.md|secant", "FILE")):
@@ -252,3 +254,42 @@ def test_every_result_quoted_in_the_pages_exists(ext):
     assert specs
     for page, spec in specs:
         assert ext.quote_result(spec), (page, spec)
+
+
+def test_result_quotes_a_figure_of_a_sentence(ext, monkeypatch, tmp_path):
+    monkeypatch.setattr(ext, "BENCHMARKS", _fake_benchmarks(tmp_path, "", results=()))
+    (tmp_path / "results" / "t.md").write_text("Worst |S error| 0.37% (goal 2 %),\nworst |E error| 2.12%.\n"
+                                               "later: worst |S error| 0.41%\n")
+    assert ext.quote_result(r"t.md~Worst \|S error\| (\S+) \(goal") == "0.37%"
+    assert ext.quote_result(r"t.md~2 %\), worst") == "2 %), worst"  # across the line break, no group
+    with pytest.raises(ExtensionError, match="matches 2 places"):
+        ext.quote_result(r"t.md~\|S error\| (\S+)")
+    with pytest.raises(ExtensionError, match="matches 0 places"):
+        ext.quote_result(r"t.md~nothing like this")
+
+
+def test_code_value_quotes_a_constant(ext):
+    from leafspring.fem import spring as sp
+    from leafspring.vehicle import tracker
+
+    assert float(ext.code_value("leafspring.fem.spring.DEFAULT_DAMPING_RATIO")) == pytest.approx(
+        sp.DEFAULT_DAMPING_RATIO, rel=1e-5)  # :g keeps 6 significant digits
+    assert ext.code_value("leafspring.vehicle.tracker.COVERAGE_WARN_FRACTION|%") == \
+        f"{100 * tracker.COVERAGE_WARN_FRACTION:g} %"
+    assert float(ext.code_value("leafspring.vehicle.tracker.TrackerSettings.hop")) == tracker.TrackerSettings.hop
+    for bad, why in (("leafspring.fem.spring.NO_SUCH", "has no"), ("numpy.pi", "under leafspring"),
+                     ("leafspring.fem.spring.SpringSpec", "not a number"),
+                     ("leafspring.fem.spring.DEFAULT_DAMPING_RATIO|x", "only format")):
+        with pytest.raises(ExtensionError, match=why):
+            ext.code_value(bad)
+
+
+def test_every_code_value_in_the_pages_exists(ext):
+    import re
+
+    docs = EXT.parents[1]
+    specs = [m for page in [*docs.glob("*.md"), *docs.glob("*.rst")]
+             for m in re.findall(r"[{:]code-value[}:]`([^`]+)`", page.read_text(encoding="utf-8"))]
+    assert specs
+    for spec in specs:
+        assert ext.code_value(spec)

@@ -23,7 +23,12 @@ On ``builder-inited`` this extension writes, under ``docs/generated/`` (not in g
 It also adds the role ``result``, which quotes one cell of a committed table, so that prose states a
 measured number without retyping it: ``{result}`FILE|ROW|COLUMN``` (MyST) or ``:result:`FILE|ROW|COLUMN```
 (reST), with ``FILE#SECTION`` to pick the table under the heading that contains SECTION. ROW is the text of
-the row's first cell (``A & B``: its first two cells), COLUMN the header's text. A cell that is not there, or more than one, stops the build.
+the row's first cell (``A & B``: its first two cells; with ``*``, a pattern: several rows give the range
+``LO … HI`` of their numbers), COLUMN the header's text. ``FILE~REGEX`` quotes what the
+regular expression (its first group, if it has one) matches in the file's text (whitespace runs as one space),
+for a figure the script writes in a sentence. A cell or match that is not there, or more than one, stops the
+build. The role ``code-value`` quotes a constant of the code the same way: ``:code-value:`leafspring.MODULE.NAME```
+(``|%``: as a percentage).
 """
 from __future__ import annotations
 
@@ -35,7 +40,7 @@ import re
 from contextlib import redirect_stdout
 from pathlib import Path
 
-from docutils import nodes
+from docutils import nodes, utils
 from sphinx.errors import ExtensionError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -395,9 +400,31 @@ def _cells(line):
     return [c.strip().replace(r"\|", "|") for c in parts[1:-1]]
 
 
+def _is_pattern(row) -> bool:
+    return "*" in row.replace("**", "")
+
+
+def _row_matches(cells, row) -> bool:
+    """Whether a table row's leading cells are ``row`` (``A & B``; a part with ``*`` is a pattern)."""
+    lead = [c.strip(" `") for c in row.split(" & ")]
+    if len(cells) < len(lead):
+        return False
+    for cell, pat in zip(cells, lead):
+        cell = cell.strip(" `")
+        if _is_pattern(pat):
+            if not fnmatch.fnmatchcase(cell.strip("*"), pat):
+                return False
+        elif cell.strip("*") != pat.strip("*"):
+            return False
+    return True
+
+
 def quote_result(spec: str) -> str:
     """The cell ``FILE[#SECTION]|ROW|COLUMN`` of a table under benchmarks/results (see the module docstring)."""
     spec = " ".join(spec.split())  # a role's text may wrap over lines
+    m = re.match(r"^([^|~]+)~(.+)$", spec)
+    if m:
+        return _quote_line(spec, m.group(1).strip(), m.group(2))
     try:
         where, row, col = (s.strip() for s in spec.split("|"))
     except ValueError:
@@ -411,24 +438,104 @@ def quote_result(spec: str) -> str:
         if section and section not in heading or col not in header:
             continue
         j = header.index(col)
-        lead = [c.strip("`* ") for c in row.split(" & ")]
-        found += [r[j] for r in rows if j < len(r) and [c.strip("`* ") for c in r[:len(lead)]] == lead]
+        found += [r[j] for r in rows if j < len(r) and _row_matches(r, row)]
+    if _is_pattern(row) and len(found) > 1:
+        return _range(spec, found)
     if len(found) != 1:
         raise ExtensionError(f"result {spec!r}: {len(found)} cells in benchmarks/results/{fname} match "
                              f"(row {row!r}, column {col!r}{f', section {section!r}' if section else ''}); need 1")
     return found[0].strip("`")
 
 
+def _range(spec, cells) -> str:
+    """``LO … HI`` of the numbers the ``cells`` start with (each shown as its cell writes it; cells without a
+    number, such as ``-`` for not run, are left out)."""
+    vals = []
+    for c in cells:
+        m = re.match(r"^\s*([-+−]?\d+(?:\.\d*)?(?:e[-+]?\d+)?)", c.strip("`").replace("−", "-"))
+        if m:
+            vals.append((float(m.group(1)), c.strip("`").strip()))
+    if not vals:
+        raise ExtensionError(f"result {spec!r}: none of the cells {cells} holds a number to take the range of")
+    lo, hi = min(vals)[1], max(vals)[1]
+    return lo if lo == hi else f"{lo} … {hi}"
+
+
+def _quote_line(spec, fname, pattern) -> str:
+    """What the regular expression ``pattern`` (its group 1, if it has one) matches in the one place it matches in
+    benchmarks/results/``fname`` (a line of prose the script wrote beside its tables)."""
+    path = BENCHMARKS / "results" / fname
+    if not path.is_file():
+        raise ExtensionError(f"result {spec!r}: no file benchmarks/results/{fname}")
+    try:
+        rx = re.compile(pattern)
+    except re.error as exc:
+        raise ExtensionError(f"result {spec!r}: {exc}") from None
+    text = " ".join(path.read_text(encoding="utf-8").split())
+    found = list(rx.finditer(text))
+    if len(found) != 1:
+        raise ExtensionError(f"result {spec!r}: {pattern!r} matches {len(found)} places in "
+                             f"benchmarks/results/{fname}; need 1")
+    return found[0].group(1 if rx.groups else 0).strip("`")
+
+
 def result_role(name, rawtext, text, lineno, inliner, options=None, content=None):
     """``:result:`FILE|ROW|COLUMN```: the cell's text, its source file on hover."""
+    text = utils.unescape(text, restore_backslashes=True)  # reST: a regular expression's backslashes as written
     try:
         value = quote_result(text)
     except ExtensionError as exc:
         msg = inliner.reporter.error(str(exc), line=lineno)
         return [inliner.problematic(rawtext, rawtext, msg)], [msg]
-    fname = text.split("|")[0].partition("#")[0].strip()
+    fname = re.split(r"[|#~]", text, maxsplit=1)[0].strip()
     node = nodes.abbreviation(value, value, explanation=f"benchmarks/results/{fname}")
     node["classes"].append("leafspring-result")
+    return [node], []
+
+
+# --- the ``code-value`` role: a constant of the code ------------------------------------------------------------
+
+def code_value(spec: str) -> str:
+    """The value of ``MODULE.NAME`` (or ``MODULE.CLASS.FIELD``) of leafspring, as text: numbers with ``:g``;
+    ``MODULE.NAME|%`` as a percentage."""
+    import importlib
+
+    spec = " ".join(spec.split())
+    path, _, fmt = spec.partition("|")
+    parts = path.strip().split(".")
+    if parts[0] != "leafspring":
+        raise ExtensionError(f"code-value {spec!r}: give a name under leafspring (leafspring.MODULE.NAME)")
+    for k in range(len(parts) - 1, 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:k]))
+        except ModuleNotFoundError:
+            continue
+        try:
+            for name in parts[k:]:
+                obj = getattr(obj, name)
+        except AttributeError:
+            raise ExtensionError(f"code-value {spec!r}: {'.'.join(parts[:k])} has no {'.'.join(parts[k:])}") from None
+        break
+    else:
+        raise ExtensionError(f"code-value {spec!r}: no such module")
+    if isinstance(obj, bool) or not isinstance(obj, (int, float)):
+        raise ExtensionError(f"code-value {spec!r}: {obj!r} is not a number")
+    if fmt.strip() == "%":
+        return f"{100 * obj:g} %"
+    if fmt.strip():
+        raise ExtensionError(f"code-value {spec!r}: the only format is |%")
+    return f"{obj:g}"
+
+
+def code_value_role(name, rawtext, text, lineno, inliner, options=None, content=None):
+    """``:code-value:`leafspring.MODULE.NAME```: the constant's value, its name on hover."""
+    try:
+        value = code_value(text)
+    except ExtensionError as exc:
+        msg = inliner.reporter.error(str(exc), line=lineno)
+        return [inliner.problematic(rawtext, rawtext, msg)], [msg]
+    node = nodes.abbreviation(value, value, explanation=text.partition("|")[0].strip())
+    node["classes"].append("leafspring-code-value")
     return [node], []
 
 
@@ -453,4 +560,5 @@ def generate(app) -> None:
 def setup(app):
     app.connect("builder-inited", generate)
     app.add_role("result", result_role)
+    app.add_role("code-value", code_value_role)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
