@@ -14,7 +14,7 @@ Two ways an effect acts (both used identically by ``make-campaign`` and ``diagno
   F_meas = g F (load-cell calibration).
 * **Model effects** that need the model re-run: ``friction_coefficient`` (mu off nominal: the
   FE with ``spec.with_friction(mu)``, the surrogate's mu) and ``stribeck_friction``
-  (mu(v) = mu_k + (mu_s - mu_k) exp(-|v|/v_s): FE ``SolverSettings(mu_static, mu_kinetic,
+  (``mu(v) = mu_k + (mu_s - mu_k) exp(-|v|/v_s)``: FE ``SolverSettings(mu_static, mu_kinetic,
   v_stribeck)``, the surrogate's Stribeck law on the clamp velocity).
 
 Impact records (clamp acceleration) change with the dynamic effects. Friction effects and

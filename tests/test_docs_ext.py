@@ -293,3 +293,17 @@ def test_every_code_value_in_the_pages_exists(ext):
     assert specs
     for spec in specs:
         assert ext.code_value(spec)
+
+
+def test_api_exclusions_name_members_that_exist(ext):
+    """The members the API pages leave out (docstrings that do not build) still exist, so the list cannot go
+    stale; and only contact/ members are left out (vehicle/ and gap/ docstrings are fixed instead)."""
+    import importlib
+
+    for full in ext.API_EXCLUDED_MEMBERS | set(ext.API_TRUNCATED_MODULE_DOCSTRINGS):
+        assert full.startswith("leafspring.contact."), full
+        mod, _, name = full.rpartition(".")
+        try:
+            assert hasattr(importlib.import_module(mod), name), full
+        except ModuleNotFoundError:
+            importlib.import_module(full)

@@ -1,7 +1,7 @@
 """The hysteretic spring element of the ride: an Iwan (multi-slider, Masing) model of one leaf spring about its
 preload, its identification from FE cyclic tests, and its file ``element.toml``.
 
-Model (per spring; q the deflection about the preload, F the force about the preload, same sign):
+Model (per spring; q the deflection about the preload, F the force about the preload, same sign)::
 
     F(q, q') = k_inf q + sum_j k_j (q - s_j) + c_s q',   |k_j (q - s_j)| <= f_j = k_j d_j,
 
@@ -9,7 +9,7 @@ N Jenkins elements (a spring k_j in series with a Coulomb slider of slip force f
 d_j = f_j / k_j, slider position s_j) in parallel with the spring k_inf and the damper c_s (the spring's
 structural damping). The sliders follow the exact return map (:mod:`leafspring.vehicle._element_kernels`).
 Such a model obeys Masing's rules (Iwan, J. Appl. Mech. 33, 1966): from the virgin state the force follows the
-backbone F_b(q) = k_inf q + sum_j k_j min(|q|, d_j) sgn q; after a reversal at (q_r, F_r) it follows
+backbone ``F_b(q) = k_inf q + sum_j k_j min(|q|, d_j) sgn q``; after a reversal at (q_r, F_r) it follows
 F_r + 2 F_b((q - q_r) / 2) until it meets the branch it left, and a minor loop inside a major one closes and
 returns to the major loop where it left it. Its stuck stiffness (just after any reversal) is k_inf + sum k_j,
 what a friction spring shows for a small reversal inside a larger stroke (issue 21).
@@ -121,7 +121,7 @@ class SpringElement:
         return float(self.elastic_stiffness + self.stiffness.sum())
 
     def backbone(self, q) -> np.ndarray:
-        """F_b(q) = k_inf q + sum_j k_j min(|q|, d_j) sgn q [N] (the virgin loading curve), shape of q."""
+        """``F_b(q) = k_inf q + sum_j k_j min(|q|, d_j) sgn q`` [N] (the virgin loading curve), shape of q."""
         q = np.asarray(q, dtype=float)
         a = np.abs(q)[..., None]
         return self.elastic_stiffness * q + np.sign(q) * np.sum(self.stiffness * np.minimum(a, self.slip), axis=-1)

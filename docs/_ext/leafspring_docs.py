@@ -539,6 +539,52 @@ def code_value_role(name, rawtext, text, lineno, inliner, options=None, content=
     return [node], []
 
 
+# --- API reference: docstrings left out -------------------------------------------------------------------------
+
+#: Members of ``contact/`` whose docstrings do not build as reST (``|v|`` read as a substitution, a section
+#: underline too short, numpydoc's renamed citations). ``contact/`` is a model source, tied to the model version
+#: by a digest, so its docstrings are not edited for the docs: these members are left out of the API pages.
+API_EXCLUDED_MEMBERS = frozenset({
+    "leafspring.contact.model.FrictionLaw",
+    "leafspring.contact.kernels.friction_coefficient",
+    "leafspring.contact.kernels.contact_forces",
+})
+#: Modules of which only the first lines of the docstring are rendered (the rest does not build, as above).
+API_TRUNCATED_MODULE_DOCSTRINGS = {"leafspring.contact.kernels": 4}
+
+
+def _full_name(obj, name):
+    module = getattr(obj, "__module__", None) or getattr(getattr(obj, "py_func", None), "__module__", "")
+    return f"{module}.{name}"
+
+
+def skip_member(app, what, name, obj, skip, options):
+    """autodoc-skip-member: leave out :data:`API_EXCLUDED_MEMBERS`."""
+    if _full_name(obj, name) in API_EXCLUDED_MEMBERS:
+        return True
+    return None
+
+
+def truncate_docstring(app, what, name, obj, options, lines):
+    """autodoc-process-docstring: keep the first lines of :data:`API_TRUNCATED_MODULE_DOCSTRINGS`' docstrings,
+    and say on a module's page which of its members :data:`API_EXCLUDED_MEMBERS` leaves out."""
+    if what != "module":
+        return
+    keep = API_TRUNCATED_MODULE_DOCSTRINGS.get(name)
+    left_out = sorted(m.rsplit(".", 1)[1] for m in API_EXCLUDED_MEMBERS if m.rsplit(".", 1)[0] == name)
+    if keep is None and not left_out:
+        return
+    src = name.replace("leafspring.", "", 1).replace(".", "/") + ".py"
+    parts = []
+    if keep is not None:
+        lines[:] = lines[:keep]
+        parts.append("the rest of this module's docstring (its conventions and references)")
+    if left_out:
+        parts.append("the docstrings of " + ", ".join(f"``{m}``" for m in left_out))
+    lines += ["", f"Not rendered here, since their markup does not build: {' and '.join(parts)}; read them in "
+                  f"``{src}``.", ""]
+
+
 def _write(path: Path, text: str) -> None:
     """Write only on change, so an unchanged page does not make Sphinx rebuild it."""
     if path.exists() and path.read_text(encoding="utf-8") == text:
@@ -561,4 +607,6 @@ def setup(app):
     app.connect("builder-inited", generate)
     app.add_role("result", result_role)
     app.add_role("code-value", code_value_role)
+    app.connect("autodoc-skip-member", skip_member)
+    app.connect("autodoc-process-docstring", truncate_docstring, priority=400)  # before numpydoc (500)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
