@@ -19,16 +19,25 @@ def _arg(a) -> str:
     return str(a)
 
 
+def _shown(a) -> str:
+    """As :func:`_arg`, and a committed file under :data:`ROOT` relative to it, as a user in the repository's
+    root would type it."""
+    if isinstance(a, Path) and not a.is_relative_to(WORK) and a.is_relative_to(ROOT):
+        return str(a.relative_to(ROOT))
+    return _arg(a)
+
+
 def leafspring(*args) -> None:
     """Run ``leafspring ARGS`` in a fresh process in :data:`WORK`; print what it prints (without the progress
     bars)."""
+    print("$ leafspring " + " ".join(_shown(a) for a in args))
     args = [_arg(a) for a in args]
-    print("$ leafspring " + " ".join(args))
     WORK.mkdir(parents=True, exist_ok=True)
     r = subprocess.run([sys.executable, "-m", "leafspring.cli", *args], capture_output=True, text=True,
                        stdin=subprocess.DEVNULL, cwd=WORK)
     for line in (r.stdout + r.stderr).splitlines():
-        line = line.split("\r")[-1].strip().replace(f"{WORK}/", "")  # paths as the user typed them
+        # paths as the user typed them
+        line = line.split("\r")[-1].strip().replace(f"{WORK}/", "").replace(f"{ROOT}/", "")
         if line and "elapsed, ETA" not in line:
             print(line)
     if r.returncode != 0:
