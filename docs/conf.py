@@ -80,5 +80,9 @@ html_theme_options = {
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
 }
-html_static_path = []
+html_static_path = ["_static"]
+html_css_files = ["leafspring.css"]
+# pages without sub-pages: no (empty) section navigation, the width to the tables
+html_sidebars = {page: [] for page in ("index", "physics", "spring_files", "campaign_format", "cli", "reference",
+                                      "generated/results")}
 html_show_sourcelink = False

@@ -1,7 +1,9 @@
 """The hysteretic spring element of the ride: an Iwan (multi-slider, Masing) model of one leaf spring about its
 preload, its identification from FE cyclic tests, and its file ``element.toml``.
 
-Model (per spring; q the deflection about the preload, F the force about the preload, same sign)::
+Model (per spring; q the deflection about the preload, F the force about the preload, same sign):
+
+.. code-block:: text
 
     F(q, q') = k_inf q + sum_j k_j (q - s_j) + c_s q',   |k_j (q - s_j)| <= f_j = k_j d_j,
 

@@ -33,6 +33,7 @@ build. The role ``code-value`` quotes a constant of the code the same way: ``:co
 from __future__ import annotations
 
 import ast
+import copy
 import fnmatch
 import io
 import os
@@ -275,7 +276,11 @@ def _synopsis(p, name, shown, mode=None) -> str:
         opt = max(a.option_strings, key=len) if a.option_strings else ""
         if a.nargs == 0:
             return opt
-        meta = fmt._format_args(a, a.dest.upper() if a.option_strings else a.dest)
+        default = a.dest.upper() if a.option_strings else a.dest
+        if a.choices is not None and a.metavar is None:  # the table names the option; --help lists the choices
+            a = copy.copy(a)
+            a.metavar = default.rsplit("_", 1)[-1]
+        meta = fmt._format_args(a, default)
         return f"{opt} {meta}".strip()
 
     required = [arg(a) for a in p._actions if a.required or not a.option_strings]

@@ -71,26 +71,41 @@ text = (work / "identified-spring.toml").read_text()
 print(text[text.index("\n[damping]") + 1:].split("\n\n")[0])
 
 # %%
-# The decay envelope exp(-zeta 2 pi f_n (t - t0)) with the identified figures over the record, and the
-# record's spectrum with f_n marked.
+# What the identification sees
+# ----------------------------
+# The clamp's acceleration carries the spring-on-clamp mode and, stronger in acceleration (weighted by
+# omega^2), the leaves' own bending mode (the acceleration spectrum's second peak). The identification therefore finds f_n where the
+# *displacement* spectrum |A(f)| / (2 pi f)^2 peaks, and fits the decay on the record low-passed at 2 f_n
+# (``leafspring.fem.decay.identify_decay``). Left: that low-passed record with the envelope
+# exp(-zeta 2 pi f_n t) of the identified figures; right: the two spectra.
+from scipy.signal import butter, find_peaks, sosfiltfilt  # noqa: E402
+
+low = sosfiltfilt(butter(4, 2 * fn, btype="low", fs=1e4, output="sos"), acc - acc.mean())
 after = t >= t0
-a0 = np.abs(acc[after][: int(round(1 / (fn * 1e-4)))]).max()  # the first period's peak after t0
-env = a0 * np.exp(-zeta * 2 * np.pi * fn * (t[after] - t0))
+ta, la = t[after], low[after]
+centre = la.mean()
+decay = np.exp(-zeta * 2 * np.pi * fn * (ta - ta[0]))
+ext = np.concatenate([find_peaks(la - centre)[0], find_peaks(centre - la)[0]])
+a0 = np.median(np.abs(la[ext] - centre) / decay[ext])  # the envelope's start that best fits every extremum
 fig, axs = plt.subplots(1, 2, figsize=(10, 3.8))
-axs[0].plot(1e3 * t, acc, lw=0.4, color="0.4", label="record")
-axs[0].plot(1e3 * t[after], env, "C3", label="identified envelope")
-axs[0].plot(1e3 * t[after], -env, "C3")
+axs[0].plot(1e3 * t, low, lw=0.6, color="0.4", label=f"record low-passed at {2 * fn:.0f} Hz")
+axs[0].plot(1e3 * ta, centre + a0 * decay, "C3", label="identified envelope")
+axs[0].plot(1e3 * ta, centre - a0 * decay, "C3")
 axs[0].set_xlabel("t [ms]")
 axs[0].set_ylabel("clamp accel. [m/s$^2$]")
-axs[0].legend(loc="upper right")
-spec = np.abs(np.fft.rfft(acc[after] * np.hanning(after.sum())))
+axs[0].legend(loc="upper right", fontsize=8)
+spec = np.abs(np.fft.rfft((acc[after] - acc[after].mean()) * np.hanning(after.sum())))
 freq = np.fft.rfftfreq(after.sum(), 1e-4)
-axs[1].semilogy(freq, spec / spec.max(), lw=0.8)
+disp = spec / (2 * np.pi * np.maximum(freq, 1.0)) ** 2
+axs[1].semilogy(freq, spec / spec.max(), lw=0.8, label="acceleration")
+band = freq > 20  # below, a 0.25 s record's leakage and drift dominate the 1/f^2 weighting
+axs[1].semilogy(freq[band], disp[band] / disp[band].max(), lw=0.8, label="displacement")
 axs[1].axvline(fn, color="C3", ls="--", label=f"f_n = {fn:.1f} Hz")
 axs[1].set_xlim(0, 400)
+axs[1].set_ylim(1e-5, 2)
 axs[1].set_xlabel("f [Hz]")
-axs[1].set_ylabel("amplitude (normalised)")
-axs[1].legend()
+axs[1].set_ylabel("spectrum (normalised)")
+axs[1].legend(fontsize=8)
 fig.tight_layout()
 
 # %%

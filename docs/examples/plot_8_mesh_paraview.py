@@ -44,8 +44,10 @@ for name, m in (("reference (mesh.vtu)", ref), ("nip and shackle (mesh.xdmf)", n
 # The mesh coloured by thickness
 # ------------------------------
 # In ParaView: colour by the cell data ``thickness`` (a *Tube* filter with *Vary radius: by scalar* gives
-# the leaves their depth). The vertical scale is stretched 5 times here; the eyes and the shackle link of
-# the second spring are elements too.
+# the leaves their depth). The vertical scale is stretched 5 times here. In the second spring the eyes are
+# short rigid-like offset elements (a steel section as thick as the offset is long: the top of the colour
+# scale), the rear support is the shackle link up to its frame pin, and the long diagonal is the frame link
+# from the front pin to that frame pin (``clamp_x = "free"``).
 
 
 def draw(ax, m, title):
@@ -73,7 +75,8 @@ fig.tight_layout()
 # The thickness along each leaf
 # -----------------------------
 # The cell data per leaf against the element's centre: the parabolic taper of the reference spring's
-# leaves, constant inside the clamp, down to the tip thickness.
+# leaves from the clamp down to the tip thickness; at the tips of leaves 2 and 3 the steel liner, meshed as
+# part of its leaf's section (leaf and pad as one rectangle, :doc:`/physics`).
 fig, ax = plt.subplots(figsize=(7, 3.6))
 lines = ref.cells_dict["line"]
 xc = ref.points[lines][:, :, 0].mean(axis=1) * 1e3
