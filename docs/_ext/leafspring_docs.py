@@ -90,7 +90,8 @@ MEANINGS = {
                               "leaves; 0: no liner)",
     ("leaf", "liner_thickness"): "pad thickness [m] (default: the free-state gap of the concentric stack)",
     ("leaf", "liner_modulus"): "a polymer pad's Young's modulus [Pa]: a polymer layer whose normal and shear "
-                               "stiffness (E A / t, G A / t, nu = {POLYMER_POISSON:g}, A the pad area of each contact point) "
+                               "stiffness (E A / t, G A / t, nu = {POLYMER_POISSON:g}, A the pad area of each "
+                               "contact point) "
                                "replace the steel penalty (default: steel, bonded into the leaf's section as in "
                                "the reference spring)",
     ("leaf", "liner_friction"): "friction coefficient on the pad [-]: a factor liner_friction / ``[contact] "
