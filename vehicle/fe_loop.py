@@ -430,7 +430,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     :class:`~leafspring.vehicle.ride.RideResult`), ``spring_force`` (n, 4) [N], ``body`` (every step),
     ``summary``; None if stopped by ``stop_after``.
     """
-    from .comfort import ride_comfort
+    from .comfort import ride_summary_head
     from .ride import output_stride
     from .track import RandomTrack
 
@@ -456,6 +456,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     t_wall = time.perf_counter()
     pool = SpringPool(config.spring, config.element_size, config.channel, h, config.workers)
     try:
+        cpu0 = pool.cpu_times()   # this process may have run other work before: the ride's own CPU is the difference
         info = pool.info
         k_ref = float(config.k_ref) if config.k_ref is not None else info["k_reversal"]
         model, A, B0, b = _wagon(p, k_ref)
@@ -565,7 +566,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
                 return None
         loop_wall = time.perf_counter() - t_loop
         energy = pool.energy()
-        cpu = pool.cpu_times()
+        cpu = [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())]
     finally:
         pool.close()
     wall = wall_before + time.perf_counter() - t_wall
@@ -579,20 +580,10 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     }
     for a in range(N_AXLES):
         outputs[f"deflection_axle{a + 1}"] = keep[:, Q_AXLE[a]]
-    comfort = ride_comfort(body, h)
     f_rms = np.sqrt(acc["sum2"][2:] / n)
     duration_s = float(h * n)
-    summary = {
-        "mode": "fe",
-        "speed_m_per_s": V,
-        "duration_s": duration_s,
-        "dt_s": h,
-        "n_steps": n,
-        "output_rate_Hz": 1.0 / (stride * h),
-        "body_accel_rms_m_per_s2": float(np.sqrt(np.mean(body**2))),
-        "body_accel_max_m_per_s2": float(np.max(np.abs(body))),
-        "sperling_wz": comfort["sperling_wz"],
-        "sperling_wz_rms_form": comfort["sperling_wz_rms_form"],
+    summary = ride_summary_head("fe", V, h, n, stride, body)
+    summary.update({
         "bogie1_accel_rms_m_per_s2": float(math.sqrt(acc["sum2"][0] / n)),
         "bogie2_accel_rms_m_per_s2": float(math.sqrt(acc["sum2"][1] / n)),
         "bogie_accel_rms_m_per_s2": float(math.sqrt((acc["sum2"][0] + acc["sum2"][1]) / (2 * n))),
@@ -623,12 +614,13 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "energy_balance_error_max": float(max(e["energy_balance_error"] for e in energy)),
         "fe_energies_J": energy,
         "workers": pool.workers,
-        "cpu_time_s": [float(c) for c in cpu],
+        "cpu_time_s": [float(c) for c in cpu],   # each process's CPU over the ride (after the springs were built)
+        "cpu_time_scope": "ride",
         "wall_time_s": wall,
         "loop_wall_time_s": loop_wall,
         "real_time_factor": duration_s / wall if wall > 0 else float("inf"),
         "resumed": resume is not None,
-    }
+    })
     return {"t": t, "outputs": outputs, "spring_force": keep_f, "body": body, "summary": summary,
             "config": config, "checkpoint": ckpt}
 
