@@ -9,25 +9,26 @@ twice on the same rail: with k1, c1 following the surfaces (nonlinear) and with 
 on the sweep's executor (local worker processes by default, ``--workers 1`` in-process, or a Dask cluster).
 
 The surfaces here are the committed FE sweep of the reference spring that the ride comparison uses
-(``benchmarks/results/ride_comparison_surfaces``: 6 amplitudes x 5 frequencies, 20 mm elements), so no FE
-runs while these pages build; the rides are 1 km each.
+(``benchmarks/results/ride_comparison_surfaces_supports``: 6 amplitudes x 7 frequencies 0.7-14 Hz, 20 mm
+elements, the supports channel the wagon's bogie receives), so no FE runs while these pages build; the
+rides are 1 km each.
 """
 
 # %%
 # The study
 # ---------
-# Classes 3 to 5 at 10 to 40 m/s. Two warnings are expected: these surfaces hold the actuator's force (the
-# study says which channel the bogie receives and how to rewrite the surfaces), and the slow rides on the
-# roughest class drive the springs below the sweep's lowest frequency (the study names the frequencies to
-# add).
+# Classes 3 and 5 at 10 to 40 m/s. When rides drive the springs outside the sweep's grid for more than 5 %
+# of their tracked time, the study says so in one line and names the amplitudes and frequencies to add (here
+# the slowest rides come close to the sweep's lowest frequency); surfaces of another force channel than the
+# one the bogie receives get a line too.
 import csv
 
 import matplotlib.pyplot as plt
 from _run import ROOT, WORK, leafspring
 
-surfaces = ROOT / "benchmarks" / "results" / "ride_comparison_surfaces"
+surfaces = ROOT / "benchmarks" / "results" / "ride_comparison_surfaces_supports"
 work = WORK / "ride_study"
-leafspring("ride-study", "--surfaces", surfaces, "--speeds", 10, 20, 30, 40, "--classes", 3, 4, 5,
+leafspring("ride-study", "--surfaces", surfaces, "--speeds", 10, 20, 30, 40, "--classes", 3, 5,
            "--length", 1000, "--workers", 1, "--out", work / "study")
 
 # %%
@@ -84,5 +85,4 @@ for cls in sorted({r["track_class"] for r in rows}):
 # Which of the two is nearer the spring is what the ride comparison answers, against the FE spring itself
 # in the loop (:doc:`/reference`, "The FE spring in the loop"): the surface lookup overstates the spring's
 # effect, and the hysteretic spring element (:ref:`sphx_glr_auto_examples_plot_4_spring_element.py`)
-# follows the FE spring closely. A study for a real decision uses surfaces of the supports channel
-# (``leafspring sweep --force-channel supports``) on a grid that covers the tracked frequencies.
+# follows the FE spring closely.
