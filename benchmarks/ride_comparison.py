@@ -39,7 +39,8 @@ import numpy as np
 
 #: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
 #: list is written from this)
-RESULTS = ("ride_comparison.md", "ride_comparison.png", "ride_comparison_runs/",
+RESULTS = ("ride_comparison.md", "ride_comparison.png", "ride_comparison_60s.md", "ride_comparison_60s.png",
+           "ride_comparison_runs/",
            "ride_comparison_surfaces_*/")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
