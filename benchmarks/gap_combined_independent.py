@@ -39,6 +39,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_gap_independent import (AMPLITUDES, NOISE_F, NOISE_X, base_records, build_campaign,  # noqa: E402
                                    params_ok, visibility)
 
+#: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
+RESULTS = ("gap_combined_independent_comb*.md",)
 STREAMS = {"comb1": 0xC0B1_0001_2026}
 FRICTION_PAIRS = ("force_gain", "series_compliance", "signal_delay", "viscous_damping")
 RIG_PAIRS = (("series_compliance", "signal_delay"), ("signal_delay", "force_gain"),
@@ -116,10 +118,16 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=1, help="processes for the FE records")
     ap.add_argument("--cache", default=None, help="FE record cache (default: leafspring's)")
     ap.add_argument("--table", default=None, help="also write the summary table (markdown) here")
+    ap.add_argument("--stored-only", action="store_true",
+                    help="the table of the campaigns diagnosed so far (OUT/results/); diagnose nothing")
     a = ap.parse_args(argv)
     out = Path(a.out)
-    rig = make_rig(load_spring(), "fe", cache_dir=a.cache)
     items = plan(a.stream)[: a.limit]
+    if a.stored_only:
+        items = [it for it in items if (out / "results" / f"{it['id']}.json").exists()]
+        if not items:
+            ap.error(f"no campaign of {a.stream} diagnosed in {out / 'results'} yet")
+    rig = make_rig(load_spring(), "fe", cache_dir=a.cache)
     bases, rows, t_start = {}, [], time.monotonic()
     ref_dir = out / "clean" / "reference-mu0.3"
     for n, it in enumerate(items):
@@ -161,7 +169,7 @@ def main(argv=None) -> int:
               f"(gap {rep['gap_before']:.2f}; best {best['effect']} -> {best['gap_after_heldout']:.2f}; "
               f"visible {vr:.2f}/{vz:.1f}; {dt:.0f} s; {time.monotonic() - t_start:.0f} s so far)", flush=True)
     md = summary_md(rows, "nice -n 10 python benchmarks/gap_combined_independent.py "
-                    + " ".join(sys.argv[1:] if argv is None else argv))
+                    + " ".join(sys.argv[1:] if argv is None else argv), n_plan=len(plan(a.stream)[: a.limit]))
     write_json(out / "summary.json", {"rows": rows})
     for path in [out / "summary.md"] + ([Path(a.table)] if a.table else []):
         with atomic_write(path) as fh:
@@ -170,7 +178,7 @@ def main(argv=None) -> int:
     return 0
 
 
-def summary_md(rows, command):
+def summary_md(rows, command, n_plan=None):
     comb = [r for r in rows if "+" in r["truth"]]
     vis = [r for r in comb if r["visible"]]
     right = [r for r in vis if r["named_right"]]
@@ -181,7 +189,9 @@ def summary_md(rows, command):
     def frac(k, n):
         return f"{k}/{n}" + (f" ({k / n:.0%})" if n else "")
 
-    lines = [f"# Several withheld effects on CalculiX base records ({len(rows)} campaigns, reference spring)", "",
+    done = f"{len(rows)} campaigns" + (f" of the stream's {n_plan} diagnosed so far" if n_plan and n_plan > len(rows)
+                                       else "")
+    lines = [f"# Several withheld effects on CalculiX base records ({done}, reference spring)", "",
              f"`{command}`", "",
              f"- combined campaigns above the noise-and-model floor: every withheld effect named and none extra "
              f"{frac(len(right), len(vis))} (goal >= 80 %); all combined campaigns {frac(sum(r['named_right'] for r in comb), len(comb))}",
