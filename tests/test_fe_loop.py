@@ -127,8 +127,17 @@ def test_a_stopped_ride_resumes_to_the_same_result(mu0_spring, tmp_path):
     whole = ride_fe(track, cfg, duration=0.2)
     assert ride_fe(track, cfg, duration=0.2, out_dir=tmp_path, stop_after=0.1, checkpoint_every=0.1) is None
     assert (tmp_path / CHECKPOINT_NAME).exists()
+    import pickle
+
+    with open(tmp_path / CHECKPOINT_NAME, "rb") as fh:
+        cpu_first_half = pickle.load(fh)["cpu"]
+    assert len(cpu_first_half) == 2 and min(cpu_first_half) > 0.0  # the ride's process and its worker (2 workers)
     resumed = ride_fe(track, cfg, duration=0.2, out_dir=tmp_path, checkpoint_every=0.1)
     assert resumed["summary"]["resumed"]
+    # the CPU reported covers the ride before the stop too: every process at least its first half's CPU, and in
+    # all about the uninterrupted ride's (the second half alone would be about half of it)
+    assert all(c >= b for c, b in zip(resumed["summary"]["cpu_time_s"], cpu_first_half))
+    assert sum(resumed["summary"]["cpu_time_s"]) > 0.75 * sum(whole["summary"]["cpu_time_s"])
     # same compiled kernels in the same processes' code paths, same states: the same numbers
     assert np.array_equal(whole["body"], resumed["body"])
     assert np.array_equal(whole["spring_force"], resumed["spring_force"])

@@ -480,11 +480,15 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
             body[0] = 0.0
             keep[0], keep_xd[0], keep_f[0] = x, 0.0, 0.0
             wall_before = 0.0
+            cpu_before = [0.0] * len(cpu0)
         else:
             pool.set_state(resume["fe"])
             x, f_bar, q_bar, r_hist, k0 = resume["x"], resume["f_bar"], resume["q_bar"], resume["r_hist"], resume["k"]
             body, keep, keep_xd, keep_f, acc = (resume[k] for k in ("body", "keep", "keep_xd", "keep_f", "acc"))
             wall_before = resume["wall"]
+            # the CPU of the processes before the stop (per process; a resume on another number of workers
+            # starts its processes' count afresh and the summary keeps the earlier total apart)
+            cpu_before = list(resume.get("cpu", [0.0] * len(cpu0)))
         fast = isinstance(track, RandomTrack)
         grid = track.samples() if fast else None
         lw = p.body_half_pivot_distance
@@ -559,14 +563,15 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
 
                 state = {"key": key, "x": x, "f_bar": f_bar, "q_bar": q_bar, "r_hist": r_hist, "k": done, "body": body, "keep": keep,
                          "keep_xd": keep_xd, "keep_f": keep_f, "acc": acc, "fe": pool.get_state(),
-                         "wall": wall_before + time.perf_counter() - t_wall}
+                         "wall": wall_before + time.perf_counter() - t_wall,
+                         "cpu": _cpu_sum(cpu_before, [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())])}
                 with atomic_write(ckpt, "wb") as fh:
                     pickle.dump(state, fh, protocol=pickle.HIGHEST_PROTOCOL)
             if stop_after is not None and done * h >= stop_after and done < n:
                 return None
         loop_wall = time.perf_counter() - t_loop
         energy = pool.energy()
-        cpu = [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())]
+        cpu = _cpu_sum(cpu_before, [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())])
     finally:
         pool.close()
     wall = wall_before + time.perf_counter() - t_wall
@@ -614,7 +619,8 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "energy_balance_error_max": float(max(e["energy_balance_error"] for e in energy)),
         "fe_energies_J": energy,
         "workers": pool.workers,
-        "cpu_time_s": [float(c) for c in cpu],   # each process's CPU over the ride (after the springs were built)
+        # each process's CPU over the ride (after the springs were built), before a stop and after its resume
+        "cpu_time_s": [float(c) for c in cpu],
         "cpu_time_scope": "ride",
         "wall_time_s": wall,
         "loop_wall_time_s": loop_wall,
@@ -623,6 +629,14 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     })
     return {"t": t, "outputs": outputs, "spring_force": keep_f, "body": body, "summary": summary,
             "config": config, "checkpoint": ckpt}
+
+
+def _cpu_sum(before: list, now: list) -> list:
+    """Per-process CPU of a ride stopped and resumed: ``before`` (from the checkpoint) plus ``now`` element by
+    element; on another number of processes, the earlier total goes to the first (the ride's) process."""
+    if len(before) == len(now):
+        return [b + c for b, c in zip(before, now)]
+    return [now[0] + sum(before)] + list(now[1:])
 
 
 def write_fe_ride(res: dict, track, out_dir) -> dict:
