@@ -79,7 +79,8 @@ def clamp_side_mass(model, phi: np.ndarray) -> float:
 def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload: float | None = None,
                 max_cycles: int = 6, min_cycles: int = 3, settings: SolverSettings | None = None,
                 progress=None, frames=None, force_cutoff: float | None = None,
-                force_channel: str = "actuator") -> CyclicResult:
+                force_channel: str = "actuator", mass_scaling_frequency: float | None = None,
+                mass_scale_max: float | None = None) -> CyclicResult:
     """Preload quasi-statically, then x(t) = x_pre + A sin(2 pi f t) (paper eq. 1) until the loop is steady.
 
     The first period is a run-in: the amplitude rises smoothly from 0 (see ``drive``); it counts as a cycle.
@@ -120,9 +121,13 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
 
     # the rig's imposed motion is measured from the assembled free state
     q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
-    solver = ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2,
-                            **solver_damping(spec, q_rig, asm.model.group, driven=True, beta=settings.beta))
+    M = mass_scale(frequency, mass_scaling_frequency, mass_scale_max)
+    model, omega2, damping = _mass_scaled(asm.model, asm.contact_omega2,
+                                          solver_damping(spec, q_rig, asm.model.group, driven=True,
+                                                         beta=settings.beta), M)
+    solver = ExplicitSolver(model, contact_omega2=omega2, **damping)
     m_clamp = qs.factor * clamp_side_mass(asm.model, rig_reference(q_rig, asm.model.group, driven=True))
+    inertia_bound = (M - 1.0) * m_clamp * (2.0 * math.pi * frequency) ** 2
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -169,6 +174,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
             "structural_damping_upper_frequency_Hz": float(spec.damping_upper_frequency),
             "interleaf_preload_N": qs.interleaf_preload,
             "force_channel": force_channel, "clamp_side_mass_kg": m_clamp,
+            "mass_scale": M, "inertia_bound_N_per_m": inertia_bound,
+            "inertia_bound_fraction": inertia_bound / summary["stiffness_N_per_m"],
             "channels": {c: channel_summary(c) for c in FORCE_CHANNELS},
         })
         return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(forces[force_channel]),
@@ -194,7 +201,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         ts.append(rec.time), xs.append(x), accs.append(a)
         forces["actuator"].append(F)
         forces["supports"].append(qs.factor * rec.support_force)
-        forces["compensated"].append(F - m_clamp * a)
+        forces["compensated"].append(F - M * m_clamp * a)
         for ch in FORCE_CHANNELS:
             by_channel[ch].append(loops.loop_metrics(x, forces[ch][-1], frequency, mass=m_ref,
                                                      force_cutoff=force_cutoff))
@@ -206,6 +213,38 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
             steady = True
             break
     return result()
+
+
+# The largest mass scale: the spring's own modes (spring on clamp about 50-60 Hz) fall to f_n / sqrt(M) with
+# modal damping ratios xi / sqrt(M), so a large M leaves the run-in's ringing in the loop. It shows in the
+# stuck loops' tiny D (a few 1e-5, viscous only): at M = 16 (0.5 Hz scaled to 2 Hz) D of the 0.05 mm loop
+# moved by 9.5 % (actuator) and -4.1 % (supports), at M = 4 by less than 1 % (benchmarks/results/mass_scaling.md).
+MASS_SCALE_MAX = 4.0
+
+
+def mass_scale(frequency: float, mass_scaling_frequency: float | None, largest: float | None = None) -> float:
+    """M = min((f_m / f)^2, ``largest``) for a point below f_m = ``mass_scaling_frequency`` [Hz], else 1 (None or
+    0: off); ``largest`` None: :data:`MASS_SCALE_MAX`."""
+    if mass_scaling_frequency is None or mass_scaling_frequency <= 0.0 or frequency >= mass_scaling_frequency:
+        return 1.0
+    largest = MASS_SCALE_MAX if largest is None else float(largest)
+    if not largest >= 1.0:
+        raise ValueError(f"mass_scale_max = {largest!r}: the largest mass scale must be >= 1 (1: no scaling)")
+    return float(min((mass_scaling_frequency / frequency) ** 2, largest))
+
+
+def _mass_scaled(model, contact_omega2, damping: dict, M: float):
+    """The model with every mass scaled by ``M``, its contact frequency bound and the solver's damping keywords
+    (mass-proportional alpha / M, so that the damping forces stay those of the real masses); M = 1: unchanged."""
+    if M == 1.0:
+        return model, contact_omega2, damping
+    import dataclasses
+
+    damping = dict(damping)
+    if "alpha" in damping:
+        damping["alpha"] = damping["alpha"] / M
+    omega2 = None if contact_omega2 is None else np.asarray(contact_omega2) / M
+    return dataclasses.replace(model, mass=model.mass * M, group_mass=model.group_mass * M), omega2, damping
 
 
 class CyclicRunError(SimulationError):

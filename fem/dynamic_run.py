@@ -6,9 +6,37 @@ writer between them (:func:`run_in_pieces`, the one frame-collecting loop).
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .explicit import ExplicitSolver, Record, State
+
+
+#: Preloaded starts made in this process, by (spring content, preload, settings): a sweep or a campaign runs
+#: many points of one spring from the same preload, whose dynamic relaxation is a large share of a short point.
+#: Each hit hands out a deep copy of the stored (assembly, quasi-static driver) pair, so a run never sees
+#: another run's state and its result is bit for bit the result from a fresh preload (tests/test_fem_speed.py).
+#: ``LEAFSPRING_PRELOAD_CACHE`` (environment, inherited by sweep workers) sets the entries kept per process, the
+#: oldest going first; 0 turns the reuse off (the benchmarks time both ways side by side).
+_PRELOADS: dict = {}
+
+
+def _cache_size(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"environment variable LEAFSPRING_PRELOAD_CACHE={text!r}: give a whole number of preloads "
+                         f"to keep per process (e.g. 4; 0 turns the reuse off)") from None
+
+
+PRELOAD_CACHE_SIZE = _cache_size(os.environ.get("LEAFSPRING_PRELOAD_CACHE", "4"))
+
+
+def _preload_key(spec, P, settings):
+    import json
+
+    return (spec.content_hash(), repr(float(P)), json.dumps(settings.cache_fields(), sort_keys=True, default=repr))
 
 
 def preloaded_start(spec, preload, settings):
@@ -17,16 +45,30 @@ def preloaded_start(spec, preload, settings):
 
     Returns (settings, P, asm, qs, d_pre, F_pre, st): the settings used, the preload, the assembly, its
     :class:`~leafspring.fem.quasistatic.QuasiStatic` driver, the preload displacement and force, and the
-    dynamic start state (:func:`dynamic_start`)."""
+    dynamic start state (:func:`dynamic_start`). The preload of a (spring, preload, settings) done before in this
+    process is reused (:data:`_PRELOADS`): the returned objects are a fresh deep copy, identical to a new
+    preload."""
+    import copy
+
     from .assemble import SolverSettings, assemble
     from .quasistatic import QuasiStatic, check_preload, preload_to
 
     settings = settings or SolverSettings()
     P = spec.preload if preload is None else float(preload)
     check_preload(P)
-    asm = assemble(spec, settings)
-    qs = QuasiStatic(asm)
-    d_pre, F_pre, _ = preload_to(qs, P)
+    key = _preload_key(spec, P, settings)
+    hit = _PRELOADS.get(key)
+    if hit is None:
+        asm = assemble(spec, settings)
+        qs = QuasiStatic(asm)
+        d_pre, F_pre, _ = preload_to(qs, P)
+        if PRELOAD_CACHE_SIZE <= 0:
+            return settings, P, asm, qs, d_pre, F_pre, dynamic_start(qs)
+        hit = copy.deepcopy((asm, qs, d_pre, F_pre))
+        while len(_PRELOADS) >= PRELOAD_CACHE_SIZE:
+            _PRELOADS.pop(next(iter(_PRELOADS)))
+        _PRELOADS[key] = hit
+    asm, qs, d_pre, F_pre = copy.deepcopy(hit)
     return settings, P, asm, qs, d_pre, F_pre, dynamic_start(qs)
 
 

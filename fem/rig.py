@@ -34,11 +34,14 @@ __all__ = ["SolverSettings", "QuasiStatic", "check_preload", "preload_to", "PREL
 
 
 def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, element_size: float | None = None,
-                 max_cycles: int | None = None, **settings_kw) -> dict:
+                 max_cycles: int | None = None, mass_scaling_frequency: float | None = None,
+                 mass_scale_max: float | None = None, **settings_kw) -> dict:
     """One grid point of a sweep: the cyclic test's summary as a plain dict (picklable entry point).
 
     ``max_cycles`` None: the limit of ``fem.damping.cycle_limit`` (enough cycles for the start transient to
     ring down at the spring's structural damping and this frequency); the run stops earlier once steady.
+    ``mass_scaling_frequency`` [Hz] and ``mass_scale_max``: see :func:`~leafspring.fem.cyclic.cyclic_test`
+    (None: off, and the default largest scale).
     """
     from .damping import cycle_limit
     from .spring import loads_spring
@@ -49,5 +52,6 @@ def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, e
     kw = dict(settings_kw)
     if element_size is not None:
         kw["element_size"] = element_size
-    r = cyclic_test(spec, amplitude, frequency, max_cycles=max_cycles, settings=SolverSettings(**kw))
+    r = cyclic_test(spec, amplitude, frequency, max_cycles=max_cycles, settings=SolverSettings(**kw),
+                    mass_scaling_frequency=mass_scaling_frequency, mass_scale_max=mass_scale_max)
     return r.summary

@@ -23,7 +23,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 __all__ = ["arc_curvature", "rise_limit", "LeafArc", "free_arcs", "stack_arcs"]
 
@@ -48,6 +47,8 @@ def arc_curvature(a: float, b: float, rise: float) -> float:
     f = abs(rise)
     if f >= _rise(k_max, a, b):
         raise ValueError(f"rise {rise} m is too large for halves {a}, {b} m (limit {rise_limit(a, b):.4g})")
+    from scipy.optimize import brentq  # here, not at the top: reading a spring file must not import scipy.optimize
+
     k = brentq(lambda x: _rise(x, a, b) - f, 1e-12, k_max, xtol=1e-15, rtol=1e-15)  # (1) rises monotonically
     return math.copysign(k, rise)
 

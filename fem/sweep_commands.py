@@ -16,6 +16,9 @@ from pathlib import Path
 # f = 0.5, 1, 1.5 Hz, then 2 .. 15 Hz in 1 Hz steps.
 DEFAULT_AMPLITUDES = ["log:0.00005:0.02:12"]  # [m]
 DEFAULT_FREQUENCIES = ["0.5:1.5:0.5", "2:15:1"]  # [Hz]
+# [Hz] points below it run mass-scaled to its inertia (fem.cyclic.cyclic_test): at 2 Hz the spring's inertia
+# changes S by about 0.3 % at gross slip (benchmarks/results/mass_scaling.md measures what it changes)
+DEFAULT_MASS_SCALING_FREQUENCY = 2.0
 _DIGITS = 12  # range values are rounded to 12 significant digits so 0.0025*3 prints as 0.0075
 _LOG_DIGITS = 3  # log-spaced values are rounded to 3 significant digits (0.000847, not 0.000846624...)
 
@@ -97,6 +100,12 @@ def register(sub) -> None:
                    help="FE element length [m] (default: the rig's default mesh)")
     p.add_argument("--cycles", type=int, metavar="N", default=None,
                    help="cycle limit per point if the loop does not become steady (default: the rig's)")
+    p.add_argument("--mass-scaling-frequency", type=float, metavar="HZ", default=DEFAULT_MASS_SCALING_FREQUENCY,
+                   help="points below this frequency run with the masses scaled by (HZ/f)^2, at most 4, so that "
+                        "their inertia is the spring's at up to HZ and their time step sqrt of that longer (the "
+                        "damping forces stay the real masses'); each point records the scale and a bound on the "
+                        "stiffness it adds "
+                        f"(default {DEFAULT_MASS_SCALING_FREQUENCY:g} Hz; 0: off)")
     p.add_argument("--point-function", metavar="MODULE:NAME", default=None,
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
                         "leafspring.fem.synthetic:synthetic_point is an analytic stand-in for dry runs)")
@@ -124,6 +133,8 @@ def check(args) -> None:
     check_number("--workers", args.workers, minimum=1, integer=True, example=2)
     check_number("--element-size", args.element_size, unit="m", example=0.02)
     check_number("--cycles", args.cycles, minimum=1, integer=True, example=6)
+    check_number("--mass-scaling-frequency", getattr(args, "mass_scaling_frequency", 0.0), minimum=0.0, unit="Hz",
+                 example=DEFAULT_MASS_SCALING_FREQUENCY)
     if args.point_function is not None:
         from leafspring.fem.surfaces import SweepError
         from leafspring.fem.sweep import resolve_point_function
@@ -161,6 +172,11 @@ def run(args) -> int:
         point_kwargs["element_size"] = args.element_size
     if args.cycles is not None:
         point_kwargs["max_cycles"] = args.cycles
+    from leafspring.fem.sweep import DEFAULT_POINT_FUNCTION, resolve_point_function
+
+    fms = getattr(args, "mass_scaling_frequency", 0.0) or 0.0
+    if fms > 0.0 and resolve_point_function(args.point_function)[1] == DEFAULT_POINT_FUNCTION:
+        point_kwargs["mass_scaling_frequency"] = fms  # the FE rig's option (the synthetic stand-in has no masses)
 
     bar = None
 

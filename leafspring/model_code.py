@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "6d5b2c547415b8f2cc6f571f014477ab42d67ce1d4725e73a715957f39c58834",
+    1: "3eadda4810d191d54e46681d443353a9d6319140796c219c80fb5a4875e50711",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

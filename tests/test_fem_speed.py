@@ -1,0 +1,127 @@
+"""Speed measures that must not change a result: each is checked bit for bit against the path without it
+(same code, same machine, so bit-identity is the right test here).
+
+* the per-process preload cache of ``fem.dynamic_run.preloaded_start``: a point started from a cached preload
+  is the point started from a fresh one, and a run cannot alter what the cache hands to the next.
+"""
+import numpy as np
+
+import leafspring.fem.dynamic_run as dynamic_run
+from leafspring.fem.assemble import SolverSettings
+from leafspring.fem.rig import cyclic_test
+from leafspring.fem.spring import load_spring
+
+COARSE = SolverSettings(element_size=0.04)
+
+
+def _point(spec):
+    return cyclic_test(spec, 0.004, 8.0, min_cycles=2, max_cycles=2, settings=COARSE, force_channel="supports")
+
+
+def _same(a, b):
+    assert np.array_equal(a.time, b.time)
+    assert np.array_equal(a.force, b.force)
+    for c in a.channel_forces:
+        assert np.array_equal(a.channel_forces[c], b.channel_forces[c])
+    assert a.summary == b.summary
+
+
+def test_cached_preload_gives_the_fresh_result():
+    spec = load_spring()
+    dynamic_run._PRELOADS.clear()
+    fresh = _point(spec)
+    assert len(dynamic_run._PRELOADS) == 1  # the preload was stored
+    hit = _point(spec)  # from the cache, after a run that moved its own copy
+    _same(fresh, hit)
+    dynamic_run._PRELOADS.clear()
+    _same(fresh, _point(spec))
+
+
+def test_preload_cache_keys_on_spring_preload_and_settings():
+    spec = load_spring()
+    dynamic_run._PRELOADS.clear()
+    a = dynamic_run.preloaded_start(spec, None, COARSE)
+    b = dynamic_run.preloaded_start(spec, 0.9 * spec.preload, COARSE)
+    assert len(dynamic_run._PRELOADS) == 2
+    assert b[4] < a[4]  # a lower preload, a smaller preload deflection: not the cached one
+    c = dynamic_run.preloaded_start(spec, None, SolverSettings(element_size=0.05))
+    assert len(dynamic_run._PRELOADS) == 3 and c[2].mesh.n_elem != a[2].mesh.n_elem
+    again = dynamic_run.preloaded_start(spec, None, COARSE)
+    assert again[6] is not a[6] and np.array_equal(again[6].q, a[6].q)  # a copy, never the object handed out
+    a[6].q[:] += 1.0  # a caller's edit of its state ...
+    assert not np.array_equal(dynamic_run.preloaded_start(spec, None, COARSE)[6].q, a[6].q)  # ... stays its own
+
+
+# ---------------------------------------------------------------------------------------------
+# mass scaling of slow points (fem.cyclic.cyclic_test's mass_scaling_frequency; the sweep's default)
+# ---------------------------------------------------------------------------------------------
+
+def test_mass_scale_is_off_at_and_above_its_frequency():
+    from leafspring.fem.cyclic import mass_scale
+
+    assert mass_scale(1.0, 2.0) == 4.0 and mass_scale(1.5, 2.0) == (2.0 / 1.5) ** 2
+    assert mass_scale(0.5, 2.0) == 4.0  # at most MASS_SCALE_MAX
+    assert mass_scale(2.0, 2.0) == 1.0 and mass_scale(8.0, 2.0) == 1.0
+    assert mass_scale(0.5, None) == 1.0 and mass_scale(0.5, 0.0) == 1.0
+
+
+def test_a_point_at_or_above_the_scaling_frequency_is_the_unscaled_point():
+    spec = load_spring()
+    plain = _point(spec)
+    scaled = cyclic_test(spec, 0.004, 8.0, min_cycles=2, max_cycles=2, settings=COARSE, force_channel="supports",
+                         mass_scaling_frequency=8.0)
+    assert scaled.summary.pop("mass_scale") == 1.0 and scaled.summary.pop("inertia_bound_N_per_m") == 0.0
+    scaled.summary.pop("inertia_bound_fraction")
+    for k in ("mass_scale", "inertia_bound_N_per_m", "inertia_bound_fraction"):
+        plain.summary.pop(k)
+    _same(plain, scaled)
+
+
+def test_mass_scaling_changes_the_loop_by_less_than_its_bound():
+    # 0.8 Hz scaled to the inertia of 1.6 Hz (M = 4, a step twice as long): the actuator's S may fall by
+    # at most the stiffness the added inertia implies, (M - 1) m_c w^2 (the point's inertia_bound_fraction);
+    # the loop energy is friction and the real masses' damping: D within 2 %
+    spec = load_spring()
+    kw = dict(min_cycles=2, max_cycles=2, settings=COARSE)
+    plain = cyclic_test(spec, 0.006, 0.8, **kw)
+    scaled = cyclic_test(spec, 0.006, 0.8, mass_scaling_frequency=1.6, **kw)
+    s, p = scaled.summary, plain.summary
+    assert s["mass_scale"] == 4.0
+    assert abs(s["time_step_s"] / p["time_step_s"] - 2.0) < 0.01  # sqrt(M), up to whole steps per cycle
+    bound = s["inertia_bound_fraction"]
+    assert 0.0005 < bound < 0.02  # a real bound at this frequency, not zero
+    dS = s["stiffness_N_per_m"] / p["stiffness_N_per_m"] - 1.0
+    assert -bound <= dS <= 0.1 * bound  # the added inertia lowers the actuator's S, by no more than the bound
+    for c in ("actuator", "supports", "compensated"):
+        assert abs(s["channels"][c]["damping_D"] / p["channels"][c]["damping_D"] - 1.0) < 0.02
+    assert s["energy_balance_error"] < 0.01
+
+
+def test_sweep_refuses_a_negative_mass_scaling_frequency(tmp_path, capsys):
+    from leafspring.cli import main
+
+    code = main(["sweep", "--amplitudes", "0.005", "--frequencies", "1", "--mass-scaling-frequency", "-1",
+                 "--out", str(tmp_path / "s")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--mass-scaling-frequency" in err and not (tmp_path / "s").exists()
+
+
+def test_preload_cache_can_be_turned_off(monkeypatch):
+    monkeypatch.setattr(dynamic_run, "PRELOAD_CACHE_SIZE", 0)
+    dynamic_run._PRELOADS.clear()
+    dynamic_run.preloaded_start(load_spring(), None, COARSE)
+    assert not dynamic_run._PRELOADS
+    import pytest
+
+    with pytest.raises(ValueError, match="LEAFSPRING_PRELOAD_CACHE='four'"):
+        dynamic_run._cache_size("four")
+
+
+def test_sweep_help_states_the_largest_mass_scale():
+    # the parser is built without importing the FE (fast --help), so its help text writes the cap out
+    from leafspring.cli import build_parser
+    from leafspring.fem.cyclic import MASS_SCALE_MAX
+
+    sweep = build_parser()._subparsers._group_actions[0].choices["sweep"]
+    text = next(a.help for a in sweep._actions if "--mass-scaling-frequency" in a.option_strings)
+    assert f"at most {MASS_SCALE_MAX:g}," in text
