@@ -2,7 +2,7 @@
 
 Issue 23. Run from the repository root (not a test)::
 
-    python benchmarks/bench_sweep_speed.py [--repeats 3] [--point-repeats 5] [--full]
+    python benchmarks/bench_sweep_speed.py [--repeats 3] [--point-repeats 5] [--full [--full-before]]
 
 Measured in one run, on this machine, each pair alternating (before, after, before, after, ...) so that a
 change of load hits both:
@@ -15,7 +15,7 @@ change of load hits both:
   (``LEAFSPRING_PRELOAD_CACHE=0`` and ``--mass-scaling-frequency 0``: every point preloads afresh and runs
   unscaled, which is the code as it was, bit for bit) and after (the defaults); median of ``--repeats``;
 * with ``--full``: the default grid (``leafspring sweep --force-channel supports --out DIR``, 12 x 17
-  points), once, after only (before costs about twice as long).
+  points), once after; with ``--full-before`` also once before (about twice as long).
 
 What the scaling changes in S and D is measured apart, point by point: ``benchmarks/mass_scaling.py``.
 
@@ -72,7 +72,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--point-repeats", type=int, default=5)
-    ap.add_argument("--full", action="store_true", help="also time the default grid (after only)")
+    ap.add_argument("--full", action="store_true", help="also time the default grid (after)")
+    ap.add_argument("--full-before", action="store_true", help="with --full: the default grid before, too")
     ap.add_argument("--out", default="benchmarks/results/sweep_speed.md")
     args = ap.parse_args()
     load0 = os.getloadavg()[0]
@@ -86,8 +87,12 @@ def main():
         print(f"main job, repeat {r + 1}/{args.repeats} ...", flush=True)
         mj_before.append(time_command(MAIN_JOB + ["--mass-scaling-frequency", "0"], before_env))
         mj_after.append(time_command(MAIN_JOB, {}))
-    full = None
+    full = full_before = None
     if args.full:
+        if args.full_before:
+            print("default grid, before ...", flush=True)
+            full_before = time_command(["sweep", "--force-channel", "supports", "--mass-scaling-frequency", "0"],
+                                       before_env)
         print("default grid ...", flush=True)
         full = time_command(["sweep", "--force-channel", "supports"], {})
     med = statistics.median
@@ -105,8 +110,10 @@ def main():
              f"`LEAFSPRING_PRELOAD_CACHE=0 ... --mass-scaling-frequency 0` | {cell(mj_before)} | {cell(mj_after)} | "
              f"{med(mj_before) / med(mj_after):.2f}x |"]
     if full is not None:
+        b = "-" if full_before is None else f"{full_before:.0f} s"
+        ratio = "-" if full_before is None else f"{full_before / full:.2f}x"
         lines.append(f"| the default grid, `leafspring sweep --force-channel supports --out DIR`, whole command, "
-                     f"2 workers (once) | - | {full:.0f} s | - |")
+                     f"2 workers (once each) | {b} | {full:.0f} s | {ratio} |")
     lines += ["", "Goals: the default grid < 60 s on 2 cores "
               + ("(not timed in this run)" if full is None else f"({'met' if full < 60 else 'not met'}: {full:.0f} s)")
               + f"; one point < 0.4 s on one core ({'met' if med(reused) < 0.4 else 'not met'}: {med(reused):.2f} s "

@@ -127,7 +127,7 @@ def main(argv=None) -> int:
         items = [it for it in items if (out / "results" / f"{it['id']}.json").exists()]
         if not items:
             ap.error(f"no campaign of {a.stream} diagnosed in {out / 'results'} yet")
-    rig = make_rig(load_spring(), "fe", cache_dir=a.cache)
+    rig = None  # the FE rig, built when the first campaign is diagnosed (--stored-only builds none)
     bases, rows, t_start = {}, [], time.monotonic()
     ref_dir = out / "clean" / "reference-mu0.3"
     for n, it in enumerate(items):
@@ -144,6 +144,8 @@ def main(argv=None) -> int:
         build(out / "clean" / it["id"], bases[it["mu"]], it, (0.0, 0.0), it["seed"])
         if not (ref_dir / "campaign.toml").exists():
             build(ref_dir, bases[0.3], {"rig_effects": [], "mu": 0.3}, (0.0, 0.0), 0)
+        if rig is None:
+            rig = make_rig(load_spring(), "fe", cache_dir=a.cache)
         t0 = time.monotonic()
         rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget="auto")
         dt = time.monotonic() - t0

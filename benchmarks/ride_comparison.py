@@ -179,17 +179,16 @@ def main(argv=None) -> int:
     rides = {}
     for case in cases:
         name = _case_name(case)
-        if a.stored_only:
-            keys = [name + "_a", name + f"_b_{tag}", name + f"_bfp_{tag}", name + "_d"] + ([name + "_c"] if a.element else [])
-            if not all((RUNS / f"{k}.json").exists() for k in keys):
-                continue
-        r = {"a": _cached(name + "_a", lambda: _ride_linear_or_surfaces(case, "linear", surf)),
-             "b": _cached(name + f"_b_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf)),
-             "b-fp": _cached(name + f"_bfp_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf, True))}
+        # each ride of the case: its stored run's name and how to make it (one list for both uses)
+        runs = {"a": (name + "_a", lambda: _ride_linear_or_surfaces(case, "linear", surf)),
+                "b": (name + f"_b_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf)),
+                "b-fp": (name + f"_bfp_{tag}", lambda: _ride_linear_or_surfaces(case, "nonlinear", surf, True))}
         if a.element:
-            r["c"] = _cached(name + "_c", lambda: _ride_element(case, a.element))
-        r["d"] = _cached(name + "_d", lambda: _ride_fe(case, a.workers))
-        rides[name] = r
+            runs["c"] = (name + "_c", lambda: _ride_element(case, a.element))
+        runs["d"] = (name + "_d", lambda: _ride_fe(case, a.workers))
+        if a.stored_only and not all((RUNS / f"{key}.json").exists() for key, _ in runs.values()):
+            continue
+        rides[name] = {m: _cached(key, make) for m, (key, make) in runs.items()}
         print(f"{name}: done", file=sys.stderr, flush=True)
     if not rides:
         ap.error("no case has all its rides stored in " + str(RUNS) + " (run without --stored-only)")

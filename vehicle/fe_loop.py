@@ -586,7 +586,6 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
     for a in range(N_AXLES):
         outputs[f"deflection_axle{a + 1}"] = keep[:, Q_AXLE[a]]
     f_rms = np.sqrt(acc["sum2"][2:] / n)
-    duration_s = float(h * n)
     summary = ride_summary_head("fe", V, h, n, stride, body)
     summary.update({
         "bogie1_accel_rms_m_per_s2": float(math.sqrt(acc["sum2"][0] / n)),
@@ -624,7 +623,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
         "cpu_time_scope": "ride",
         "wall_time_s": wall,
         "loop_wall_time_s": loop_wall,
-        "real_time_factor": duration_s / wall if wall > 0 else float("inf"),
+        "real_time_factor": summary["duration_s"] / wall if wall > 0 else float("inf"),
         "resumed": resume is not None,
     })
     return {"t": t, "outputs": outputs, "spring_force": keep_f, "body": body, "summary": summary,
