@@ -46,8 +46,8 @@ def preloaded_start(spec, preload, settings):
     Returns (settings, P, asm, qs, d_pre, F_pre, st): the settings used, the preload, the assembly, its
     :class:`~leafspring.fem.quasistatic.QuasiStatic` driver, the preload displacement and force, and the
     dynamic start state (:func:`dynamic_start`). The preload of a (spring, preload, settings) done before in this
-    process is reused (:data:`_PRELOADS`): the returned objects are a fresh deep copy, identical to a new
-    preload."""
+    process is reused (:data:`_PRELOADS`): the returned objects are then a deep copy of the stored ones, identical
+    to a new preload."""
     import copy
 
     from .assemble import SolverSettings, assemble
@@ -56,19 +56,18 @@ def preloaded_start(spec, preload, settings):
     settings = settings or SolverSettings()
     P = spec.preload if preload is None else float(preload)
     check_preload(P)
-    key = _preload_key(spec, P, settings)
+    key = _preload_key(spec, P, settings) if PRELOAD_CACHE_SIZE > 0 else None
     hit = _PRELOADS.get(key)
-    if hit is None:
+    if hit is not None:
+        asm, qs, d_pre, F_pre = copy.deepcopy(hit)
+    else:
         asm = assemble(spec, settings)
         qs = QuasiStatic(asm)
         d_pre, F_pre, _ = preload_to(qs, P)
-        if PRELOAD_CACHE_SIZE <= 0:
-            return settings, P, asm, qs, d_pre, F_pre, dynamic_start(qs)
-        hit = copy.deepcopy((asm, qs, d_pre, F_pre))
-        while len(_PRELOADS) >= PRELOAD_CACHE_SIZE:
-            _PRELOADS.pop(next(iter(_PRELOADS)))
-        _PRELOADS[key] = hit
-    asm, qs, d_pre, F_pre = copy.deepcopy(hit)
+        if key is not None:  # the cache keeps its own copy; the caller gets the objects just made
+            while len(_PRELOADS) >= PRELOAD_CACHE_SIZE:
+                _PRELOADS.pop(next(iter(_PRELOADS)))
+            _PRELOADS[key] = copy.deepcopy((asm, qs, d_pre, F_pre))
     return settings, P, asm, qs, d_pre, F_pre, dynamic_start(qs)
 
 

@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "3eadda4810d191d54e46681d443353a9d6319140796c219c80fb5a4875e50711",
+    1: "0cb96faf44eff528af1307d6ce55835eaeb7d734d09ac99c31f8e531a071b813",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

@@ -486,9 +486,13 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
             x, f_bar, q_bar, r_hist, k0 = resume["x"], resume["f_bar"], resume["q_bar"], resume["r_hist"], resume["k"]
             body, keep, keep_xd, keep_f, acc = (resume[k] for k in ("body", "keep", "keep_xd", "keep_f", "acc"))
             wall_before = resume["wall"]
-            # the CPU of the processes before the stop (per process; a resume on another number of workers
-            # starts its processes' count afresh and the summary keeps the earlier total apart)
+            # the CPU of the processes before the stop, per process (added to this run's by _cpu_sum)
             cpu_before = list(resume.get("cpu", [0.0] * len(cpu0)))
+
+        def ride_cpu():
+            """Each process's CPU over the ride so far, the part before a stop included."""
+            return _cpu_sum(cpu_before, [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())])
+
         fast = isinstance(track, RandomTrack)
         grid = track.samples() if fast else None
         lw = p.body_half_pivot_distance
@@ -564,14 +568,14 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
                 state = {"key": key, "x": x, "f_bar": f_bar, "q_bar": q_bar, "r_hist": r_hist, "k": done, "body": body, "keep": keep,
                          "keep_xd": keep_xd, "keep_f": keep_f, "acc": acc, "fe": pool.get_state(),
                          "wall": wall_before + time.perf_counter() - t_wall,
-                         "cpu": _cpu_sum(cpu_before, [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())])}
+                         "cpu": ride_cpu()}
                 with atomic_write(ckpt, "wb") as fh:
                     pickle.dump(state, fh, protocol=pickle.HIGHEST_PROTOCOL)
             if stop_after is not None and done * h >= stop_after and done < n:
                 return None
         loop_wall = time.perf_counter() - t_loop
         energy = pool.energy()
-        cpu = _cpu_sum(cpu_before, [c1 - c0 for c0, c1 in zip(cpu0, pool.cpu_times())])
+        cpu = ride_cpu()
     finally:
         pool.close()
     wall = wall_before + time.perf_counter() - t_wall
