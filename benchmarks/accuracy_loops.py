@@ -4,6 +4,7 @@ Issue 10. Not a test; run::
 
     python benchmarks/accuracy_loops.py [--workers 2] [--out benchmarks/results/accuracy_loops.md]
     python benchmarks/accuracy_loops.py --causes [--out benchmarks/results/accuracy_loops_causes.md]
+    python benchmarks/accuracy_loops.py --scaled [--out benchmarks/results/accuracy_loops_scaled.md]
 
 For every (mu, A) that ``benchmarks/calculix/results/loops_summary.csv`` holds (mu 0.2, 0.3, 0.4; A 0.5, 1, 2.5,
 5, 10, 15 mm), leafspring's ``cyclic_test`` at 2 Hz (its inertia effect on S and E is below 0.1 % there:
@@ -20,6 +21,12 @@ These rows use leafspring's quasi-static loop (``fem.rig.quasi_static_loop``, dy
 increment), CalculiX's own protocol, so that a stiffer penalty is judged by its statics: in the explicit
 cyclic test a penalty ~80 times the default (step 0.32 us) makes the contact chatter and the 1 mm loop softer
 (S -11 %), an artefact of the explicit penalty, not of the stuck state.
+
+``--scaled``: the sweep's mass-scaled slow points (``cyclic_test(mass_scaling_frequency=2)``: below 2 Hz every
+mass x M = min((2 Hz / f)^2, 4), see ``fem.cyclic.mass_scale``) against the same CalculiX loops, beside the
+unscaled 2 Hz test, at mu 0.3 (``--mus``) and 0.5 and 1 Hz (``--frequencies``), 20 mm elements. The scaled
+points are otherwise only compared with the unscaled FE (``benchmarks/mass_scaling.py``); this is their check
+against an independent code.
 """
 from __future__ import annotations
 
@@ -34,7 +41,7 @@ import numpy as np
 
 #: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
 #: list is written from this)
-RESULTS = ("accuracy_loops.md", "accuracy_loops.png", "accuracy_loops_causes.md")
+RESULTS = ("accuracy_loops.md", "accuracy_loops.png", "accuracy_loops_causes.md", "accuracy_loops_scaled.md")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -63,9 +70,10 @@ def ccx_loops():
 QS_STEPS = 160  # quasi-static loop increments per cycle (the stuck secant spans >= 10 of them at 1 mm)
 
 
-def leafspring_loop(mu, A, settings_kw, protocol="cyclic"):
-    """leafspring's cyclic test at 2 Hz (or, ``protocol="quasi-static"``, its quasi-static loop): metrics of the
-    last cycle, energy error, wall time, the loop."""
+def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, mass_scaling_frequency=None):
+    """leafspring's cyclic test at ``frequency`` (default 2 Hz; ``mass_scaling_frequency`` as in ``cyclic_test``)
+    or, ``protocol="quasi-static"``, its quasi-static loop: metrics of the last cycle, energy error, wall time,
+    the loop."""
     from leafspring.fem.assemble import SolverSettings, assemble
     from leafspring.fem.explicit import ExplicitSolver
     from leafspring.fem.loops import loop_metrics, stuck_stiffness
@@ -80,13 +88,14 @@ def leafspring_loop(mu, A, settings_kw, protocol="cyclic"):
         asm = assemble(spec, settings)
         extra = dict(energy_error=math.nan, cycles=2, dt=ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2).dt)
     else:
-        r = cyclic_test(spec, A, FREQUENCY, settings=settings)
+        r = cyclic_test(spec, A, frequency, settings=settings, mass_scaling_frequency=mass_scaling_frequency)
         wall = time.perf_counter() - t0
         last = r.time >= r.cycle_start[-1] - 1e-12
         x, F = r.displacement[last], r.force[last]
         extra = dict(energy_error=r.summary["energy_balance_error"], cycles=r.summary["cycles"],
-                     dt=r.summary["time_step_s"])
-    m = loop_metrics(x, F, FREQUENCY)
+                     dt=r.summary["time_step_s"], mass_scale=r.summary.get("mass_scale", 1.0),
+                     inertia_bound=r.summary.get("inertia_bound_fraction", 0.0))
+    m = loop_metrics(x, F, frequency)
     return dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), wall=wall, x=x, F=F,
                 **extra)
 
@@ -231,18 +240,74 @@ def causes(a):
     emit(lines + [""], a.out)
 
 
+SCALED_FREQUENCIES = (0.5, 1.0)  # [Hz] slow points of the default grid that the sweep mass-scales by 4
+BOUNDS = dict(S=0.02, E=0.10, kst=0.05)  # issue 23's accuracy goals against CalculiX (A >= 1 mm)
+
+
+def scaled(a):
+    from leafspring.fem.cyclic import mass_scale
+    from leafspring.fem.sweep_commands import DEFAULT_MASS_SCALING_FREQUENCY as SCALING_FREQUENCY
+
+    ref = ccx_loops()
+    keys = sorted(k for k in ref if any(abs(k[0] - mu) < 1e-9 for mu in a.mus))
+    if not keys:
+        sys.exit(f"accuracy_loops: no CalculiX loop at mu {a.mus}")
+    cases = [(FREQUENCY, None)] + [(f, SCALING_FREQUENCY) for f in a.frequencies]
+    jobs = [(mu, A, {"element_size": SIZES[0]}, "cyclic", f, fm) for (mu, A) in keys for f, fm in cases]
+    res = dict(zip([(j[0], j[1], j[4]) for j in jobs], run_all(jobs, a.workers)))
+    lines = ["# Mass-scaled slow points against CalculiX (reference spring, 20 mm elements)", "",
+             f"`{' '.join(['python', *sys.argv])}`", "",
+             f"leafspring: `cyclic_test` at f, last cycle; below {SCALING_FREQUENCY:g} Hz with every mass x M = "
+             f"min(({SCALING_FREQUENCY:g} Hz / f)^2, 4), as `leafspring sweep` runs them by default. CalculiX: "
+             "quasi-static loop, last cycle (`benchmarks/calculix/`). kst = stuck stiffness after the top reversal "
+             "(secant over its first 0.5 mm). Inertia bound: (M - 1) m_c (2 pi f)^2 / S, the stiffness the extra "
+             "clamp-side inertia can add at most.", "",
+             "| mu | A [mm] | code | M | S [kN/mm] | E [J] | kst [kN/mm] | inertia bound | energy error | cycles | "
+             "wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    worst = {}
+    for (mu, A) in keys:
+        c = ref[(mu, A)]
+        lines.append(f"| {mu:g} | {A * 1e3:g} | CalculiX | | {c['S'] / 1e6:.4f} | {c['E']:.3f} | {c['kst'] / 1e6:.3f} "
+                     "| | | | |")
+        for f, fm in cases:
+            r = res[(mu, A, f)]
+            lines.append(f"| | | leafspring {f:g} Hz | {r['mass_scale']:g} | {r['S'] / 1e6:.4f} ({_rel(r['S'], c['S'])}) "
+                         f"| {r['E']:.3f} ({_rel(r['E'], c['E'], 'E')}) | {r['kst'] / 1e6:.3f} "
+                         f"({_rel(r['kst'], c['kst'])}) | {r['inertia_bound']:.1e} | {r['energy_error']:.1e} | "
+                         f"{r['cycles']} | {r['wall']:.1f} |")
+            if A >= 1e-3 - 1e-12:
+                for name in BOUNDS:
+                    d = abs(r[name] / c[name] - 1)
+                    w = worst.setdefault((f, name), [0.0, None])
+                    if d > w[0]:
+                        worst[(f, name)] = [d, (mu, A)]
+    lines += ["", "Largest deviation from CalculiX over A = 1-15 mm (bounds: "
+              + ", ".join(f"{n} {b:.0%}" for n, b in BOUNDS.items()) + "):", "",
+              "| f [Hz] | M | S | E | kst | within the bounds |", "|---|---|---|---|---|---|"]
+    for f, fm in cases:
+        cells = [f"{worst[(f, n)][0]:.1%} ({worst[(f, n)][1][1] * 1e3:g} mm)" for n in BOUNDS]
+        ok = all(worst[(f, n)][0] <= b for n, b in BOUNDS.items())
+        lines.append(f"| {f:g} | {mass_scale(f, fm):g} | " + " | ".join(cells) + f" | {'yes' if ok else 'no'} |")
+    emit(lines + [""], a.out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=float, nargs="+", default=list(SIZES), help="element sizes [m]")
     ap.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
     ap.add_argument("--causes", action="store_true", help="the candidate-cause table instead of the accuracy table")
+    ap.add_argument("--scaled", action="store_true", help="the mass-scaled slow points against CalculiX")
+    ap.add_argument("--mus", type=float, nargs="+", default=[0.3], help="--scaled: friction coefficients")
+    ap.add_argument("--frequencies", type=float, nargs="+", default=list(SCALED_FREQUENCIES),
+                    help="--scaled: slow frequencies [Hz]")
     ap.add_argument("--out", default=None, help="markdown table (default benchmarks/results/accuracy_loops[_causes].md)")
     a = ap.parse_args()
     if not (CCX / "loops_summary.csv").is_file():
         sys.exit(f"accuracy_loops: {CCX / 'loops_summary.csv'} is missing; regenerate it with benchmarks/calculix/run.py")
     if a.out is None:
-        a.out = str(ROOT / "benchmarks" / "results" / ("accuracy_loops_causes.md" if a.causes else "accuracy_loops.md"))
-    (causes if a.causes else accuracy)(a)
+        name = "accuracy_loops_causes.md" if a.causes else "accuracy_loops_scaled.md" if a.scaled else "accuracy_loops.md"
+        a.out = str(ROOT / "benchmarks" / "results" / name)
+    (causes if a.causes else scaled if a.scaled else accuracy)(a)
 
 
 if __name__ == "__main__":

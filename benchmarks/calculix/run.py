@@ -8,8 +8,12 @@ Commands (from the repository root):
   python benchmarks/calculix/run.py check                       # compare with the earlier CalculiX figures
   python benchmarks/calculix/run.py static --spring leafspring/data/wagon-spring-nip-shackle.toml
                                       # full-spring model (issue-16 spring files): assembly, then the static path
+  python benchmarks/calculix/run.py loops --spring leafspring/data/asymmetric-spring.toml --mu 0.3 --amplitude 1 5
+                                      # full-spring model: its preload, then the loops (results/<tag>/)
 
-Results go to benchmarks/calculix/results/, decks and ccx output to --workdir. Each ccx process runs
+Results go to benchmarks/calculix/results/ (a full-spring file's preload and loops to results/<tag>/, with
+<tag> the file's short name, e.g. asymmetric; the same file names as the reference spring's), decks and ccx
+output to --workdir. Each ccx process runs
 with OMP_NUM_THREADS=1; --jobs (default 1, at most 2) loops run side by side.
 """
 
@@ -231,25 +235,60 @@ def cmd_static(args):
 
 
 # ---------------------------------------------------------------- preload deflection
-def preload_table():
-    p = RESULTS / "preload.csv"
+def preload_table(folder=RESULTS):
+    p = Path(folder) / "preload.csv"
     if not p.exists():
         return {}
     with open(p) as fh:
         return {float(r["mu"]): r for r in csv.DictReader(fh)}
 
 
-def find_preload(args, mu, spec):
-    x_hi = 1.2 * spec.preload / 2.0e6  # comfortably past the preload (secant about 2.3 kN/mm)
+class Target:
+    """Where a spring's preload and loops are computed and kept: the symmetric half model of a reference-schema
+    file (results/), or the full-spring model of an issue-16 file (results/<tag>/, assembly step first)."""
+
+    def __init__(self, args):
+        self.full = bool(args.spring) and deck.needs_full_model(args.spring)
+        if self.full:
+            self.spec = deck.read_full_spring(args.spring)
+            self.tag = spring_tag(args.spring)
+            self.folder = RESULTS / self.tag
+        else:
+            self.spec = load_spring(args.spring)
+            self.tag = ""
+            self.folder = RESULTS
+
+    def name(self, base):
+        """ccx job name: the full spring's tag in front, so that its decks do not overwrite the reference's."""
+        return f"{self.tag}_{base}" if self.full else base
+
+    def run(self, args, name, points, mu):
+        """(x, F, n_elements, wall_s) of the rig test along ``points`` [m]; x[0], F[0] before the first point."""
+        if self.full:
+            x, F, _, mesh, wall = run_ccx_full(Path(args.workdir), self.name(name), points, self.spec, mu,
+                                               mesh_opts(args))
+            return x, F, mesh.n_elements, wall
+        _, x, F, nel, wall = run_ccx(Path(args.workdir), name, points, self.spec, mu, mesh_opts(args))
+        return x, F, nel, wall
+
+
+def find_preload(args, mu, target):
+    spec = target.spec
+    x_hi = 1.2 * spec.preload / 2.0e6  # comfortably past the preload (secant about 2.3 kN/mm; whole springs 2.3-3)
     pts = _ramp(0.0, x_hi, args.preload_step)
-    t, x, F, nel, wall = run_ccx(Path(args.workdir), f"preload_mu{mu:g}", pts, spec, mu, mesh_opts(args))
-    d_pre = float(np.interp(spec.preload, F, x))
+    x, F, nel, wall = target.run(args, f"preload_mu{mu:g}", pts, mu)
+    above = np.flatnonzero(F >= spec.preload)
+    if above.size == 0 or above[0] == 0:
+        raise RuntimeError(f"preload ramp at mu {mu:g}: the clamp force {F[0]:.6g} ... {F[-1]:.6g} N does not cross "
+                           f"the preload {spec.preload:.6g} N between 0 and {x[-1] * 1e3:.2f} mm")
+    i = int(above[0])  # the first crossing, linear within its increment
+    d_pre = float(x[i - 1] + (spec.preload - F[i - 1]) * (x[i] - x[i - 1]) / (F[i] - F[i - 1]))
     with _lock:
-        tab = preload_table()
+        tab = preload_table(target.folder)
         tab[mu] = {"mu": mu, "d_pre_m": f"{d_pre:.9e}", "step_m": args.preload_step, "n_elements": nel,
                    "wall_s": f"{wall:.1f}"}
-        RESULTS.mkdir(exist_ok=True)
-        with open(RESULTS / "preload.csv", "w", newline="") as fh:
+        target.folder.mkdir(parents=True, exist_ok=True)
+        with open(target.folder / "preload.csv", "w", newline="") as fh:
             w = csv.DictWriter(fh, ["mu", "d_pre_m", "step_m", "n_elements", "wall_s"])
             w.writeheader()
             for k in sorted(tab):
@@ -259,19 +298,20 @@ def find_preload(args, mu, spec):
 
 
 def cmd_preload(args):
-    spec = load_spring(args.spring)
+    target = Target(args)
     for mu in args.mu:
-        find_preload(args, mu, spec)
+        find_preload(args, mu, target)
 
 
 # ---------------------------------------------------------------- loops
 SUMMARY_COLS = ["mu", "amplitude_m", "S_N_per_m", "E_J", "D", "k_stuck_N_per_m", "n_elements", "wall_s"]
 
 
-def update_summary(row):
-    p = RESULTS / "loops_summary.csv"
-    RESULTS.mkdir(exist_ok=True)
-    with _lock, open(RESULTS / ".summary.lock", "w") as lk:
+def update_summary(row, folder=RESULTS):
+    folder = Path(folder)
+    p = folder / "loops_summary.csv"
+    folder.mkdir(parents=True, exist_ok=True)
+    with _lock, open(folder / ".summary.lock", "w") as lk:
         fcntl.flock(lk, fcntl.LOCK_EX)  # several run.py processes may finish loops at the same time
         rows = {}
         if p.exists():
@@ -295,17 +335,16 @@ def loop_path(d_pre, A, per_cycle, cycles, preload_step):
     return np.concatenate([ramp, cyc]), cycle_no
 
 
-def one_loop(args, mu, A_mm, spec, d_pre):
+def one_loop(args, mu, A_mm, target, d_pre):
     A = A_mm * 1e-3
     pts, cyc = loop_path(d_pre, A, args.per_cycle, args.cycles, args.preload_step)
     suffix = variant(args)
     tag = f"loop_mu{mu:g}_A{A_mm:g}mm"
-    t, x, F, nel, wall = run_ccx(Path(args.workdir), tag + suffix, pts, spec, mu, mesh_opts(args))
+    x, F, nel, wall = target.run(args, tag + suffix, pts, mu)
     last = cyc == args.cycles
     keep = cyc >= 1
-    RESULTS.mkdir(exist_ok=True)
-    outdir = RESULTS / "checks" if suffix else RESULTS
-    outdir.mkdir(exist_ok=True)
+    outdir = target.folder / "checks" if suffix else target.folder
+    outdir.mkdir(parents=True, exist_ok=True)
     with open(outdir / f"{tag}{suffix}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["displacement_m", "force_N", "cycle"])
@@ -317,26 +356,26 @@ def one_loop(args, mu, A_mm, spec, d_pre):
            "E_J": f"{m.loop_energy:.6g}", "D": f"{m.damping:.6g}", "k_stuck_N_per_m": f"{ks:.6e}",
            "n_elements": nel, "wall_s": f"{wall:.1f}"}
     if not suffix:
-        update_summary(row)
-    print(f"{tag}{suffix}: S={m.stiffness / 1e6:.4f} kN/mm E={m.loop_energy:.3f} J D={m.damping:.4f} "
+        update_summary(row, target.folder)
+    print(f"{target.name(tag)}{suffix}: S={m.stiffness / 1e6:.4f} kN/mm E={m.loop_energy:.3f} J D={m.damping:.4f} "
           f"k_stuck={ks / 1e6:.3f} kN/mm ({wall:.0f} s)", flush=True)
     return row
 
 
 def cmd_loops(args):
     require_ccx()
-    spec = load_spring(args.spring)
-    tab = preload_table()
+    target = Target(args)
+    tab = preload_table(target.folder)
     d_pre = {}
     for mu in args.mu:
-        d_pre[mu] = float(tab[mu]["d_pre_m"]) if mu in tab else find_preload(args, mu, spec)
+        d_pre[mu] = float(tab[mu]["d_pre_m"]) if mu in tab else find_preload(args, mu, target)
     jobs = [(mu, A) for mu in args.mu for A in args.amplitude]
     n = max(1, min(2, args.jobs))
 
     def work(j):
         mu, A = j
         try:
-            return one_loop(args, mu, A, spec, d_pre[mu])
+            return one_loop(args, mu, A, target, d_pre[mu])
         except Exception as e:  # keep the rest of the matrix going
             print(f"loop mu={mu:g} A={A:g} mm FAILED: {e}", flush=True)
             return None
@@ -477,8 +516,6 @@ def main(argv=None):
         CONTACT["stick_slope"] = args.stick_slope
     if args.contact_k:
         CONTACT["contact_k"] = args.contact_k
-    if args.cmd in ("preload", "loops") and args.spring and deck.needs_full_model(args.spring):
-        ap.error(f"{args.spring} needs the full-spring model, which only the static command runs so far")
     if args.cmd != "check":
         require_ccx()
     {"static": cmd_static, "preload": cmd_preload, "loops": cmd_loops, "check": cmd_check}[args.cmd](args)
