@@ -1,8 +1,8 @@
 """CLI subcommands of the gap diagnosis: make-campaign, simulate-campaign, diagnose."""
 from __future__ import annotations
 
-MODEL_HELP = ("virtual rig: 'fe' (leafspring.fem.rig, cached), 'surrogate' (the fast 1-D model alone) or "
-              "'auto' (fe when available)")
+MODEL_HELP = ("virtual rig: 'fe' (leafspring.fem.rig, cached), 'surrogate' (the fast 1-D model alone; for a spring "
+              "meshed whole, fitted once to that spring's own cached FE records) or 'auto' (fe when available)")
 
 
 def register(sub) -> None:

@@ -28,7 +28,8 @@ log = logging.getLogger(__name__)
 __all__ = ["SurrogateRig", "FERig", "default_cache_dir", "make_rig", "fe_available"]
 
 CACHE_VERSION = 1  # bump when the meaning of cached FE records changes
-SURROGATE_VERSION = 2  # bump when the surrogate model, its fit or the features it is fitted on change
+SURROGATE_VERSION = 3  # bump when the surrogate model, its fit, its starting point or the features it is fitted on
+# change (3: a spring meshed whole starts from beam theory over its own halves)
 
 
 def default_cache_dir() -> Path:
@@ -224,6 +225,8 @@ def make_rig(spring, model: str = "auto", element_size: float | None = None, cac
     if model == "auto":
         model = "fe" if fe_available() else "surrogate"
     if model == "surrogate":
+        if spring.needs_full_model and fe_available():
+            return SurrogateRig(spring, fe_prior(spring, element_size, cache_dir))
         return SurrogateRig(spring)
     if model != "fe":
         raise ValueError(f"model {model!r}: expected fe, surrogate or auto")
@@ -233,6 +236,32 @@ def make_rig(spring, model: str = "auto", element_size: float | None = None, cac
 
     settings = SolverSettings() if element_size is None else SolverSettings(element_size=element_size)
     return FERig(spring, settings=settings, cache_dir=cache_dir)
+
+
+PRIOR_AMPLITUDES = (0.001, 0.005, 0.010)  # [m] cyclic tests at 2 Hz the FE prior of a whole spring is fitted on
+
+
+def prior_conditions(spring) -> list[dict]:
+    """The tests a whole spring's surrogate is fitted on (:func:`fe_prior`): the static test, loops about the
+    preload at :data:`PRIOR_AMPLITUDES` (stick, micro-slip, gross slip) and an impact at the preload."""
+    P = spring.preload
+    return ([{"name": "static", "kind": "static", "preload": P}]
+            + [{"name": f"cyclic_A{a * 1e3:g}_f2", "kind": "cyclic", "preload": P, "amplitude": a, "frequency": 2.0}
+               for a in PRIOR_AMPLITUDES]
+            + [{"name": "impact", "kind": "impact", "preload": P}])
+
+
+def fe_prior(spring, element_size: float | None = None, cache_dir=None) -> Surrogate:
+    """The surrogate of a spring meshed whole, fitted to that spring's own FE records (:func:`prior_conditions`,
+    computed on all cores once and cached like every FE record). The geometric prior of
+    :meth:`Surrogate.from_spring` knows the leaves' bending only, not a nip, eyes, shackles or pins (the
+    nip-and-shackle spring's secant at the preload is about 1.3 x the reference's on the same leaves)."""
+    fe = make_rig(spring, "fe", element_size, cache_dir)
+    conds = prior_conditions(spring)
+    fe.prefetch([(c, None) for c in conds])
+    s, err = fitted_surrogate(fe, conds)
+    log.info("surrogate prior of %s from its FE: largest error %.3g", spring.source, max(err.values()))
+    return s
 
 
 def fitted_surrogate(rig, conds: list[dict]):

@@ -82,6 +82,8 @@ class Surrogate:
         ed. Table 8.1 integrated for I ~ s^1.5); leaves in parallel. Effective mass: a third
         of the leaves' mass (cantilever tip-mass equivalent ~ 0.24 m plus the clamp zone).
         """
+        if spec.needs_full_model:
+            return cls._from_whole_spring(spec)
         E, b = spec.youngs_modulus, spec.width
         k = 0.0
         mass = 0.0
@@ -91,6 +93,32 @@ class Surrogate:
             s = np.linspace(0.0, l, 200)
             mass += spec.density * b * (2 * np.trapezoid(spec.thickness(i, s), s)
                                         + spec.clamp_length * lf.center_thickness)
+        return cls(k1=k, k_stick=1.5 * k, friction_gain=0.25, mu_static=spec.friction,
+                   mu_kinetic=spec.friction, mass=mass / 3.0)
+
+    @classmethod
+    def _from_whole_spring(cls, spec) -> "Surrogate":
+        """The same beam-theory prior for a spring meshed whole (``spec.needs_full_model``): each leaf's two
+        halves, each with its own length and thickness law or profile table (``spec.leaf_thickness``,
+        ``leaf_width``), are cantilevers from the clamp edge carrying a tip force; their tip compliances
+        c = int_0^l u^2 / (E I(u)) du (u from the tip, I = w h^3 / 12) add as springs in parallel, leaves in
+        parallel. For the symmetric parabolic leaf this is the closed form of :meth:`from_spring` (up to the
+        tip clipping the closed form ignores). Eyes, shackles and pins are left out: a starting point, not a
+        model. Mass: a third of the leaves' mass, as there."""
+        E = spec.youngs_modulus
+        k = mass = 0.0
+        for i, lf in enumerate(spec.leaves):
+            front, rear = lf.half_lengths
+            for sign, half in ((-1.0, front), (1.0, rear)):
+                l = half - 0.5 * spec.clamp_length
+                if l <= 0.0:
+                    continue
+                u = np.linspace(0.0, l, 401)
+                pos = sign * (half - u)
+                inertia = spec.leaf_width(i, pos) * spec.leaf_thickness(i, pos) ** 3 / 12.0
+                k += 1.0 / np.trapezoid(u ** 2 / (E * inertia), u)
+            s = np.linspace(-front, rear, 801)
+            mass += spec.density * np.trapezoid(spec.leaf_width(i, s) * spec.leaf_thickness(i, s), s)
         return cls(k1=k, k_stick=1.5 * k, friction_gain=0.25, mu_static=spec.friction,
                    mu_kinetic=spec.friction, mass=mass / 3.0)
 
