@@ -230,13 +230,13 @@ def main(argv=None) -> int:
     # what the full table costs, from the stored (d) rides' CPU per ride second of their busiest known process
     rates = [max(r["d"]["cpu_time_s"] if n in scoped else r["d"]["cpu_time_s"][1:]) / r["d"]["ride_s"]
              for n, r in rides.items() if "ride_s" in r["d"]]
-    rate = max(rates) if rates else None
+    rate = float(np.median(rates)) if rates else None
     if rate is not None:
         full = 12 * a.duration + 107.6 / 20.0
         lines += [f"Ran: {', '.join(rides)}. The full table (classes 3, 4, 5 x 10, 20, 30, 40 m/s x {a.duration:g} s, "
                   f"and the bump at 20 m/s) is {full:.0f} s of FE ride; at {rate:.1f} s of CPU per ride second "
-                  f"in the busiest process (the rides above) that is about {full * rate / 3600:.1f} h on 2 free "
-                  f"cores.", ""]
+                  f"in the busiest process (the median of the rides above) that is about "
+                  f"{full * rate / 3600:.1f} h on 2 free cores.", ""]
     lines += _summary(rides, models, label)
     _plot(rides, label, Path(a.out).with_suffix(".png"))
     lines.append(f"Body-acceleration PSDs: `{Path(a.out).with_suffix('.png').name}`.")
