@@ -5,6 +5,7 @@ Issue 10. Not a test; run::
     python benchmarks/accuracy_loops.py [--workers 2] [--out benchmarks/results/accuracy_loops.md]
     python benchmarks/accuracy_loops.py --causes [--out benchmarks/results/accuracy_loops_causes.md]
     python benchmarks/accuracy_loops.py --scaled [--out benchmarks/results/accuracy_loops_scaled.md]
+    python benchmarks/accuracy_loops.py --spring leafspring/data/asymmetric-spring.toml --sizes 0.02
 
 For every (mu, A) that ``benchmarks/calculix/results/loops_summary.csv`` holds (mu 0.2, 0.3, 0.4; A 0.5, 1, 2.5,
 5, 10, 15 mm), leafspring's ``cyclic_test`` at 2 Hz (its inertia effect on S and E is below 0.1 % there:
@@ -21,6 +22,9 @@ These rows use leafspring's quasi-static loop (``fem.rig.quasi_static_loop``, dy
 increment), CalculiX's own protocol, so that a stiffer penalty is judged by its statics: in the explicit
 cyclic test a penalty ~80 times the default (step 0.32 us) makes the contact chatter and the 1 mm loop softer
 (S -11 %), an artefact of the explicit penalty, not of the stuck state.
+
+``--spring FILE``: a spring meshed whole against its CalculiX full-spring loops
+(``benchmarks/calculix/results/<tag>/``, ``run.py loops --spring FILE``), to ``accuracy_loops_<tag>.md``.
 
 ``--scaled``: the sweep's mass-scaled slow points (``cyclic_test(mass_scaling_frequency=2)``: below 2 Hz every
 mass x M = min((2 Hz / f)^2, 4), see ``fem.cyclic.mass_scale``) against the same CalculiX loops, beside the
@@ -41,7 +45,8 @@ import numpy as np
 
 #: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
 #: list is written from this)
-RESULTS = ("accuracy_loops.md", "accuracy_loops.png", "accuracy_loops_causes.md", "accuracy_loops_scaled.md")
+RESULTS = ("accuracy_loops.md", "accuracy_loops.png", "accuracy_loops_causes.md", "accuracy_loops_scaled.md",
+           "accuracy_loops_asymmetric.md", "accuracy_loops_asymmetric.png")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -52,16 +57,30 @@ FREQUENCY = 2.0  # [Hz] the rig frequency of the comparison (issue 10)
 SIZES = (0.02, 0.01)  # [m] the default mesh and one twice as fine
 
 
-def ccx_loops():
+def spring_tag(path):
+    """The CalculiX results' folder name of a spring file (``benchmarks/calculix/run.py``'s tag)."""
+    sys.path.insert(0, str(ROOT / "benchmarks" / "calculix"))
+    from run import spring_tag as tag
+
+    return tag(path)
+
+
+def ccx_folder(spring=None):
+    """Where the CalculiX loops of ``spring`` are: results/ for the reference, results/<tag>/ for a whole spring."""
+    return CCX if spring is None else CCX / spring_tag(spring)
+
+
+def ccx_loops(spring=None):
     """{(mu, A): dict(S, E, D, kst, x, F)} of the stored CalculiX loops (last cycle)."""
     from leafspring.fem.loops import loop_metrics, stuck_stiffness
     from leafspring.gap.reference import read_loop_csv
 
     out = {}
-    with open(CCX / "loops_summary.csv") as fh:
+    folder = ccx_folder(spring)
+    with open(folder / "loops_summary.csv") as fh:
         for r in csv.DictReader(fh):
             mu, A = float(r["mu"]), float(r["amplitude_m"])
-            x, F = read_loop_csv(CCX / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv")
+            x, F = read_loop_csv(folder / f"loop_mu{mu:g}_A{A * 1e3:g}mm.csv")
             m = loop_metrics(x, F, 1.0)
             out[(mu, A)] = dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), x=x, F=F)
     return out
@@ -70,17 +89,18 @@ def ccx_loops():
 QS_STEPS = 160  # quasi-static loop increments per cycle (the stuck secant spans >= 10 of them at 1 mm)
 
 
-def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, mass_scaling_frequency=None):
+def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, mass_scaling_frequency=None,
+                    spring=None):
     """leafspring's cyclic test at ``frequency`` (default 2 Hz; ``mass_scaling_frequency`` as in ``cyclic_test``)
     or, ``protocol="quasi-static"``, its quasi-static loop: metrics of the last cycle, energy error, wall time,
-    the loop."""
+    the loop. ``spring``: a spring file (default the reference)."""
     from leafspring.fem.assemble import SolverSettings, assemble
     from leafspring.fem.explicit import ExplicitSolver
     from leafspring.fem.loops import loop_metrics, stuck_stiffness
     from leafspring.fem.rig import cyclic_test, quasi_static_loop
     from leafspring.fem.spring import load_spring
 
-    spec, settings = load_spring().with_friction(mu), SolverSettings(**settings_kw)
+    spec, settings = load_spring(spring).with_friction(mu), SolverSettings(**settings_kw)
     t0 = time.perf_counter()
     if protocol == "quasi-static":
         x, F, _ = quasi_static_loop(spec, A, settings=settings, steps_per_cycle=QS_STEPS)
@@ -133,14 +153,16 @@ def run_all(jobs, workers):
 
 
 def accuracy(a):
-    ref = ccx_loops()
+    ref = ccx_loops(a.spring)
     keys = sorted(ref)
-    jobs = [(mu, A, {"element_size": h}) for (mu, A) in keys for h in a.sizes]
+    jobs = [(mu, A, {"element_size": h}, "cyclic", FREQUENCY, None, a.spring) for (mu, A) in keys for h in a.sizes]
     res = dict(zip([(j[0], j[1], j[2]["element_size"]) for j in jobs], run_all(jobs, a.workers)))
-    lines = ["# Cyclic loops about the preload against CalculiX (reference spring)", "",
+    title = "reference spring" if a.spring is None else f"`{Path(a.spring).name}`, meshed whole in both codes"
+    lines = [f"# Cyclic loops about the preload against CalculiX ({title})", "",
              f"`{' '.join(['python', *sys.argv])}`", "",
              f"leafspring: `cyclic_test` at {FREQUENCY:g} Hz, last cycle; CalculiX: quasi-static loop, last cycle "
-             "(`benchmarks/calculix/`). kst = stuck stiffness after the top reversal (secant over its first 0.5 mm).",
+             f"(`benchmarks/calculix/{ccx_folder(a.spring).relative_to(ROOT / 'benchmarks' / 'calculix')}/`). "
+             "kst = stuck stiffness after the top reversal (secant over its first 0.5 mm).",
              "", "| mu | A [mm] | code | S [kN/mm] | E [J] | D | kst [kN/mm] | energy error | wall [s] |",
              "|---|---|---|---|---|---|---|---|---|"]
     worst = {}
@@ -296,16 +318,23 @@ def main():
     ap.add_argument("--sizes", type=float, nargs="+", default=list(SIZES), help="element sizes [m]")
     ap.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
     ap.add_argument("--causes", action="store_true", help="the candidate-cause table instead of the accuracy table")
+    ap.add_argument("--spring", default=None,
+                    help="a spring file meshed whole, against its CalculiX loops (results/<tag>/)")
     ap.add_argument("--scaled", action="store_true", help="the mass-scaled slow points against CalculiX")
     ap.add_argument("--mus", type=float, nargs="+", default=[0.3], help="--scaled: friction coefficients")
     ap.add_argument("--frequencies", type=float, nargs="+", default=list(SCALED_FREQUENCIES),
                     help="--scaled: slow frequencies [Hz]")
     ap.add_argument("--out", default=None, help="markdown table (default benchmarks/results/accuracy_loops[_causes].md)")
     a = ap.parse_args()
-    if not (CCX / "loops_summary.csv").is_file():
-        sys.exit(f"accuracy_loops: {CCX / 'loops_summary.csv'} is missing; regenerate it with benchmarks/calculix/run.py")
+    summary = ccx_folder(a.spring) / "loops_summary.csv"
+    if not summary.is_file():
+        sys.exit(f"accuracy_loops: {summary} is missing; make it with python benchmarks/calculix/run.py loops"
+                 + (f" --spring {a.spring}" if a.spring else ""))
+    if a.spring and (a.causes or a.scaled):
+        sys.exit("accuracy_loops: --spring gives the accuracy table only (not --causes or --scaled)")
     if a.out is None:
-        name = "accuracy_loops_causes.md" if a.causes else "accuracy_loops_scaled.md" if a.scaled else "accuracy_loops.md"
+        name = "accuracy_loops_causes.md" if a.causes else "accuracy_loops_scaled.md" if a.scaled else \
+            f"accuracy_loops_{spring_tag(a.spring)}.md" if a.spring else "accuracy_loops.md"
         a.out = str(ROOT / "benchmarks" / "results" / name)
     (causes if a.causes else scaled if a.scaled else accuracy)(a)
 

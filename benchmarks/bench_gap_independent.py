@@ -77,14 +77,30 @@ N_PER_FRICTION = 2
 VISIBLE_RMS_FORMER, VISIBLE_ZMAX_FORMER = 2.0, 5.0  # the floor up to indep3 (for comparison only)
 
 
-def base_records(mu, amplitudes=AMPLITUDES, folder=CCX):
-    """[(conditions, Record)] of the CalculiX records at friction mu (static if present, loops present)."""
+def ccx_tag(spring_file):
+    """The CalculiX results' name of a spring file (``benchmarks/calculix/run.py``: asymmetric-spring.toml ->
+    asymmetric)."""
+    sys.path.insert(0, str(ROOT / "benchmarks" / "calculix"))
+    from run import spring_tag
+
+    return spring_tag(spring_file)
+
+
+def base_records(mu, amplitudes=AMPLITUDES, folder=CCX, spring_file=None):
+    """[(conditions, Record)] of the CalculiX records at friction mu (static if present, loops present).
+
+    ``spring_file``: a spring meshed whole; its loops are read from ``folder/<tag>/`` and, at the file's own
+    friction, its static path from ``folder/static_<tag>.csv`` (``benchmarks/calculix/run.py``'s names)."""
     from leafspring.fem.spring import load_spring
     from leafspring.gap.reference import loop_record, read_loop_csv, read_static_csv, static_record
 
-    spring = load_spring()
+    spring = load_spring(spring_file)
     out = []
     sp = Path(folder) / f"static_mu{mu:g}.csv"
+    if spring_file is not None:
+        tag = ccx_tag(spring_file)
+        sp = Path(folder) / (f"static_{tag}.csv" if abs(mu - spring.friction) < 1e-12 else f"{tag}/static_mu{mu:g}.csv")
+        folder = Path(folder) / tag
     if sp.exists():
         out.append(({"name": "static", "kind": "static", "preload": spring.preload}, static_record(*read_static_csv(sp))))
     for a in amplitudes:
@@ -97,17 +113,18 @@ def base_records(mu, amplitudes=AMPLITUDES, folder=CCX):
 
 
 def build_campaign(out, records, effect=None, params=None, noise=(NOISE_X, NOISE_F), seed=0, label_path=None,
-                   base_mu=0.3, chain=None):
+                   base_mu=0.3, chain=None, spring_file=None):
     """Write a campaign from reference records + one transform effect + noise; the label outside.
 
     ``chain``: [(effect, params), ...] transforms applied in that order instead of ``effect`` (several effects at
-    once; ``effect``, ``params`` then only name them in the label)."""
+    once; ``effect``, ``params`` then only name them in the label). ``spring_file``: the campaign's spring
+    (default the reference)."""
     from leafspring.fem.spring import load_spring
     from leafspring.gap.campaign import RigTest, write_campaign
     from leafspring.gap.effects import transform_record
     from leafspring.io import write_json
 
-    spring = load_spring()
+    spring = load_spring(spring_file)
     rng = np.random.default_rng(seed)
     tests = []
     if chain is None:
