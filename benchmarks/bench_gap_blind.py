@@ -139,6 +139,18 @@ def oracle_visibility(camp_dir, clean_dir, rig, surrogate):
     return float(np.sqrt(np.mean(z ** 2))), float(np.max(np.abs(z)))
 
 
+def shard_items(ap, items, shard):
+    """``items`` K, K+N, K+2N, ... (0-based) for ``shard`` "K/N" (None: all); a malformed one is the parser's error."""
+    if not shard:
+        return items
+    try:
+        k, n = (int(v) for v in shard.split("/"))
+        assert 0 <= k < n
+    except (ValueError, AssertionError):
+        ap.error(f"--shard {shard!r}: expected K/N with 0 <= K < N, e.g. 0/2")
+    return items[k::n]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/bench_gap_blind")
@@ -175,14 +187,7 @@ def main(argv=None) -> int:
     items = plan(args.stream, args.n_per_effect, args.n_none, args.n_drift)
     if args.only:
         items = [it for it in items if it["effect"] in args.only.split(",")]
-    items = items[: args.limit]
-    if args.shard:
-        try:
-            k, n = (int(v) for v in args.shard.split("/"))
-            assert 0 <= k < n
-        except (ValueError, AssertionError):
-            ap.error(f"--shard {args.shard!r}: expected K/N with 0 <= K < N, e.g. 0/2")
-        items = items[k::n]
+    items = shard_items(ap, items[: args.limit], args.shard)
     pr = Progress(len(items), f"bench {args.stream}")
     rows = []
     t_start = time.monotonic()

@@ -23,7 +23,10 @@ noise-free campaign against the noise-free effect-free one).
 
 Each stream is scored once, for one version of the diagnoser. "comb1": the first stream of combined effects
 on independent records (the combined search as designed on the surrogate's own campaigns,
-``gap_combined_surrogate.py`` seeds 22 and 23); nothing of comb1 seen before its run.
+``gap_combined_surrogate.py`` seeds 22 and 23); nothing of comb1 seen before its run. "comb2": the same plan
+on a fresh seed, for the diagnoser that checks a verdict with a Stribeck law against a Coulomb mu plus a
+velocity-like rig effect (``gap.diagnose.VELOCITY_LIKE``), designed on comb1's four misses (each re-diagnosed:
+two now right, two still wrong); nothing of comb2 seen before its run.
 """
 from __future__ import annotations
 
@@ -41,7 +44,7 @@ from bench_gap_independent import (AMPLITUDES, NOISE_F, NOISE_X, base_records, b
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("gap_combined_independent_comb*.md",)
-STREAMS = {"comb1": 0xC0B1_0001_2026}
+STREAMS = {"comb1": 0xC0B1_0001_2026, "comb2": 0xC0B1_0002_2026}
 FRICTION_PAIRS = ("force_gain", "series_compliance", "signal_delay", "viscous_damping")
 RIG_PAIRS = (("series_compliance", "signal_delay"), ("signal_delay", "force_gain"),
              ("viscous_damping", "force_gain"), ("series_compliance", "force_gain"))
@@ -118,11 +121,16 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=1, help="processes for the FE records")
     ap.add_argument("--cache", default=None, help="FE record cache (default: leafspring's)")
     ap.add_argument("--table", default=None, help="also write the summary table (markdown) here")
+    ap.add_argument("--shard", default=None, metavar="K/N",
+                    help="only campaigns K, K+N, ... (0-based), to run N processes side by side; a final run "
+                         "without --shard finds their results and writes the summary")
     ap.add_argument("--stored-only", action="store_true",
                     help="the table of the campaigns diagnosed so far (OUT/results/); diagnose nothing")
     a = ap.parse_args(argv)
     out = Path(a.out)
-    items = plan(a.stream)[: a.limit]
+    from bench_gap_blind import shard_items
+
+    items = shard_items(ap, plan(a.stream)[: a.limit], a.shard)
     if a.stored_only:
         items = [it for it in items if (out / "results" / f"{it['id']}.json").exists()]
         if not items:
@@ -170,6 +178,9 @@ def main(argv=None) -> int:
         print(f"[{n + 1}/{len(items)}] {it['id']}: {label['effect']} -> {rep['verdict']} "
               f"(gap {rep['gap_before']:.2f}; best {best['effect']} -> {best['gap_after_heldout']:.2f}; "
               f"visible {vr:.2f}/{vz:.1f}; {dt:.0f} s; {time.monotonic() - t_start:.0f} s so far)", flush=True)
+    if a.shard:
+        print(f"shard {a.shard}: {len(rows)} campaigns done; run again without --shard for the summary")
+        return 0
     md = summary_md(rows, "nice -n 10 python benchmarks/gap_combined_independent.py "
                     + " ".join(sys.argv[1:] if argv is None else argv), n_plan=len(plan(a.stream)[: a.limit]))
     write_json(out / "summary.json", {"rows": rows})

@@ -32,7 +32,10 @@ Method
    nested friction laws); among pairs (triples) the verdict's Occam, nested and tie rules apply as among
    single effects. The verdict is the set's names joined by ``+``, or ``unexplained`` if even the chosen
    set does not explain the held-out data; ``steps`` gives the gap after each addition and
-   ``unexplained`` what stays above the floor.
+   ``unexplained`` what stays above the floor. A verdict with a Stribeck law (three parameters) is then
+   checked against the sets that put a Coulomb mu and a velocity-like rig effect (viscous damping, signal
+   delay) in its place, or the rig effect alone (:func:`_velocity_alternatives`): the same tie and Occam rules
+   choose, so that the Stribeck law stays only when it beats them by more than the tie margin.
 6. **Uncertainty.** Bootstrap over tests of the held-out gap and shrink.
 
 This module runs those steps (:func:`diagnose`, :func:`run_diagnosis`) and turns a verdict into a
@@ -180,6 +183,10 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     if choice.verdict != "none" and len(effects) > 1:
         choice, combos, chain = _combinations(pb, results, choice, effects, boots, ss_before, cnt, gap_before,
                                               zmax_before, opt)
+    if choice.verdict != "none":
+        choice, alts, chain = _velocity_alternatives(pb, choice, chain, results, boots, ss_before, cnt, gap_before,
+                                                     zmax_before, opt)
+        combos += alts
     verdict, best, ties = choice.verdict, choice.best, choice.ties
 
     separating = None
@@ -242,6 +249,51 @@ def _effects_of(row) -> list[dict]:
         out.append({"effect": e, "parameters": p, "interval": {k: u[k].get("interval") for k in p},
                     "weakly_identified": {k: u[k].get("weakly_identified") for k in p}})
     return out
+
+
+#: rig effects whose force follows the clamp velocity: with the friction off nominal, either can be fitted by a
+#: Stribeck law (a velocity-dependent friction force), so a verdict with a Stribeck law is checked against them
+VELOCITY_LIKE = ("viscous_damping", "signal_delay")
+
+
+def _velocity_alternatives(pb, choice, chain, singles, boots, ss_before, cnt, gap_before, zmax_before, opt):
+    """A verdict holding ``stribeck_friction`` against the sets that replace that law by a Coulomb mu and a
+    velocity-like rig effect (:data:`VELOCITY_LIKE`), or by the rig effect alone: all are scored and
+    :func:`~leafspring.gap.verdict.choose` picks among them with its tie and Occam rules, so that the Stribeck
+    law (three parameters) stays only when it beats a set with fewer parameters by more than the tie margin.
+    Returns (choice, the scored alternatives, the chain of accepted sets)."""
+    best = choice.best
+    parts = components(best.effect)
+    if "stribeck_friction" not in parts:
+        return choice, [], chain
+    by = {r.effect: r for r in singles}
+    fitted = dict(split_params(best.effect, best.row["parameters"]))
+    st = fitted["stribeck_friction"]
+    rest = [e for e in parts if e != "stribeck_friction"]
+    alts = []
+    for v in VELOCITY_LIKE:
+        for head in (("friction_coefficient", v), (v,)):
+            cand = tuple(rest) + head
+            if v in rest or not compatible(cand):
+                continue
+            name = combined_name(cand)
+            if name in by:  # a single effect: scored already
+                alts.append(by[name])
+                continue
+            seeds = []
+            for mu in (st["mu_kinetic"], st["mu_static"]):
+                items = [(e, fitted[e]) for e in rest] + [(e, {"mu": mu} if e == "friction_coefficient" else
+                                                            by[e].row["parameters"] if e in by else
+                                                            nominal_params(e, pb.mu_nom)) for e in head]
+                seeds.append(join_params(items)[1])
+            alts.append(_score(pb, name, boots, ss_before, cnt, gap_before, seeds=seeds))
+    if not alts:
+        return choice, [], chain
+    pool = sorted([best] + alts, key=lambda r: r.row["gap_after_heldout"])
+    ch = choose(pool, boots, gap_before, zmax_before, opt)
+    if ch.best is best:
+        return choice, alts, chain
+    return ch, alts, chain[:-1] + [ch.best]
 
 
 def _combinations(pb, singles, choice, effects, boots, ss_before, cnt, gap_before, zmax_before, opt):

@@ -160,3 +160,23 @@ def test_joint_prediction_bridged_from_friction_anchors(tmp_path):
         for k in FEATURES[c.test.kind]:
             if np.isfinite(want[k]):  # the same arithmetic on the same records, up to round-off
                 assert got[k] == pytest.approx(want[k], rel=1e-9, abs=1e-12 * c.scale[k]), (c.test.name, k)
+
+
+VELOCITY = ("friction_coefficient", "stribeck_friction", "viscous_damping", "signal_delay")
+
+
+@pytest.mark.parametrize("effect,params", [
+    ("stribeck_friction", {"mu_static": 0.36, "mu_kinetic": 0.26, "v_stribeck": 0.02}),
+    ("friction_coefficient+viscous_damping", {"friction_coefficient.mu": 0.24, "viscous_damping.damping": 2000.0}),
+])
+def test_stribeck_law_against_a_coulomb_mu_with_a_velocity_like_rig_effect(tmp_path, rig, effect, params):
+    """A verdict with a Stribeck law is checked against a Coulomb mu plus a viscous damping or a signal delay
+    (fewer parameters): each truth keeps its own name, and the Stribeck verdict lists the alternatives it beat."""
+    out = tmp_path / "camp"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect=effect, params=params, noise=0.002, seed=29,
+                  grid="small")
+    res = diagnose(read_campaign(out), rig, rig.surrogate, effects=VELOCITY)
+    assert res["verdict"] == effect
+    if effect == "stribeck_friction":
+        scored = {r["effect"] for r in res["ranking"]}
+        assert {"friction_coefficient+viscous_damping", "friction_coefficient+signal_delay"} <= scored
