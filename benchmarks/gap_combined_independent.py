@@ -124,6 +124,9 @@ def main(argv=None) -> int:
     ap.add_argument("--shard", default=None, metavar="K/N",
                     help="only campaigns K, K+N, ... (0-based), to run N processes side by side; a final run "
                          "without --shard finds their results and writes the summary")
+    ap.add_argument("--without-velocity-check", action="store_true",
+                    help="diagnose without checking a Stribeck verdict against a Coulomb mu plus a velocity-like "
+                         "rig effect (the diagnoser before comb2; give another --out)")
     ap.add_argument("--stored-only", action="store_true",
                     help="the table of the campaigns diagnosed so far (OUT/results/); diagnose nothing")
     a = ap.parse_args(argv)
@@ -155,7 +158,8 @@ def main(argv=None) -> int:
         if rig is None:
             rig = make_rig(load_spring(), "fe", cache_dir=a.cache)
         t0 = time.monotonic()
-        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget="auto")
+        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget="auto",
+                            options={"velocity_check": False} if a.without_velocity_check else None)
         dt = time.monotonic() - t0
         best = rep["ranking"][0]
         row = {"id": it["id"], "verdict": rep["verdict"], "effects": rep["effects"], "steps": rep["steps"],

@@ -183,7 +183,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     if choice.verdict != "none" and len(effects) > 1:
         choice, combos, chain = _combinations(pb, results, choice, effects, boots, ss_before, cnt, gap_before,
                                               zmax_before, opt)
-    if choice.verdict != "none":
+    if choice.verdict != "none" and opt["velocity_check"]:
         choice, alts, chain = _velocity_alternatives(pb, choice, chain, results, boots, ss_before, cnt, gap_before,
                                                      zmax_before, opt)
         combos += alts
