@@ -1,7 +1,7 @@
 """The FE spring in the loop: exchange-step convergence, FE energy balance, and the wall time of a 60 s ride.
 
     nice -n 10 python benchmarks/bench_ride_fe.py [--part halving|timing|all] [--halving-duration 10]
-        [--steps 2e-3 1e-3 5e-4] [--out benchmarks/results/ride_fe.md]
+        [--steps 2e-3 1e-3 5e-4] [--halving-class 4] [--halving-speed 20] [--out benchmarks/results/ride_fe.md]
 
 halving: class 4 at 20 m/s, the reference spring (mu = 0.3, 20 mm elements), rides of ``--halving-duration`` s
 with exchange steps h = 2, 1, 0.5 ms; body acceleration RMS, Sperling Wz, bogie RMS and spring-force RMS of each
@@ -25,7 +25,7 @@ import time
 
 #: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
 #: list is written from this)
-RESULTS = ("ride_fe.md", "ride_fe_runs/")
+RESULTS = ("ride_fe.md", "ride_fe_halving_*.md", "ride_fe_runs/")
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
@@ -67,6 +67,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=("halving", "timing", "schemes", "all"), nargs="+", default=["all"])
     ap.add_argument("--halving-duration", type=float, default=10.0)
+    ap.add_argument("--halving-class", type=int, default=4, help="track class of the halving rides (default 4)")
+    ap.add_argument("--halving-speed", type=float, default=20.0, help="speed of the halving rides [m/s] (default 20)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--steps", type=float, nargs="+", default=[2e-3, 1e-3, 5e-4],
                     help="exchange steps of the halving part [s] (rides not stored are run)")
@@ -80,17 +82,18 @@ def main(argv=None) -> int:
     lines = ["# The FE spring in the loop: exchange step, energy balance, wall time", "",
              f"{platform.machine()}, {os.cpu_count()} cores (shared with other work: wall times are upper bounds); "
              f"reference spring (mu = 0.3, 20 mm elements, half model), supports force channel, class 4 rail "
-             f"(seed 0), 20 m/s.", ""]
+             f"(seed 0), 20 m/s (the halving rides: class {args.halving_class}, {args.halving_speed:g} m/s).", ""]
     args.part = set(args.part)
     if args.part & {"halving", "all"}:
-        D = args.halving_duration
+        D, C, V = args.halving_duration, args.halving_class, args.halving_speed
+        case = "" if (C, V) == (4, 20.0) else f"c{C}_v{V:g}_"  # the default case keeps its stored names
         rows = []
         for h in sorted(args.steps, reverse=True):
-            s = _ride(f"halving_{D:g}s_h{h * 1e3:g}ms", speed=20.0, duration=D, length=20.0 * D + 60.0, h=h,
-                      workers=args.workers, fresh=args.fresh, stored_only=args.stored_only)
+            s = _ride(f"halving_{case}{D:g}s_h{h * 1e3:g}ms", speed=V, duration=D, length=V * D + 60.0, h=h,
+                      workers=args.workers, fresh=args.fresh, stored_only=args.stored_only, track_class=C)
             if s is not None:
                 rows.append((h, s))
-        lines += [f"## Exchange-step halving ({D:g} s rides)", "",
+        lines += [f"## Exchange-step halving ({D:g} s rides, class {C} at {V:g} m/s)", "",
                   "| h [ms] | FE sub-steps per h | body RMS [m/s^2] | change on halving | Wz | bogie RMS [m/s^2] "
                   "| spring-force RMS [N] | change | FE energy-balance error (max of 4) | wall [s] | CPU per process "
                   "per ride second [s] |",
