@@ -186,7 +186,7 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     if choice.verdict != "none" and opt["velocity_check"]:
         choice, alts, chain = _velocity_alternatives(pb, choice, chain, results, boots, ss_before, cnt, gap_before,
                                                      zmax_before, opt)
-        combos += alts
+        combos += [a for a in alts if a not in results]  # a single effect is in the ranking already
     verdict, best, ties = choice.verdict, choice.best, choice.ties
 
     separating = None
