@@ -51,18 +51,11 @@ RESULTS = ("accuracy_loops.md", "accuracy_loops.png", "accuracy_loops_causes.md"
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
+from bench_gap_independent import ccx_tag as spring_tag  # noqa: E402  (the CalculiX results' name of a spring file)
 
 CCX = ROOT / "benchmarks" / "calculix" / "results"
 FREQUENCY = 2.0  # [Hz] the rig frequency of the comparison (issue 10)
 SIZES = (0.02, 0.01)  # [m] the default mesh and one twice as fine
-
-
-def spring_tag(path):
-    """The CalculiX results' folder name of a spring file (``benchmarks/calculix/run.py``'s tag)."""
-    sys.path.insert(0, str(ROOT / "benchmarks" / "calculix"))
-    from run import spring_tag as tag
-
-    return tag(path)
 
 
 def ccx_folder(spring=None):

@@ -37,7 +37,6 @@ SHOWN = (("body_accel_rms_m_per_s2", "body RMS"), ("sperling_wz", "Wz"), ("sprin
 
 
 def main(argv=None) -> int:
-    from leafspring.io import write_json
     from leafspring.vehicle.element import read_element
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -55,22 +54,14 @@ def main(argv=None) -> int:
     case = {"kind": "random", "class": a.track_class, "speed": a.speed, "duration": a.duration}
     base = read_element(a.element)
 
-    def ride(el):
-        tmp = Path(a.out).with_suffix(".element.toml")
-        try:
-            el.write(tmp)
-            return _ride_element(case, tmp)
-        finally:
-            tmp.unlink(missing_ok=True)
-
     rows = []
     for f in STIFFNESS_FACTORS:
         el = dataclasses.replace(base, elastic_stiffness=base.elastic_stiffness * f,
                                  stiffness=np.asarray(base.stiffness) * f)
-        rows.append((f"stiffness x {f:g}", ride(el)))
+        rows.append((f"stiffness x {f:g}", _ride_element(case, el)))
         print(rows[-1][0], {k: rows[-1][1][k] for k, _ in SHOWN}, file=sys.stderr, flush=True)
     for f in DAMPING_FACTORS:
-        rows.append((f"damping x {f:g}", ride(dataclasses.replace(base, damping=base.damping * f))))
+        rows.append((f"damping x {f:g}", _ride_element(case, dataclasses.replace(base, damping=base.damping * f))))
         print(rows[-1][0], {k: rows[-1][1][k] for k, _ in SHOWN}, file=sys.stderr, flush=True)
     lines = [f"# The element ride's sensitivity to the element ({name})", "",
              f"Element `{Path(a.element).name}` with its stiffnesses (k_inf, every k_j; slip displacements kept) "

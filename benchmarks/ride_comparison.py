@@ -102,15 +102,17 @@ def _ride_fe(case, workers):
     return s
 
 
-def _ride_element(case, element_file):
+def _ride_element(case, element):
     """(c) the element ride (what ``leafspring ride --element FILE`` runs), over the same rail and ride time as
     the others, every step kept; bogie and spring-force RMS with the FE ride's definitions (the two bogies'
-    RMS in quadrature; one spring's force about its preload, the four axles' RMS in quadrature)."""
-    from leafspring.vehicle.element import read_element
+    RMS in quadrature; one spring's force about its preload, the four axles' RMS in quadrature). ``element``:
+    an element file or a :class:`~leafspring.vehicle.element.SpringElement`."""
+    from leafspring.vehicle.element import SpringElement, read_element
     from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
 
-    res = simulate_element(_track(case), ElementRideConfig(speed=case["speed"], output_rate=None),
-                           read_element(element_file), duration=case.get("duration"))
+    el = element if isinstance(element, SpringElement) else read_element(element)
+    res = simulate_element(_track(case), ElementRideConfig(speed=case["speed"], output_rate=None), el,
+                           duration=case.get("duration"))
     sm = res.summary
     s = {k: sm[k] for k in ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz")}
     s["bogie_accel_rms_m_per_s2"] = float(np.sqrt((sm["bogie1_accel_rms_m_per_s2"] ** 2

@@ -93,6 +93,12 @@ class Surrogate:
             s = np.linspace(0.0, l, 200)
             mass += spec.density * b * (2 * np.trapezoid(spec.thickness(i, s), s)
                                         + spec.clamp_length * lf.center_thickness)
+        return cls._beam_prior(spec, k, mass)
+
+    @classmethod
+    def _beam_prior(cls, spec, k, mass) -> "Surrogate":
+        """The prior from a beam-theory stiffness ``k`` and the leaves' ``mass``: stuck 1.5 k, the spring's mu,
+        a third of the mass."""
         return cls(k1=k, k_stick=1.5 * k, friction_gain=0.25, mu_static=spec.friction,
                    mu_kinetic=spec.friction, mass=mass / 3.0)
 
@@ -119,8 +125,7 @@ class Surrogate:
                 k += 1.0 / np.trapezoid(u ** 2 / (E * inertia), u)
             s = np.linspace(-front, rear, 801)
             mass += spec.density * np.trapezoid(spec.leaf_width(i, s) * spec.leaf_thickness(i, s), s)
-        return cls(k1=k, k_stick=1.5 * k, friction_gain=0.25, mu_static=spec.friction,
-                   mu_kinetic=spec.friction, mass=mass / 3.0)
+        return cls._beam_prior(spec, k, mass)
 
     # ---- parameter vector for the kernels ------------------------------------------
     def vector(self) -> np.ndarray:
