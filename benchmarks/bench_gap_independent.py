@@ -1,6 +1,7 @@
 """Blind benchmark of the gap diagnosis on rig data its own model did not make (the CalculiX continuum).
 
     python benchmarks/bench_gap_independent.py --budget              # FE vs CalculiX (mu 0.3): the model-form budget
+    python benchmarks/bench_gap_independent.py --budget --spring leafspring/data/asymmetric-spring.toml  # a whole spring's
     python benchmarks/bench_gap_independent.py --five --out results/indep_five [--no-budget]
     python benchmarks/bench_gap_independent.py --out results/bench_gap_independent [--stream indep1] [--no-budget]
 
@@ -19,7 +20,9 @@ labels are read only after each diagnosis is stored.
 
 ``--budget`` measures the model-form budget (``gap.budget``): the FE at the nominal spring against the
 CalculiX records at mu 0.3 (static and every loop amplitude present), stored with the spring's cached FE
-records, so every later diagnosis of that spring and solver settings adds it to the noise.
+records, so every later diagnosis of that spring and solver settings adds it to the noise. ``--spring FILE``
+measures it for a spring meshed whole with CalculiX full-spring records (``benchmarks/calculix/run.py loops
+--spring FILE``; its static path and loops at the file's own mu), the FE of that spring file as the model.
 
 "Above the floor" (scored separately): the noise-free campaign against the noise-free CalculiX campaign
 at mu 0.3 without the effect (same tests), in units of the diagnoser's feature sigma (noise and model
@@ -39,7 +42,7 @@ import numpy as np
 
 #: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
 #: list is written from this)
-RESULTS = ("gap_independent_indep*.md", "gap_budget.md")
+RESULTS = ("gap_independent_indep*.md", "gap_budget.md", "gap_budget_*.md")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -66,9 +69,13 @@ AMPLITUDES = (0.0005, 0.001, 0.0025, 0.005, 0.010, 0.015)
 # misses (re-diagnosed for the cause), nothing of indep4 seen before its run. "indep5": the same plan and
 # diagnoser on a fresh seed, for the FE with the band structural damping and the 100 Hz force channel of the
 # rig (spring key [damping] upper_frequency; the budget re-measured on it); no rule of the diagnoser changed
-# since indep4; nothing of indep5 seen before its run.
+# since indep4; nothing of indep5 seen before its run. "indep6": the same plan on a fresh seed for the
+# diagnoser of several effects at once (the search over combinations, gap.diagnose's velocity check of a
+# Stribeck verdict): do single effects and effect-free campaigns stay right with it? Nothing of indep6 seen
+# before its run.
 STREAMS = {"indep1": 0x1DE9_0001_2026, "indep2": 0x1DE9_0002_2026, "indep3": 0x1DE9_0003_2026,
-           "indep4": 0x1DE9_0004_2026, "indep5": 0x1DE9_0005_2026, "indep-tune": 0x1DE9_7E57}
+           "indep4": 0x1DE9_0004_2026, "indep5": 0x1DE9_0005_2026, "indep6": 0x1DE9_0006_2026,
+           "indep-tune": 0x1DE9_7E57}
 TRANSFORMS = ("series_compliance", "bushing_viscoelastic", "viscous_damping", "signal_delay", "added_mass",
               "force_gain")
 N_NONE, N_PER_EFFECT, N_DRIFT = 8, 3, 2
@@ -175,16 +182,19 @@ FIVE = [  # the issue's five campaigns: static + loops at 5, 10, 15 mm, noise 2e
 ]
 
 
-def measure_and_store_budget(rig, amplitudes, mesh_size=None, penalty_factors=None, sensitivity=True):
+def measure_and_store_budget(rig, amplitudes, mesh_size=None, penalty_factors=None, sensitivity=True,
+                             spring_file=None):
     """The model-form budget of ``rig`` against the CalculiX records at mu 0.3, with the FE's mesh
     sensitivity (element size halved, or ``mesh_size``) and contact-penalty sensitivity (x
-    ``penalty_factors``, default 2 and 0.5) unless ``sensitivity`` is False; stored with the rig's records."""
+    ``penalty_factors``, default 2 and 0.5) unless ``sensitivity`` is False; stored with the rig's records.
+    ``spring_file``: the rig's spring file when it is not the reference (its CalculiX records,
+    :func:`base_records`)."""
     from dataclasses import replace
 
     from leafspring.gap.budget import PENALTY_FACTORS, measure_budget, sensitivity_settings, write_budget
     from leafspring.gap.model import FERig
 
-    refs = base_records(0.3, amplitudes)
+    refs = base_records(0.3, amplitudes, spring_file=spring_file)
     mesh_rig, pen_rigs, note = None, [], ""
     if sensitivity:
         factors = tuple(penalty_factors or PENALTY_FACTORS)
@@ -196,35 +206,43 @@ def measure_and_store_budget(rig, amplitudes, mesh_size=None, penalty_factors=No
             r.prefetch([(c, None) for c, _ in refs], workers=2)
         note = (f"; mesh sensitivity: FE at {mesh_settings.element_size:g} m elements; penalty sensitivity: contact "
                 f"penalty x {', '.join(f'{f:g}' for f in factors)}")
+    what = f"{Path(spring_file).name}, meshed whole, " if spring_file else ""
     b = measure_budget(rig, refs, mesh_rig=mesh_rig, penalty_rigs=pen_rigs,
-                       source="CalculiX 2-D plane-stress continuum, mu 0.3 (benchmarks/calculix): "
+                       source=f"CalculiX 2-D plane-stress continuum, {what}mu 0.3 (benchmarks/calculix): "
                               + ", ".join(c["name"] for c, _ in refs) + note)
     return write_budget(rig, b), b
 
 
-def calculix_files(mu, amplitudes, folder=CCX):
-    """The CalculiX result files :func:`base_records` reads at friction ``mu`` (those present)."""
+def calculix_files(mu, amplitudes, folder=CCX, spring_file=None):
+    """The CalculiX result files :func:`base_records` reads at friction ``mu`` (those present; a whole
+    spring's ``spring_file``: its static path at its own mu and its folder's loops)."""
     names = [f"static_mu{mu:g}.csv"] + [f"loop_mu{mu:g}_A{a * 1e3:g}mm.csv" for a in amplitudes]
+    if spring_file is not None:
+        from leafspring.fem.spring import load_spring
+
+        tag = ccx_tag(spring_file)
+        static = f"static_{tag}.csv" if abs(mu - load_spring(spring_file).friction) < 1e-12 else f"{tag}/static_mu{mu:g}.csv"
+        names = [static] + [f"{tag}/{n}" for n in names[1:]]
     return [Path(folder) / n for n in names if (Path(folder) / n).exists()]
 
 
-def ship_budget(rig, b, amplitudes):
+def ship_budget(rig, b, amplitudes, spring_file=None):
     """Write the measured budget ``b`` with its inputs (``gap.budget.budget_inputs``) where a diagnosis on a
     fresh cache finds it (``gap.budget.shipped_budget_path``); returns the path."""
     from leafspring.gap.budget import budget_inputs, shipped_budget_path
     from leafspring.io import write_json
 
     p = shipped_budget_path(rig)
-    write_json(p, {**b, "inputs": budget_inputs(rig, calculix_files(0.3, amplitudes)),
+    write_json(p, {**b, "inputs": budget_inputs(rig, calculix_files(0.3, amplitudes, spring_file=spring_file)),
                    "amplitudes_m": list(amplitudes)})
     return p
 
 
-def budget_md(b, command):
+def budget_md(b, command, spring="reference spring's"):
     """The stored budget as tables: per test, the combined budget and its parts (percent of the feature scale)."""
     from leafspring.gap.features import FEATURES
 
-    lines = ["# Model-form budget of the reference spring's FE (stored with its cached FE records)", "",
+    lines = [f"# Model-form budget of the {spring} FE (stored with its cached FE records)", "",
              f"`{command}`", "", f"Source: {b['source']}", "", f"Rule: {b['rule']}.", ""]
     for kind in ("static", "cyclic"):
         tests = [(n, t) for n, t in b["per_test"].items() if t["kind"] == kind]
@@ -281,6 +299,9 @@ def main(argv=None) -> int:
                     help="with --budget: contact-penalty factors of the penalty sensitivity (default 2,0.5)")
     ap.add_argument("--no-sensitivity", action="store_true",
                     help="with --budget: the CalculiX difference alone (no mesh / penalty sensitivity)")
+    ap.add_argument("--spring", default=None, metavar="FILE",
+                    help="with --budget: a spring meshed whole (its CalculiX full-spring records) instead of the "
+                         "reference")
     ap.add_argument("--no-budget", action="store_true", help="diagnose with noise only (ignore a stored budget)")
     ap.add_argument("--amplitudes", default=None, help="loop amplitudes [mm], comma-separated (default 0.5,1,2.5,5,10,15;"
                                                        " --five: 5,10,15)")
@@ -297,17 +318,22 @@ def main(argv=None) -> int:
     from leafspring.gap.model import make_rig
     from leafspring.io import atomic_write, write_json
 
-    spring = load_spring()
+    if args.spring and not args.budget:
+        ap.error("--spring: only with --budget (the streams are the reference spring's; "
+                 "gap_combined_independent.py --stream asym1 diagnoses a whole spring)")
+    spring = load_spring(args.spring)
     rig = make_rig(spring, "fe", cache_dir=args.cache)
     amps = (tuple(float(a) * 1e-3 for a in args.amplitudes.split(",")) if args.amplitudes
             else ((0.005, 0.010, 0.015) if args.five else AMPLITUDES))
     if args.budget:
         pen = tuple(float(v) for v in args.penalty.split(",")) if args.penalty else None
-        path, b = measure_and_store_budget(rig, amps, args.mesh, pen, sensitivity=not args.no_sensitivity)
+        path, b = measure_and_store_budget(rig, amps, args.mesh, pen, sensitivity=not args.no_sensitivity,
+                                           spring_file=args.spring)
         print(f"model-form budget -> {path}")
         if args.ship:
-            print(f"shipped model-form budget -> {ship_budget(rig, b, amps)}")
-        md = budget_md(b, "python benchmarks/bench_gap_independent.py " + " ".join(sys.argv[1:] if argv is None else argv))
+            print(f"shipped model-form budget -> {ship_budget(rig, b, amps, args.spring)}")
+        md = budget_md(b, "python benchmarks/bench_gap_independent.py " + " ".join(sys.argv[1:] if argv is None else argv),
+                       f"{Path(args.spring).name}" if args.spring else "reference spring's")
         if args.table:
             with atomic_write(Path(args.table)) as fh:
                 fh.write(md)

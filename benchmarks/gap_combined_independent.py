@@ -26,7 +26,23 @@ on independent records (the combined search as designed on the surrogate's own c
 ``gap_combined_surrogate.py`` seeds 22 and 23); nothing of comb1 seen before its run. "comb2": the same plan
 on a fresh seed, for the diagnoser that checks a verdict with a Stribeck law against a Coulomb mu plus a
 velocity-like rig effect (``gap.diagnose.VELOCITY_LIKE``), designed on comb1's four misses (each re-diagnosed:
-two now right, two still wrong); nothing of comb2 seen before its run.
+two now right, two still wrong); nothing of comb2 seen before its run. "asym1": the asymmetric spring
+(``leafspring/data/asymmetric-spring.toml``, meshed whole; its CalculiX full-spring records at mu 0.3 and 0.2,
+``benchmarks/calculix/results/asymmetric/``, loops at 1, 5, 10 mm and the static path at mu 0.3), diagnosed
+with that spring's own FE as the model and no model-form budget (none is shipped for it: the floor is the
+noise alone): half of its campaigns with two or three effects at once, the others one effect or none, for the
+diagnoser of comb2; nothing of asym1 seen before its run. "asym2": the same plan on a fresh seed, for the
+model-form budget of the asymmetric spring's FE (``bench_gap_independent.py --budget --spring FILE``,
+shipped in ``leafspring/data/model-budget/``), measured after asym1 named a friction mu 0.3017 beside a series
+spring (its effect-free campaigns fitted mu 0.302 and 0.3006: the FE's model-form offset, which without a
+budget stands above a noise-only floor); asym2 is diagnosed with the budget and, as the before, with
+``--no-budget``; nothing of asym2 seen before its runs. "comb3" (the reference spring) and "asym3" (the
+asymmetric spring, its budget): the same plans on fresh seeds, for the diagnoser whose Stribeck check puts a
+Coulomb mu with any one-parameter rig effect in the Stribeck law's place and takes a set of fewer parameters
+that leaves no held-out gap in excess of the noise outright (``gap.diagnose.ONE_PARAMETER_RIG``), designed on
+asym2's misses (a friction off nominal with a signal delay, and with a force gain, both named a Stribeck law;
+re-diagnosed: both right, the three-effect miss still wrong); each stream diagnosed with that check and, as the
+before, with ``--stribeck-alternatives velocity``; nothing of comb3 or asym3 seen before their runs.
 """
 from __future__ import annotations
 
@@ -43,8 +59,12 @@ from bench_gap_independent import (AMPLITUDES, NOISE_F, NOISE_X, base_records, b
                                    params_ok, visibility)
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
-RESULTS = ("gap_combined_independent_comb*.md",)
-STREAMS = {"comb1": 0xC0B1_0001_2026, "comb2": 0xC0B1_0002_2026}
+RESULTS = ("gap_combined_independent_comb*.md", "gap_combined_independent_asym*.md")
+STREAMS = {"comb1": 0xC0B1_0001_2026, "comb2": 0xC0B1_0002_2026, "asym1": 0xA5E1_0001_2026,
+           "asym2": 0xA5E1_0002_2026, "comb3": 0xC0B1_0003_2026, "asym3": 0xA5E1_0003_2026}
+#: the spring of a stream other than the reference's (a spring file meshed whole, with CalculiX loops)
+ASYMMETRIC = str(Path(__file__).resolve().parents[1] / "leafspring" / "data" / "asymmetric-spring.toml")
+STREAM_SPRINGS = {"asym1": ASYMMETRIC, "asym2": ASYMMETRIC, "asym3": ASYMMETRIC}
 FRICTION_PAIRS = ("force_gain", "series_compliance", "signal_delay", "viscous_damping")
 RIG_PAIRS = (("series_compliance", "signal_delay"), ("signal_delay", "force_gain"),
              ("viscous_damping", "force_gain"), ("series_compliance", "force_gain"))
@@ -60,10 +80,16 @@ def plan(stream):
 
     rng = np.random.default_rng(np.random.SeedSequence(STREAMS[stream]))
     items = [([], 0.3)] * N_NONE
-    for mu in (0.2, 0.4):
-        items += [([e], mu) for e in FRICTION_PAIRS]
-    for j, pair in enumerate(RIG_PAIRS * 2):
-        items.append((list(pair), 0.3))
+    if stream in STREAM_SPRINGS:
+        # a spring with CalculiX loops at mu 0.3 and 0.2 only: half combined (friction 0.2 plus each rig
+        # effect, the four rig pairs), half single (friction 0.2 twice, each rig effect) or effect-free
+        items += [([], 0.2)] * 2 + [([e], 0.3) for e in FRICTION_PAIRS]
+        items += [([e], 0.2) for e in FRICTION_PAIRS] + [(list(pair), 0.3) for pair in RIG_PAIRS]
+    else:
+        for mu in (0.2, 0.4):
+            items += [([e], mu) for e in FRICTION_PAIRS]
+        for j, pair in enumerate(RIG_PAIRS * 2):
+            items.append((list(pair), 0.3))
     out = []
     for j, i in enumerate(rng.permutation(len(items))):
         rig, mu = items[i]
@@ -88,13 +114,14 @@ def truth_of(item):
     return join_params(parts)
 
 
-def build(out, records, item, noise, seed, label_path=None):
+def build(out, records, item, noise, seed, label_path=None, spring_file=None):
     """Campaign folder from the CalculiX records: rig effects in the signal chain's order, then noise."""
     from leafspring.gap.effects import ORDER
 
     name, params = truth_of(item)
     chain = sorted(item["rig_effects"], key=lambda ep: ORDER.index(ep[0]))
-    build_campaign(out, records, name, params, noise, seed, label_path, base_mu=item["mu"], chain=chain)
+    build_campaign(out, records, name, params, noise, seed, label_path, base_mu=item["mu"], chain=chain,
+                   spring_file=spring_file)
 
 
 def params_within(truth, tp, fp):
@@ -127,6 +154,13 @@ def main(argv=None) -> int:
     ap.add_argument("--without-velocity-check", action="store_true",
                     help="diagnose without checking a Stribeck verdict against a Coulomb mu plus a velocity-like "
                          "rig effect (the diagnoser before comb2; give another --out)")
+    ap.add_argument("--stribeck-alternatives", choices=("rig", "velocity"), default="rig",
+                    help="what a Stribeck verdict is checked against: a Coulomb mu with any one-parameter rig effect "
+                         "(default) or with a viscous damping or signal delay only (the diagnoser before comb3 and "
+                         "asym3; give another --out)")
+    ap.add_argument("--no-budget", action="store_true",
+                    help="diagnose with the noise alone as the floor (ignore a stored or shipped model-form budget; "
+                         "give another --out)")
     ap.add_argument("--stored-only", action="store_true",
                     help="the table of the campaigns diagnosed so far (OUT/results/); diagnose nothing")
     a = ap.parse_args(argv)
@@ -138,6 +172,7 @@ def main(argv=None) -> int:
         items = [it for it in items if (out / "results" / f"{it['id']}.json").exists()]
         if not items:
             ap.error(f"no campaign of {a.stream} diagnosed in {out / 'results'} yet")
+    spring_file = STREAM_SPRINGS.get(a.stream)
     rig = None  # the FE rig, built when the first campaign is diagnosed (--stored-only builds none)
     bases, rows, t_start = {}, [], time.monotonic()
     ref_dir = out / "clean" / "reference-mu0.3"
@@ -148,18 +183,19 @@ def main(argv=None) -> int:
             continue
         for mu in {it["mu"], 0.3}:
             if mu not in bases:
-                bases[mu] = base_records(mu, AMPLITUDES)
+                bases[mu] = base_records(mu, AMPLITUDES, spring_file=spring_file)
         noise = (NOISE_X * it["noise_factor"], NOISE_F * it["noise_factor"])
         cdir, ldir = out / "campaigns" / it["id"], out / "labels"
-        build(cdir, bases[it["mu"]], it, noise, it["seed"], ldir / f"{it['id']}.json")
-        build(out / "clean" / it["id"], bases[it["mu"]], it, (0.0, 0.0), it["seed"])
+        build(cdir, bases[it["mu"]], it, noise, it["seed"], ldir / f"{it['id']}.json", spring_file)
+        build(out / "clean" / it["id"], bases[it["mu"]], it, (0.0, 0.0), it["seed"], spring_file=spring_file)
         if not (ref_dir / "campaign.toml").exists():
-            build(ref_dir, bases[0.3], {"rig_effects": [], "mu": 0.3}, (0.0, 0.0), 0)
+            build(ref_dir, bases[0.3], {"rig_effects": [], "mu": 0.3}, (0.0, 0.0), 0, spring_file=spring_file)
         if rig is None:
-            rig = make_rig(load_spring(), "fe", cache_dir=a.cache)
+            rig = make_rig(load_spring(spring_file), "fe", cache_dir=a.cache)
         t0 = time.monotonic()
-        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget="auto",
-                            options={"velocity_check": False} if a.without_velocity_check else None)
+        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget=None if a.no_budget else "auto",
+                            options={"velocity_check": not a.without_velocity_check,
+                                     "stribeck_alternatives": a.stribeck_alternatives})
         dt = time.monotonic() - t0
         best = rep["ranking"][0]
         row = {"id": it["id"], "verdict": rep["verdict"], "effects": rep["effects"], "steps": rep["steps"],
@@ -186,7 +222,8 @@ def main(argv=None) -> int:
         print(f"shard {a.shard}: {len(rows)} campaigns done; run again without --shard for the summary")
         return 0
     md = summary_md(rows, "nice -n 10 python benchmarks/gap_combined_independent.py "
-                    + " ".join(sys.argv[1:] if argv is None else argv), n_plan=len(plan(a.stream)[: a.limit]))
+                    + " ".join(sys.argv[1:] if argv is None else argv), n_plan=len(plan(a.stream)[: a.limit]),
+                    spring=Path(spring_file).name if spring_file else "reference spring")
     write_json(out / "summary.json", {"rows": rows})
     for path in [out / "summary.md"] + ([Path(a.table)] if a.table else []):
         with atomic_write(path) as fh:
@@ -195,8 +232,12 @@ def main(argv=None) -> int:
     return 0
 
 
-def summary_md(rows, command, n_plan=None):
+def summary_md(rows, command, n_plan=None, spring="reference spring"):
     comb = [r for r in rows if "+" in r["truth"]]
+    single = [r for r in rows if r["truth"] != "none" and "+" not in r["truth"]]
+    svis = [r for r in single if r["visible"]]
+    sright = [r for r in svis if r["named_right"]]
+    spok = [r["params_ok"] for r in sright if r["params_ok"] is not None]
     vis = [r for r in comb if r["visible"]]
     right = [r for r in vis if r["named_right"]]
     pok = [r["params_ok"] for r in right if r["params_ok"] is not None]
@@ -208,7 +249,7 @@ def summary_md(rows, command, n_plan=None):
 
     done = f"{len(rows)} campaigns" + (f" of the stream's {n_plan} diagnosed so far" if n_plan and n_plan > len(rows)
                                        else "")
-    lines = [f"# Several withheld effects on CalculiX base records ({done}, reference spring)", "",
+    lines = [f"# Several withheld effects on CalculiX base records ({done}, {spring})", "",
              f"`{command}`", "",
              f"- combined campaigns above the noise-and-model floor: every withheld effect named and none extra "
              f"{frac(len(right), len(vis))} (goal >= 80 %); all combined campaigns {frac(sum(r['named_right'] for r in comb), len(comb))}",
@@ -216,6 +257,10 @@ def summary_md(rows, command, n_plan=None):
              f"- median held-out shrink of the gap beyond the floor when named right: "
              f"{(f'{np.median(shr):.0%}' if shr else '-')} (goal >= 70 %)",
              f"- effect-free campaigns with verdict none: {frac(sum(r['verdict'] == 'none' for r in none), len(none))}",
+             *([f"- single-effect campaigns above the floor named right (top-1): {frac(len(sright), len(svis))} "
+                f"(goal >= 85 %); parameters within tolerance when named right: {frac(int(sum(spok)), len(spok))}"]
+               if single else []),
+             f"- model-form budget in the floor: {frac(sum(bool(r.get('budget')) for r in rows), len(rows))} campaigns",
              f"- median diagnosis time: {np.median([r['elapsed_s'] for r in rows]):.0f} s" if rows else "", "",
              "| campaign | base | withheld | parameters | noise x | visible (rms/max z) | gap before | verdict | "
              "fitted | after (held out) | left unexplained |",

@@ -33,9 +33,13 @@ Method
    single effects. The verdict is the set's names joined by ``+``, or ``unexplained`` if even the chosen
    set does not explain the held-out data; ``steps`` gives the gap after each addition and
    ``unexplained`` what stays above the floor. A verdict with a Stribeck law (three parameters) is then
-   checked against the sets that put a Coulomb mu and a velocity-like rig effect (viscous damping, signal
-   delay) in its place, or the rig effect alone (:func:`_velocity_alternatives`): the same tie and Occam rules
-   choose, so that the Stribeck law stays only when it beats them by more than the tie margin.
+   checked against the sets that put a Coulomb mu and a one-parameter rig effect (viscous damping, signal
+   delay, series spring, added mass, force gain) in its place, or the rig effect alone
+   (:func:`_velocity_alternatives`): the same tie and Occam rules choose, so that the Stribeck law stays only
+   when it beats them by more than the tie margin, and, as of a nested pair, a set with fewer parameters that
+   explains the data and leaves no held-out gap in excess of the noise (RMS z <= 1) is taken outright
+   (option ``stribeck_alternatives``: ``"rig"``, the default; ``"velocity"``, the check before the asym2
+   stream: viscous damping and signal delay only, the tie and Occam rules only).
 6. **Uncertainty.** Bootstrap over tests of the held-out gap and shrink.
 
 This module runs those steps (:func:`diagnose`, :func:`run_diagnosis`) and turns a verdict into a
@@ -50,8 +54,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .effects import LIBRARY, MAX_COMBINED, SPRING_LEVEL, combined_name, compatible, components, join_params, \
-    nominal_params, split_params
+from .effects import LIBRARY, MAX_COMBINED, SPRING_LEVEL, combined_name, compatible, components, effect_def, \
+    join_params, nominal_params, split_params
 from .fit import parameter_uncertainty
 from .localize import localize, separating_test
 from .predict import Problem, anchor_laws
@@ -159,6 +163,12 @@ def diagnose(campaign, rig, surrogate, n_folds=None, effects=LIBRARY, progress=N
     ``budget``: the model-form budget (``gap.budget``): "auto" (the one stored with the rig's FE
     records, if any), a budget dict, or None (noise only)."""
     opt = dict(DEFAULTS, **(options or {}))
+    unknown = sorted(set(opt) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"diagnosis options {', '.join(map(repr, unknown))}: not among {', '.join(sorted(DEFAULTS))}")
+    if opt["stribeck_alternatives"] not in ("rig", "velocity"):
+        raise ValueError(f"diagnosis option stribeck_alternatives={opt['stribeck_alternatives']!r}: give 'rig' (a "
+                         "Coulomb mu with any one-parameter rig effect) or 'velocity' (viscous damping, signal delay)")
     t0 = time.monotonic()
     pb = Problem(campaign, rig, surrogate, n_folds, budget=budget)
     n = len(pb.cases)
@@ -254,6 +264,8 @@ def _effects_of(row) -> list[dict]:
 #: rig effects whose force follows the clamp velocity: with the friction off nominal, either can be fitted by a
 #: Stribeck law (a velocity-dependent friction force), so a verdict with a Stribeck law is checked against them
 VELOCITY_LIKE = ("viscous_damping", "signal_delay")
+#: the rig effects of one parameter: with a Coulomb mu, two parameters against a Stribeck law's three
+ONE_PARAMETER_RIG = tuple(e for e in LIBRARY if e not in SPRING_LEVEL and len(effect_def(e).params) == 1)
 
 
 def _velocity_alternatives(pb, choice, chain, singles, boots, ss_before, cnt, gap_before, zmax_before, opt):
@@ -271,7 +283,9 @@ def _velocity_alternatives(pb, choice, chain, singles, boots, ss_before, cnt, ga
     st = fitted["stribeck_friction"]
     rest = [e for e in parts if e != "stribeck_friction"]
     alts = []
-    for v in VELOCITY_LIKE:
+    rig_check = opt.get("stribeck_alternatives", "rig") != "velocity"
+    # the rig effects this diagnosis considers (the "velocity" check: both, as before)
+    for v in [e for e in ONE_PARAMETER_RIG if e in by] if rig_check else VELOCITY_LIKE:
         for head in (("friction_coefficient", v), (v,)):
             cand = tuple(rest) + head
             if v in rest or not compatible(cand):
@@ -291,6 +305,15 @@ def _velocity_alternatives(pb, choice, chain, singles, boots, ss_before, cnt, ga
         return choice, [], chain
     pool = sorted([best] + alts, key=lambda r: r.row["gap_after_heldout"])
     ch = choose(pool, boots, gap_before, zmax_before, opt)
+    if rig_check and "stribeck_friction" in components(ch.best.effect):
+        # Occam across sets that are not nested, by the nested pair's rule: a set of fewer parameters that
+        # explains the data and leaves no held-out gap in excess of the noise cannot be beaten by more
+        n_best = len(effect_def(ch.best.effect).params)
+        quiet = [r for r in alts if len(effect_def(r.effect).params) < n_best and r.row["gap_after_heldout"] <= 1.0
+                 and explains(r, gap_before, zmax_before, opt)]
+        if quiet:
+            pick = min(quiet, key=lambda r: (len(effect_def(r.effect).params), r.row["gap_after_heldout"]))
+            ch = Choice(pick.effect, pick, [])
     if ch.best is best:
         return choice, alts, chain
     return ch, alts, chain[:-1] + [ch.best]

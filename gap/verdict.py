@@ -44,7 +44,8 @@ DEFAULTS = dict(
     tie_z=2.0,  # paired-bootstrap z (over tests) below which two candidates may tie ...
     tie_rel=0.15,  # ... if the other's held-out gap is also within 15 % of the best's ...
     tie_abs=0.5,  # ... or within 0.5 noise units of it
-    velocity_check=True,  # a Stribeck verdict is checked against a Coulomb mu + a velocity-like rig effect
+    velocity_check=True,  # a Stribeck verdict is checked against a Coulomb mu + a one-parameter rig effect ...
+    stribeck_alternatives="rig",  # ... any of them, with the noise Occam rule ("velocity": damping, delay only)
 )
 
 

@@ -275,39 +275,49 @@ def test_parameter_interval_covers_the_truth_and_grows_with_the_budget(tmp_path,
 
 # --- the budget shipped for the reference spring: a first diagnosis on a fresh cache carries it
 
-def _shipped():
+#: the springs a budget is shipped for: the reference (None) and the asymmetric spring meshed whole
+SHIPPED_SPRINGS = (None, "asymmetric-spring.toml")
+
+
+def _spring_file(name):
+    return None if name is None else str(Path(__file__).resolve().parents[1] / "leafspring" / "data" / name)
+
+
+def _shipped(name=None):
     from leafspring.gap.budget import shipped_budget_path
     from leafspring.gap.model import FERig
 
-    rig = FERig(load_spring(), cache_dir="/nonexistent-leafspring-cache")  # default settings; nothing is run
+    rig = FERig(load_spring(_spring_file(name)), cache_dir="/nonexistent-leafspring-cache")  # default settings; nothing is run
     p = shipped_budget_path(rig)
-    assert p is not None and p.exists(), f"no budget shipped for the reference spring at the default settings: {p}"
+    assert p is not None and p.exists(), f"no budget shipped for {name or 'the reference spring'} at the default settings: {p}"
     return rig, p, json.loads(p.read_text())
 
 
-def test_shipped_budget_is_tied_to_the_inputs_it_was_measured_from():
+@pytest.mark.parametrize("name", SHIPPED_SPRINGS)
+def test_shipped_budget_is_tied_to_the_inputs_it_was_measured_from(name):
     """The shipped file names the spring hash, solver settings, versions, features and the SHA-256 of every
     CalculiX result file it was measured from; all must still be those of this repository (otherwise
-    re-measure: python benchmarks/bench_gap_independent.py --budget --ship)."""
+    re-measure: python benchmarks/bench_gap_independent.py --budget --ship [--spring FILE])."""
     from leafspring.gap.budget import BUDGET_VERSION, budget_inputs
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     import bench_gap_independent as bench
 
-    rig, p, b = _shipped()
+    rig, p, b = _shipped(name)
     amps = tuple(b["amplitudes_m"])
-    files = bench.calculix_files(0.3, amps)
+    files = bench.calculix_files(0.3, amps, spring_file=_spring_file(name))
     assert sorted(f.name for f in files) == sorted(b["inputs"]["calculix_sha256"])  # the files the bench reads now
     assert b["inputs"] == budget_inputs(rig, files)
     assert b["version"] == BUDGET_VERSION and set(b["components"]) == {"reference", "mesh", "penalty"}
-    assert sorted(b["per_test"]) == sorted(c["name"] for c, _ in bench.base_records(0.3, amps))
+    assert sorted(b["per_test"]) == sorted(c["name"] for c, _ in bench.base_records(0.3, amps, spring_file=_spring_file(name)))
 
 
-def test_shipped_budget_is_consistent_in_itself():
+@pytest.mark.parametrize("name", SHIPPED_SPRINGS)
+def test_shipped_budget_is_consistent_in_itself(name):
     """Per test and feature the combined value is the root sum of squares of its stored parts, and the
     per-kind maxima are the maxima over the tests (stored numbers re-derived: rel 1e-12 covers the last
     bit of a sqrt)."""
-    _, _, b = _shipped()
+    _, _, b = _shipped(name)
     for name, t in b["per_test"].items():
         for k, v in t["relative_error"].items():
             rss = np.sqrt(sum(t["components"].get(c, {}).get(k, 0.0) ** 2 for c in ("reference", "mesh", "penalty")))

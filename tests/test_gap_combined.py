@@ -180,3 +180,56 @@ def test_stribeck_law_against_a_coulomb_mu_with_a_velocity_like_rig_effect(tmp_p
     if effect == "stribeck_friction":
         scored = {r["effect"] for r in res["ranking"]}
         assert {"friction_coefficient+viscous_damping", "friction_coefficient+signal_delay"} <= scored
+
+
+def _candidate(effect, gap, params, n=4, shrink=1.0, zmax=1.0):
+    from leafspring.gap.verdict import Candidate
+
+    row = {"effect": effect, "parameters": params, "gap_after_heldout": gap, "zmax_after": zmax, "shrink": shrink,
+           "plausibility": []}
+    return Candidate(row, np.full(n, gap ** 2), [None] * n)
+
+
+@pytest.mark.parametrize("alternatives,expect", [("rig", "friction_coefficient+force_gain"),
+                                                  ("velocity", "stribeck_friction")])
+def test_stribeck_check_takes_a_coulomb_mu_with_any_one_parameter_rig_effect(monkeypatch, alternatives, expect):
+    """The rule of the check, its fits stubbed: a Stribeck law (three parameters, held-out gap 0.44) against a
+    Coulomb mu with a force gain (two parameters) that leaves no held-out gap in excess of the noise (0.8 <= 1)
+    but is not tied with it by the tie margin and a paired bootstrap. The check with every one-parameter rig
+    effect takes the set of fewer parameters; the check of viscous damping and signal delay only (the rule
+    before) keeps the Stribeck law, whose alternatives it fits (0.93, 3.9) lose by more than the tie margin."""
+    from leafspring.gap import diagnose as dg
+    from leafspring.gap.verdict import DEFAULTS, Choice
+
+    best = _candidate("stribeck_friction", 0.44, {"mu_static": 0.26, "mu_kinetic": 0.19, "v_stribeck": 0.006})
+    singles = [best] + [_candidate(e, g, {}) for e, g in (("friction_coefficient", 4.5), ("force_gain", 18.8),
+                                                          ("signal_delay", 13.3), ("viscous_damping", 18.7),
+                                                          ("series_compliance", 15.7), ("added_mass", 19.2))]
+    gaps = {"friction_coefficient+force_gain": 0.8, "friction_coefficient+signal_delay": 0.93,
+            "friction_coefficient+viscous_damping": 3.9, "friction_coefficient+series_compliance": 4.4,
+            "friction_coefficient+added_mass": 4.5}
+    fitted = []
+
+    def score(pb, name, boots, ss_before, cnt, gap_before, seeds=None):
+        fitted.append(name)
+        return _candidate(name, gaps[name], {})
+
+    monkeypatch.setattr(dg, "_score", score)
+    boots = np.random.default_rng(0).integers(0, 4, size=(200, 4))
+    opt = dict(DEFAULTS, stribeck_alternatives=alternatives)
+    ch, alts, chain = dg._velocity_alternatives(type("P", (), {"mu_nom": 0.3})(), Choice("stribeck_friction", best, []),
+                                                [best], singles, boots, None, None, 18.7, 41.6, opt)
+    assert ch.verdict == expect and ch.best.effect == expect
+    want = {"friction_coefficient+viscous_damping", "friction_coefficient+signal_delay"}
+    assert set(fitted) == (want | {"friction_coefficient+force_gain", "friction_coefficient+series_compliance",
+                                   "friction_coefficient+added_mass"} if alternatives == "rig" else want)
+    assert chain[-1] is ch.best
+
+
+def test_unknown_diagnosis_option_is_refused(tmp_path, rig):
+    out = tmp_path / "camp"
+    make_campaign(rig.spring, out, rig, rig.surrogate, effect=None, params={}, noise=0.002, seed=3, grid="small")
+    with pytest.raises(ValueError, match="stribeck_alternatives"):
+        diagnose(read_campaign(out), rig, rig.surrogate, effects=VELOCITY, options={"stribeck_alternatives": "all"})
+    with pytest.raises(ValueError, match="no_such_option"):
+        diagnose(read_campaign(out), rig, rig.surrogate, effects=VELOCITY, options={"no_such_option": 1})
