@@ -2,7 +2,7 @@
 
 Not a test; a minute. Run::
 
-    python benchmarks/element_sensitivity.py [--class 5] [--speed 10] [--duration 60]
+    python benchmarks/element_sensitivity.py [--class 5] [--speed 10] [--duration 60] [--seeds 0 1 2 3 4]
         [--element leafspring/data/reference-element.toml] [--out benchmarks/results/element_sensitivity.md]
 
 The element ride of one case of ``benchmarks/ride_comparison.py`` (the same rail: class C at V m/s, seed 0,
@@ -12,6 +12,15 @@ times a factor. Body acceleration RMS, Sperling Wz and spring-force RMS are give
 the loop on that rail (its stored run, ``benchmarks/results/ride_comparison_runs/CASE_d.json``). A ride whose
 body RMS moves by several per cent for a 1 % change of the spring's stiffness cannot hold any spring model to
 3 % unless the model's stiffness is right to a fraction of a per cent at every frequency the ride drives.
+
+With ``--seeds`` the stiffness factors are ridden on every rail of those seeds too (same class, speed and ride
+time; seed 0 is the rail above) and a second table gives each factor's mean over the rails, against the
+element at factor 1 on the same rails and against the FE spring's mean over the rails whose FE rides are
+stored (``CASE_seedK_d.json``, ``ride_comparison.py --seeds``): whether the sensitivity is one rail's (a
+resonance sampling a rough realised spectrum) or the ensemble's. ``--conditioning`` adds, for every case of
+the comparison's table (classes 3, 4, 5 at 10-40 m/s, seed 0, the same ride time), the element ride's body RMS
+with its stiffnesses times 0.99 and 1.01: how well one rail's body RMS is conditioned on the spring's
+stiffness, case by case.
 """
 from __future__ import annotations
 
@@ -32,6 +41,7 @@ from ride_comparison import RUNS, _ride_element  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 STIFFNESS_FACTORS = (0.97, 0.99, 1.0, 1.01, 1.03, 1.06)
+ENSEMBLE_FACTORS = (0.98, 0.99, 0.995, 1.0, 1.005, 1.01, 1.02)
 DAMPING_FACTORS = (0.0, 0.5, 2.0, 4.0)
 SHOWN = (("body_accel_rms_m_per_s2", "body RMS"), ("sperling_wz", "Wz"), ("spring_force_rms_N", "force RMS"))
 
@@ -43,6 +53,9 @@ def main(argv=None) -> int:
     ap.add_argument("--class", dest="track_class", type=int, default=5)
     ap.add_argument("--speed", type=float, default=10.0)
     ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--seeds", type=int, nargs="*", default=[], help="rail seeds of the ensemble table (0: the rail above)")
+    ap.add_argument("--conditioning", action="store_true",
+                    help="also the body RMS at stiffness x 0.99 and x 1.01 on every case of the comparison's table")
     ap.add_argument("--element", default=str(ROOT / "leafspring" / "data" / "reference-element.toml"))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "element_sensitivity.md"))
     a = ap.parse_args(argv)
@@ -71,8 +84,73 @@ def main(argv=None) -> int:
              "| FE spring in the loop | " + " | ".join(f"{fe[k]:.4g}" for k, _ in SHOWN) + " |"]
     for label, r in rows:
         lines.append(f"| {label} | " + " | ".join(f"{r[k]:.4g} ({r[k] / fe[k] - 1:+.1%})" for k, _ in SHOWN) + " |")
+    if a.seeds:
+        lines += [""] + _ensemble(a, base, name)
+    if a.conditioning:
+        lines += [""] + _conditioning(a, base)
     emit(lines + [""], a.out)
     return 0
+
+
+def _scaled(base, f):
+    return dataclasses.replace(base, elastic_stiffness=base.elastic_stiffness * f, stiffness=np.asarray(base.stiffness) * f)
+
+
+CONDITIONING_FACTORS = (0.99, 1.01)
+
+
+def _conditioning(a, base):
+    """Every case of the comparison's table (seed 0): body RMS at the stiffness factors against x 1."""
+    lines = ["## Conditioning of each case (seed 0)", "",
+             f"Element body RMS with every stiffness times {' and '.join(f'{f:g}' for f in CONDITIONING_FACTORS)}, "
+             f"against the element as identified, {a.duration:g} s, seed 0 (the table's rails); the last column the "
+             "larger of the two in magnitude per 1 % of stiffness.", "",
+             "| case | body RMS x 1 | " + " | ".join(f"x {f:g}" for f in CONDITIONING_FACTORS) + " | worst per 1 % |",
+             "|---|---|" + "---|" * (len(CONDITIONING_FACTORS) + 1)]
+    for c in (3, 4, 5):
+        for v in (10.0, 20.0, 30.0, 40.0):
+            case = {"kind": "random", "class": c, "speed": v, "duration": a.duration}
+            one = _ride_element(case, base)["body_accel_rms_m_per_s2"]
+            rel = [_ride_element(case, _scaled(base, f))["body_accel_rms_m_per_s2"] / one - 1
+                   for f in CONDITIONING_FACTORS]
+            worst = max(abs(r) / (100 * abs(f - 1)) for r, f in zip(rel, CONDITIONING_FACTORS))
+            lines.append(f"| class{c}_v{v:g}_{a.duration:g}s | {one:.4g} | " + " | ".join(f"{r:+.1%}" for r in rel)
+                         + f" | {worst:.1%} |")
+            print(lines[-1], file=sys.stderr, flush=True)
+    return lines + [""]
+
+
+def _ensemble(a, base, name):
+    """The stiffness factors on every rail of ``a.seeds``: body RMS per rail and the means."""
+    seeds = sorted(set(a.seeds))
+    per = {}   # factor -> [body RMS per seed]
+    for f in ENSEMBLE_FACTORS:
+        per[f] = []
+        for sd in seeds:
+            case = {"kind": "random", "class": a.track_class, "speed": a.speed, "duration": a.duration, "seed": sd}
+            per[f].append(_ride_element(case, _scaled(base, f))["body_accel_rms_m_per_s2"])
+        print(f"ensemble, stiffness x {f:g}:", [f"{v:.4f}" for v in per[f]], file=sys.stderr, flush=True)
+    key = "body_accel_rms_m_per_s2"
+    fe = {}
+    for sd in seeds:
+        p = RUNS / (f"{name}_seed{sd}_d.json" if sd else f"{name}_d.json")
+        if p.is_file():
+            fe[sd] = json.loads(p.read_text())[key]
+    with_fe = [k for k, sd in enumerate(seeds) if sd in fe]
+    fe_mean = np.mean([fe[seeds[k]] for k in with_fe]) if with_fe else None
+    one = per[1.0]
+    lines = [f"## Body RMS over {len(seeds)} rails (seeds {', '.join(map(str, seeds))})", "",
+             "Each rail's element body RMS against the element at x 1 on that rail, then the mean over the rails "
+             "against the mean at x 1" + (f", and the mean over the {len(with_fe)} rails with a stored FE ride "
+                                          f"(seeds {', '.join(str(seeds[k]) for k in with_fe)}) against the FE "
+                                          "spring's mean over them" if with_fe else "") + ".", "",
+             "| stiffness | " + " | ".join(f"seed {sd}" for sd in seeds) + " | mean vs x 1 | mean vs FE |",
+             "|---|" + "---|" * (len(seeds) + 2)]
+    for f, vals in per.items():
+        cells = [f"{v / o - 1:+.1%}" for v, o in zip(vals, one)]
+        vs_fe = f"{np.mean([vals[k] for k in with_fe]) / fe_mean - 1:+.1%}" if with_fe else ""
+        lines.append(f"| x {f:g} | " + " | ".join(cells) + f" | {np.mean(vals) / np.mean(one) - 1:+.1%} | {vs_fe} |")
+    return lines + [""]
 
 
 if __name__ == "__main__":

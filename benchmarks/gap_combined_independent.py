@@ -42,7 +42,11 @@ Coulomb mu with any one-parameter rig effect in the Stribeck law's place and tak
 that leaves no held-out gap in excess of the noise outright (``gap.diagnose.ONE_PARAMETER_RIG``), designed on
 asym2's misses (a friction off nominal with a signal delay, and with a force gain, both named a Stribeck law;
 re-diagnosed: both right, the three-effect miss still wrong); each stream diagnosed with that check and, as the
-before, with ``--stribeck-alternatives velocity``; nothing of comb3 or asym3 seen before their runs.
+before, with ``--stribeck-alternatives velocity``; nothing of comb3 or asym3 seen before their runs. "asym4":
+the asymmetric spring's plan on a fresh seed with campaigns as rich as the reference's (CalculiX loops at 0.5,
+1, 2.5, 5, 10 and 15 mm at both mu, ``run.py loops --spring FILE --amplitude 0.5 2.5 15``; asym1-3 had three
+loops, asym3's misses were velocity-like effects trading places), the spring's budget re-measured on the six
+loops; the diagnoser of comb3; nothing of asym4 seen before its run.
 """
 from __future__ import annotations
 
@@ -61,10 +65,14 @@ from bench_gap_independent import (AMPLITUDES, NOISE_F, NOISE_X, base_records, b
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("gap_combined_independent_comb*.md", "gap_combined_independent_asym*.md")
 STREAMS = {"comb1": 0xC0B1_0001_2026, "comb2": 0xC0B1_0002_2026, "asym1": 0xA5E1_0001_2026,
-           "asym2": 0xA5E1_0002_2026, "comb3": 0xC0B1_0003_2026, "asym3": 0xA5E1_0003_2026}
+           "asym2": 0xA5E1_0002_2026, "comb3": 0xC0B1_0003_2026, "asym3": 0xA5E1_0003_2026,
+           "asym4": 0xA5E1_0004_2026}
 #: the spring of a stream other than the reference's (a spring file meshed whole, with CalculiX loops)
 ASYMMETRIC = str(Path(__file__).resolve().parents[1] / "leafspring" / "data" / "asymmetric-spring.toml")
-STREAM_SPRINGS = {"asym1": ASYMMETRIC, "asym2": ASYMMETRIC, "asym3": ASYMMETRIC}
+STREAM_SPRINGS = {"asym1": ASYMMETRIC, "asym2": ASYMMETRIC, "asym3": ASYMMETRIC, "asym4": ASYMMETRIC}
+#: the loop amplitudes of a stream's campaigns (default AMPLITUDES, those of them with CalculiX loops): asym1-3
+#: were made when the asymmetric spring had CalculiX loops at 1, 5 and 10 mm only
+STREAM_AMPLITUDES = {"asym1": (0.001, 0.005, 0.010), "asym2": (0.001, 0.005, 0.010), "asym3": (0.001, 0.005, 0.010)}
 FRICTION_PAIRS = ("force_gain", "series_compliance", "signal_delay", "viscous_damping")
 RIG_PAIRS = (("series_compliance", "signal_delay"), ("signal_delay", "force_gain"),
              ("viscous_damping", "force_gain"), ("series_compliance", "force_gain"))
@@ -183,7 +191,7 @@ def main(argv=None) -> int:
             continue
         for mu in {it["mu"], 0.3}:
             if mu not in bases:
-                bases[mu] = base_records(mu, AMPLITUDES, spring_file=spring_file)
+                bases[mu] = base_records(mu, STREAM_AMPLITUDES.get(a.stream, AMPLITUDES), spring_file=spring_file)
         noise = (NOISE_X * it["noise_factor"], NOISE_F * it["noise_factor"])
         cdir, ldir = out / "campaigns" / it["id"], out / "labels"
         build(cdir, bases[it["mu"]], it, noise, it["seed"], ldir / f"{it['id']}.json", spring_file)

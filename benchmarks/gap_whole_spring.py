@@ -26,13 +26,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
-from bench_gap_independent import (AMPLITUDES, CCX, NOISE_F, NOISE_X, base_records, build_campaign,  # noqa: E402
+from bench_gap_independent import (CCX, NOISE_F, NOISE_X, base_records, build_campaign,  # noqa: E402
                                    ccx_tag)
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("gap_whole_spring_*.md",)
 ROOT = Path(__file__).resolve().parents[1]
 MU_TOL = 0.02  # the issue's tolerance on a fitted mu
+LOOP_AMPLITUDES = (0.001, 0.005, 0.010)  # the campaigns' loops (those with CalculiX loops at every mu of the table)
 
 
 def mus_of(tag):
@@ -70,7 +71,7 @@ def main(argv=None) -> int:
     for k, mu in enumerate(mus_of(tag)):
         cid = f"{tag}-mu{mu:g}"
         cdir, label_path = out / "campaigns" / cid, out / "labels" / f"{cid}.json"
-        records = base_records(mu, AMPLITUDES, spring_file=a.spring)
+        records = base_records(mu, LOOP_AMPLITUDES, spring_file=a.spring)
         nominal = abs(mu - spring.friction) < 1e-12
         build_campaign(cdir, records, None if nominal else "friction_coefficient", None if nominal else {"mu": mu},
                        (NOISE_X, NOISE_F), 1000 + k, label_path, base_mu=mu, spring_file=a.spring)

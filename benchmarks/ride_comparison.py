@@ -67,7 +67,7 @@ def _track(case):
 
     if case["kind"] == "bump":
         return BumpTrack()
-    return random_track(case["class"], case["speed"] * case["duration"] + 60.0, 0)
+    return random_track(case["class"], case["speed"] * case["duration"] + 60.0, case.get("seed", 0))
 
 
 def _ride_linear_or_surfaces(case, mode, surfaces, fixed_point=False):
@@ -141,7 +141,8 @@ def _cached(name, fn):
 def _case_name(case):
     if case["kind"] == "bump":
         return f"bump_v{case['speed']:g}"
-    return f"class{case['class']}_v{case['speed']:g}_{case['duration']:g}s"
+    seed = case.get("seed", 0)
+    return f"class{case['class']}_v{case['speed']:g}_{case['duration']:g}s" + (f"_seed{seed}" if seed else "")
 
 
 def main(argv=None) -> int:
@@ -151,6 +152,8 @@ def main(argv=None) -> int:
     ap.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
     ap.add_argument("--duration", type=float, default=60.0, help="ride time of the random rails [s]")
     ap.add_argument("--bump-speeds", type=float, nargs="*", default=[20.0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0],
+                    help="rail seeds of every random case (seed 0: the table's rails; others add _seedK to the name)")
     ap.add_argument("--no-random", action="store_true", help="the bump only")
     ap.add_argument("--element", default=None, help="element file for (c) (leafspring ride --element FILE)")
     ap.add_argument("--cases", nargs="+", default=None, metavar="NAME",
@@ -169,8 +172,8 @@ def main(argv=None) -> int:
     # (b)'s stored results are keyed by the surfaces they were ridden on
     tag = hashlib.sha256(b"".join(np.ascontiguousarray(v, dtype=float).tobytes() for _, v in
                                   sorted(surf.grids.items()))).hexdigest()[:8]
-    cases = [] if a.no_random else [{"kind": "rail", "class": c, "speed": v, "duration": a.duration}
-                                     for c in a.classes for v in a.speeds]
+    cases = [] if a.no_random else [{"kind": "rail", "class": c, "speed": v, "duration": a.duration, "seed": s}
+                                     for c in a.classes for v in a.speeds for s in a.seeds]
     cases += [{"kind": "bump", "speed": v} for v in a.bump_speeds]
     if a.cases:
         unknown = sorted(set(a.cases) - {_case_name(c) for c in cases})
@@ -240,37 +243,89 @@ def main(argv=None) -> int:
                   f"in the busiest process (the median of the rides above) that is about "
                   f"{full * rate / 3600:.1f} h on 2 free cores.", ""]
     lines += _summary(rides, models, label)
-    _plot(rides, label, Path(a.out).with_suffix(".png"))
+    lines += _ensembles(rides, models, label)
+    _plot({n: r for n, r in rides.items() if "_seed" not in n}, label, Path(a.out).with_suffix(".png"))
     lines.append(f"Body-acceleration PSDs: `{Path(a.out).with_suffix('.png').name}`.")
     emit(lines, a.out)
     return 0
 
 
-def _summary(rides, models, label):
+#: the metrics of the summaries (key, title)
+SUMMARY_KEYS = (("body_accel_rms_m_per_s2", "body RMS"), ("sperling_wz", "Wz"), ("spring_force_rms_N", "spring-force RMS"))
+
+
+def _ensemble_rel(rides, names, m, key):
+    """Ride ``m``'s mean of ``key`` over the rails ``names`` against (d)'s mean over them, in per cent (None if
+    a ride lacks it)."""
+    if not all(m in rides[n] and key in rides[n][m] for n in names):
+        return None
+    return 100 * (np.mean([rides[n][m][key] for n in names]) / np.mean([rides[n]["d"][key] for n in names]) - 1)
+
+
+def _summary(rides, models, label, groups=None, head=None):
     """The range over the random rails of each ride's difference from (d), and the bump's, per metric: the
-    summary that README and the user guide quote (written here, not typed there)."""
-    keys = (("body_accel_rms_m_per_s2", "body RMS"), ("sperling_wz", "Wz"), ("spring_force_rms_N", "spring-force RMS"))
-    rails = [n for n in rides if not n.startswith("bump")]
+    summary that README and the user guide quote (written here, not typed there). ``groups``: a rail's name ->
+    the rails whose ensemble mean stands for it (:func:`_ensembles`); ``head``: the section's title and text."""
+    groups = groups or {}
+    rails = [n for n in rides if not n.startswith("bump") and "_seed" not in n]
     bumps = [n for n in rides if n.startswith("bump")]
-    out = ["## Summary: each ride against (d)", "",
-           f"Range over the random rails run ({', '.join(rails)}); in brackets the bump ({', '.join(bumps)}).", "",
-           "| ride | " + " | ".join(t for _, t in keys) + " |", "|---|" + "---|" * len(keys)]
+    out = head or ["## Summary: each ride against (d)", "",
+                   f"Range over the random rails run ({', '.join(rails)}; seed 0 each); in brackets the bump "
+                   f"({', '.join(bumps)}).", ""]
+    out = out + ["| ride | " + " | ".join(t for _, t in SUMMARY_KEYS) + " |", "|---|" + "---|" * len(SUMMARY_KEYS)]
     for m in models:
         if m == "d":
             continue
         cells = []
-        for key, _ in keys:
-            def rel(n):
-                r = rides[n]
-                return 100 * (r[m][key] / r["d"][key] - 1) if m in r and key in r[m] else None
-            vr = [v for v in map(rel, rails) if v is not None]
-            vb = [v for v in map(rel, bumps) if v is not None]
+        for key, _ in SUMMARY_KEYS:
+            vr = [v for v in (_ensemble_rel(rides, groups.get(n, [n]), m, key) for n in rails) if v is not None]
+            vb = [v for v in (_ensemble_rel(rides, [n], m, key) for n in bumps) if v is not None]
             cell = f"{min(vr):+.1f} … {max(vr):+.1f} %" if vr else ""
             if vb:
                 cell += f" (bump {', '.join(f'{v:+.1f} %' for v in vb)})"
             cells.append(cell)
         out.append(f"| {label[m]} | " + " | ".join(cells) + " |")
     return out + [""]
+
+
+def _ensembles(rides, models, label):
+    """Cases ridden on several rails (seed 0 and ``--seeds``): each ride's ensemble mean of every metric against
+    (d)'s ensemble mean over the same rails, and the range of the rails' own differences. A random rail's
+    ride statistic is an estimate of the ensemble's; where one rail's difference from (d) moves by more than
+    the bound from rail to rail, the ensemble mean is what a spring model can be held to."""
+    groups = {}
+    for n in rides:
+        if not n.startswith("bump"):
+            groups.setdefault(n.split("_seed")[0], []).append(n)
+    groups = {g: ns for g, ns in groups.items() if len(ns) > 1}
+    if not groups:
+        return []
+    out = ["## Ensembles of rails", "",
+           "Cases ridden on several rails of the same class and speed (seed 0 and others; every ride on the same "
+           "rails). Each cell: the ride's mean over the rails against (d)'s mean over the same rails, in per "
+           "cent; in brackets the same over the rails other than seed 0 (the table's rail, on which the case "
+           "was found ill-conditioned), then the range of the single rails' differences and the standard error of "
+           "their mean (their sample standard deviation over the square root of the number of rails).", ""]
+    for g, ns in groups.items():
+        out += [f"### {g}: {len(ns)} rails ({', '.join(ns)})", "",
+                "| ride | " + " | ".join(t for _, t in SUMMARY_KEYS) + " |", "|---|" + "---|" * len(SUMMARY_KEYS)]
+        fresh = [n for n in ns if "_seed" in n]   # the rails other than the table's seed 0
+        for m in models:
+            if m == "d" or not all(m in rides[n] for n in ns):
+                continue
+            cells = []
+            for key, _ in SUMMARY_KEYS:
+                each = [_ensemble_rel(rides, [n], m, key) for n in ns]
+                se = np.std(each, ddof=1) / np.sqrt(len(each))   # the mean's sampling error over rails
+                cells.append(f"{_ensemble_rel(rides, ns, m, key):+.1f} % ({_ensemble_rel(rides, fresh, m, key):+.1f} % "
+                             f"without seed 0; {min(each):+.1f} … {max(each):+.1f} %, s.e. {se:.1f} %)")
+            out.append(f"| {label[m]} | " + " | ".join(cells) + " |")
+        out.append("")
+    # the summary again, each case with several rails taken as its ensemble (the seed-0 rail alone above)
+    head = ["### Summary with the ensembles", "",
+            f"Range over the random rails as in the summary above, each of {', '.join(groups)} taken as the mean "
+            "over its rails instead of its seed-0 rail; in brackets the bump.", ""]
+    return out + _summary(rides, models, label, groups, head)
 
 
 def _plot(rides, label, path):
