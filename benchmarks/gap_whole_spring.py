@@ -12,7 +12,8 @@ loops about the preload; :func:`bench_gap_independent.base_records`) as rig reco
 ``none``); at any other mu the withheld effect is ``friction_coefficient`` at CalculiX's mu. Labels go to
 ``OUT/labels/``, outside the campaign folders, and are read after each diagnosis. The diagnosis is
 ``leafspring diagnose`` with the FE of that spring as the model (``gap.diagnose.run_diagnosis``, whole library);
-no model-form budget is shipped for a spring other than the reference, so the floor is the noise alone. The
+with the model-form budget stored or shipped for that spring if there is one (the asymmetric spring's:
+``bench_gap_independent.py --budget --spring FILE --ship``; with none the floor is the noise alone). The
 table gives each verdict, the fitted law, the gap before and after, and each diagnosis's wall time (the first
 includes the spring's FE records; a cache given by --cache, default leafspring's, keeps them).
 """
@@ -92,7 +93,7 @@ def main(argv=None) -> int:
     lines = [f"# The gap diagnosis of `{Path(a.spring).name}` (meshed whole) on CalculiX full-spring records", "",
              f"Campaigns: the spring's CalculiX records at each mu with loops (`benchmarks/calculix/results/{tag}/`), "
              f"sensor noise {NOISE_X:g} m and {NOISE_F:g} N; the model is leafspring's FE of the same spring file; "
-             "model-form budget: " + ("stored" if any(r["budget"] for r in rows) else
+             "model-form budget: " + ("stored or shipped for it" if any(r["budget"] for r in rows) else
                                       "none for this spring (the floor is the noise alone)") + ".", "",
              "| campaign | tests | withheld | verdict | best fit | gap before -> after (held out) | right | "
              f"mu within {MU_TOL:g} | wall [s] |", "|---|---|---|---|---|---|---|---|---|"]

@@ -244,7 +244,9 @@ def main(argv=None) -> int:
                   f"{full * rate / 3600:.1f} h on 2 free cores.", ""]
     lines += _summary(rides, models, label)
     lines += _ensembles(rides, models, label)
-    _plot({n: r for n, r in rides.items() if "_seed" not in n}, label, Path(a.out).with_suffix(".png"))
+    table_rails = {n: r for n, r in rides.items() if "_seed" not in n}   # the PSDs of the table's rails
+    if table_rails:
+        _plot(table_rails, label, Path(a.out).with_suffix(".png"))
     lines.append(f"Body-acceleration PSDs: `{Path(a.out).with_suffix('.png').name}`.")
     emit(lines, a.out)
     return 0
