@@ -46,8 +46,9 @@ def preloaded_start(spec, preload, settings):
     Returns (settings, P, asm, qs, d_pre, F_pre, st): the settings used, the preload, the assembly, its
     :class:`~leafspring.fem.quasistatic.QuasiStatic` driver, the preload displacement and force, and the
     dynamic start state (:func:`dynamic_start`). The preload of a (spring, preload, settings) done before in this
-    process is reused (:data:`_PRELOADS`): the returned objects are then a deep copy of the stored ones, identical
-    to a new preload."""
+    process is reused (:data:`_PRELOADS`): the returned objects are always a deep copy of the stored ones, the
+    first caller's too, so that every run in every process starts from arrays of the same layout (a kernel
+    compiled for another layout may round differently in the last bits)."""
     import copy
 
     from .assemble import SolverSettings, assemble
@@ -64,10 +65,11 @@ def preloaded_start(spec, preload, settings):
         asm = assemble(spec, settings)
         qs = QuasiStatic(asm)
         d_pre, F_pre, _ = preload_to(qs, P)
-        if key is not None:  # the cache keeps its own copy; the caller gets the objects just made
+        if key is not None:  # the cache keeps the objects just made; the caller gets a copy, as later callers do
             while len(_PRELOADS) >= PRELOAD_CACHE_SIZE:
                 _PRELOADS.pop(next(iter(_PRELOADS)))
-            _PRELOADS[key] = copy.deepcopy((asm, qs, d_pre, F_pre))
+            _PRELOADS[key] = (asm, qs, d_pre, F_pre)
+            asm, qs, d_pre, F_pre = copy.deepcopy(_PRELOADS[key])
     return settings, P, asm, qs, d_pre, F_pre, dynamic_start(qs)
 
 

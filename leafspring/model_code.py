@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "0cb96faf44eff528af1307d6ce55835eaeb7d734d09ac99c31f8e531a071b813",
+    1: "9da5f92fd89c7d4d52a9af196349b6b2ed4454fe911dd45858dc8fbe7499d8ec",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line
