@@ -93,25 +93,35 @@ def ccx_tag(spring_file):
     return spring_tag(spring_file)
 
 
-def base_records(mu, amplitudes=AMPLITUDES, folder=CCX, spring_file=None):
-    """[(conditions, Record)] of the CalculiX records at friction mu (static if present, loops present).
+def calculix_paths(mu, amplitudes, folder=CCX, spring_file=None):
+    """(static path, [(amplitude, loop path)]) of the CalculiX records at friction ``mu``, present or not
+    (``benchmarks/calculix/run.py``'s names): the reference's in ``folder``; a whole spring's (``spring_file``)
+    loops in ``folder/<tag>/``, its static path ``folder/static_<tag>.csv`` at the file's own friction and
+    ``folder/<tag>/static_mu<mu>.csv`` at another."""
+    from leafspring.fem.spring import load_spring
 
-    ``spring_file``: a spring meshed whole; its loops are read from ``folder/<tag>/`` and, at the file's own
-    friction, its static path from ``folder/static_<tag>.csv`` (``benchmarks/calculix/run.py``'s names)."""
+    folder = Path(folder)
+    static = folder / f"static_mu{mu:g}.csv"
+    if spring_file is not None:
+        tag = ccx_tag(spring_file)
+        own = abs(mu - load_spring(spring_file).friction) < 1e-12
+        static = folder / (f"static_{tag}.csv" if own else f"{tag}/static_mu{mu:g}.csv")
+        folder = folder / tag
+    return static, [(a, folder / f"loop_mu{mu:g}_A{a * 1e3:g}mm.csv") for a in amplitudes]
+
+
+def base_records(mu, amplitudes=AMPLITUDES, folder=CCX, spring_file=None):
+    """[(conditions, Record)] of the CalculiX records at friction mu (static if present, loops present;
+    :func:`calculix_paths`; ``spring_file``: a spring meshed whole)."""
     from leafspring.fem.spring import load_spring
     from leafspring.gap.reference import loop_record, read_loop_csv, read_static_csv, static_record
 
     spring = load_spring(spring_file)
     out = []
-    sp = Path(folder) / f"static_mu{mu:g}.csv"
-    if spring_file is not None:
-        tag = ccx_tag(spring_file)
-        sp = Path(folder) / (f"static_{tag}.csv" if abs(mu - spring.friction) < 1e-12 else f"{tag}/static_mu{mu:g}.csv")
-        folder = Path(folder) / tag
+    sp, loops = calculix_paths(mu, amplitudes, folder, spring_file)
     if sp.exists():
         out.append(({"name": "static", "kind": "static", "preload": spring.preload}, static_record(*read_static_csv(sp))))
-    for a in amplitudes:
-        lp = Path(folder) / f"loop_mu{mu:g}_A{a * 1e3:g}mm.csv"
+    for a, lp in loops:
         if lp.exists():
             x, F = read_loop_csv(lp)
             out.append(({"name": f"cyclic_A{a * 1e3:g}_f{FREQUENCY:g}", "kind": "cyclic", "preload": spring.preload,
@@ -214,16 +224,9 @@ def measure_and_store_budget(rig, amplitudes, mesh_size=None, penalty_factors=No
 
 
 def calculix_files(mu, amplitudes, folder=CCX, spring_file=None):
-    """The CalculiX result files :func:`base_records` reads at friction ``mu`` (those present; a whole
-    spring's ``spring_file``: its static path at its own mu and its folder's loops)."""
-    names = [f"static_mu{mu:g}.csv"] + [f"loop_mu{mu:g}_A{a * 1e3:g}mm.csv" for a in amplitudes]
-    if spring_file is not None:
-        from leafspring.fem.spring import load_spring
-
-        tag = ccx_tag(spring_file)
-        static = f"static_{tag}.csv" if abs(mu - load_spring(spring_file).friction) < 1e-12 else f"{tag}/static_mu{mu:g}.csv"
-        names = [static] + [f"{tag}/{n}" for n in names[1:]]
-    return [Path(folder) / n for n in names if (Path(folder) / n).exists()]
+    """The CalculiX result files :func:`base_records` reads at friction ``mu`` (those present)."""
+    static, loops = calculix_paths(mu, amplitudes, folder, spring_file)
+    return [p for p in [static] + [lp for _, lp in loops] if p.exists()]
 
 
 def ship_budget(rig, b, amplitudes, spring_file=None):
@@ -341,9 +344,9 @@ def main(argv=None) -> int:
         return 0
     out = Path(args.out)
     items = FIVE if args.five else plan(args.stream)[: args.limit]
-    if args.shard:
-        k, n = (int(v) for v in args.shard.split("/"))
-        items = items[k::n]
+    from bench_gap_blind import shard_items
+
+    items = shard_items(ap, items, args.shard)
     bases = {}
     ref_dir = out / "clean" / "reference-mu0.3"
     rows, t_start = [], time.monotonic()
