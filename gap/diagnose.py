@@ -59,8 +59,8 @@ from .effects import LIBRARY, MAX_COMBINED, SPRING_LEVEL, combined_name, compati
 from .fit import parameter_uncertainty
 from .localize import localize, separating_test
 from .predict import Problem, anchor_laws
-from .verdict import DEFAULTS, Candidate, Choice, beats_subsets, choose, explains, plausibility, simpler_of, \
-    within_floor
+from .verdict import DEFAULTS, NOISE_RMS, Candidate, Choice, beats_subsets, choose, explains, plausibility, \
+    simpler_of, within_floor
 
 __all__ = ["diagnose", "run_diagnosis", "DiagnosisResult", "Problem", "DEFAULTS", "anchor_laws", "campaign_jobs",
            "within_floor", "parameter_uncertainty", "calibration"]
@@ -270,10 +270,13 @@ ONE_PARAMETER_RIG = tuple(e for e in LIBRARY if e not in SPRING_LEVEL and len(ef
 
 def _velocity_alternatives(pb, choice, chain, singles, boots, ss_before, cnt, gap_before, zmax_before, opt):
     """A verdict holding ``stribeck_friction`` against the sets that replace that law by a Coulomb mu and a
-    velocity-like rig effect (:data:`VELOCITY_LIKE`), or by the rig effect alone: all are scored and
+    one-parameter rig effect (:data:`ONE_PARAMETER_RIG`, those this diagnosis considers; option
+    ``stribeck_alternatives="velocity"``: :data:`VELOCITY_LIKE`), or by the rig effect alone: all are scored and
     :func:`~leafspring.gap.verdict.choose` picks among them with its tie and Occam rules, so that the Stribeck
-    law (three parameters) stays only when it beats a set with fewer parameters by more than the tie margin.
-    Returns (choice, the scored alternatives, the chain of accepted sets)."""
+    law (three parameters) stays only when it beats a set with fewer parameters by more than the tie margin;
+    with the one-parameter effects, a set of fewer parameters that explains the data within the noise
+    (:data:`~leafspring.gap.verdict.NOISE_RMS`) is taken outright. Returns (choice, the scored alternatives,
+    the chain of accepted sets)."""
     best = choice.best
     parts = components(best.effect)
     if "stribeck_friction" not in parts:
@@ -283,7 +286,7 @@ def _velocity_alternatives(pb, choice, chain, singles, boots, ss_before, cnt, ga
     st = fitted["stribeck_friction"]
     rest = [e for e in parts if e != "stribeck_friction"]
     alts = []
-    rig_check = opt.get("stribeck_alternatives", "rig") != "velocity"
+    rig_check = opt["stribeck_alternatives"] == "rig"
     # the rig effects this diagnosis considers (the "velocity" check: both, as before)
     for v in [e for e in ONE_PARAMETER_RIG if e in by] if rig_check else VELOCITY_LIKE:
         for head in (("friction_coefficient", v), (v,)):
@@ -309,8 +312,8 @@ def _velocity_alternatives(pb, choice, chain, singles, boots, ss_before, cnt, ga
         # Occam across sets that are not nested, by the nested pair's rule: a set of fewer parameters that
         # explains the data and leaves no held-out gap in excess of the noise cannot be beaten by more
         n_best = len(effect_def(ch.best.effect).params)
-        quiet = [r for r in alts if len(effect_def(r.effect).params) < n_best and r.row["gap_after_heldout"] <= 1.0
-                 and explains(r, gap_before, zmax_before, opt)]
+        quiet = [r for r in alts if len(effect_def(r.effect).params) < n_best
+                 and r.row["gap_after_heldout"] <= NOISE_RMS and explains(r, gap_before, zmax_before, opt)]
         if quiet:
             pick = min(quiet, key=lambda r: (len(effect_def(r.effect).params), r.row["gap_after_heldout"]))
             ch = Choice(pick.effect, pick, [])

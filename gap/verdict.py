@@ -19,10 +19,13 @@ from .effects import EFFECTS, combined_name, components, effect_def, split_param
 from .fit import params_to_unit
 from .predict import MU_ANCHORS
 
-__all__ = ["DEFAULTS", "NESTED", "Candidate", "Choice", "choose", "within_floor", "plausibility", "simpler_of",
-           "beats_subsets", "explains"]
+__all__ = ["DEFAULTS", "NESTED", "NOISE_RMS", "Candidate", "Choice", "choose", "within_floor", "plausibility",
+           "simpler_of", "beats_subsets", "explains"]
 
 NESTED = {"stribeck_friction": "friction_coefficient", "bushing_viscoelastic": "series_compliance"}
+#: held-out gap (RMS z) at or below which a candidate leaves no gap in excess of the noise: a richer law
+#: (nested or with more parameters) cannot explain more than one that does
+NOISE_RMS = 1.0
 
 
 def simpler_of(effect):
@@ -163,7 +166,7 @@ def choose(candidates, boots, gap_before, zmax_before, opt) -> Choice:
     # simpler explains the data.
     simpler = next((r for r in candidates if r.effect == simpler_of(best.effect)), None)
     if simpler is not None and explains(simpler) and (
-            simpler.row["gap_after_heldout"] <= 1.0 or best.row["plausibility"]
+            simpler.row["gap_after_heldout"] <= NOISE_RMS or best.row["plausibility"]
             or simpler.row["gap_after_heldout"] - best.row["gap_after_heldout"] <= opt["tie_abs"]):
         best = simpler
         if best not in pool:
@@ -196,7 +199,7 @@ def beats_subsets(rich, subsets, gap_before, zmax_before, opt) -> bool:
     g = rich.row["gap_after_heldout"]
     for s in subsets:
         s_ok = _explains(s.row, gap_before, zmax_before, opt)
-        if s_ok and (s.row["gap_after_heldout"] <= 1.0 or rich.row["plausibility"]):
+        if s_ok and (s.row["gap_after_heldout"] <= NOISE_RMS or rich.row["plausibility"]):
             return False
         if s.row["gap_after_heldout"] - g <= opt["tie_abs"]:
             return False
