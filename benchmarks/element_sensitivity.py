@@ -37,7 +37,7 @@ RESULTS = ("element_sensitivity.md",)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
-from ride_comparison import RUNS, _ride_element  # noqa: E402
+from ride_comparison import CLASSES, RUNS, SPEEDS, _ride_element  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 STIFFNESS_FACTORS = (0.97, 0.99, 1.0, 1.01, 1.03, 1.06)
@@ -64,14 +64,12 @@ def main(argv=None) -> int:
     if not fe_path.is_file():
         ap.error(f"{fe_path} is missing: ride that case with benchmarks/ride_comparison.py first")
     fe = json.loads(fe_path.read_text())
-    case = {"kind": "random", "class": a.track_class, "speed": a.speed, "duration": a.duration}
+    case = _rail(a.track_class, a.speed, a.duration)
     base = read_element(a.element)
 
     rows = []
     for f in STIFFNESS_FACTORS:
-        el = dataclasses.replace(base, elastic_stiffness=base.elastic_stiffness * f,
-                                 stiffness=np.asarray(base.stiffness) * f)
-        rows.append((f"stiffness x {f:g}", _ride_element(case, el)))
+        rows.append((f"stiffness x {f:g}", _ride_scaled(base, case, f)))
         print(rows[-1][0], {k: rows[-1][1][k] for k, _ in SHOWN}, file=sys.stderr, flush=True)
     for f in DAMPING_FACTORS:
         rows.append((f"damping x {f:g}", _ride_element(case, dataclasses.replace(base, damping=base.damping * f))))
@@ -92,8 +90,22 @@ def main(argv=None) -> int:
     return 0
 
 
-def _scaled(base, f):
-    return dataclasses.replace(base, elastic_stiffness=base.elastic_stiffness * f, stiffness=np.asarray(base.stiffness) * f)
+def _rail(track_class, speed, duration, seed=0):
+    """A random-rail case of ``ride_comparison`` (its ``_track``, ``_case_name``)."""
+    return {"kind": "rail", "class": track_class, "speed": speed, "duration": duration, "seed": seed}
+
+
+_RIDES = {}   # (case, factor) -> the element ride's metrics: each ridden once per run, whichever table asks
+
+
+def _ride_scaled(base, case, f):
+    """The element ride of ``case`` with every stiffness of ``base`` (k_inf, each k_j) times ``f``."""
+    key = (tuple(sorted(case.items())), f)
+    if key not in _RIDES:
+        el = dataclasses.replace(base, elastic_stiffness=base.elastic_stiffness * f,
+                                 stiffness=np.asarray(base.stiffness) * f)
+        _RIDES[key] = _ride_element(case, el)
+    return _RIDES[key]
 
 
 CONDITIONING_FACTORS = (0.99, 1.01)
@@ -107,12 +119,11 @@ def _conditioning(a, base):
              "larger of the two in magnitude per 1 % of stiffness.", "",
              "| case | body RMS x 1 | " + " | ".join(f"x {f:g}" for f in CONDITIONING_FACTORS) + " | worst per 1 % |",
              "|---|---|" + "---|" * (len(CONDITIONING_FACTORS) + 1)]
-    for c in (3, 4, 5):
-        for v in (10.0, 20.0, 30.0, 40.0):
-            case = {"kind": "random", "class": c, "speed": v, "duration": a.duration}
-            one = _ride_element(case, base)["body_accel_rms_m_per_s2"]
-            rel = [_ride_element(case, _scaled(base, f))["body_accel_rms_m_per_s2"] / one - 1
-                   for f in CONDITIONING_FACTORS]
+    for c in CLASSES:
+        for v in SPEEDS:
+            case = _rail(c, v, a.duration)
+            one = _ride_scaled(base, case, 1.0)["body_accel_rms_m_per_s2"]
+            rel = [_ride_scaled(base, case, f)["body_accel_rms_m_per_s2"] / one - 1 for f in CONDITIONING_FACTORS]
             worst = max(abs(r) / (100 * abs(f - 1)) for r, f in zip(rel, CONDITIONING_FACTORS))
             lines.append(f"| class{c}_v{v:g}_{a.duration:g}s | {one:.4g} | " + " | ".join(f"{r:+.1%}" for r in rel)
                          + f" | {worst:.1%} |")
@@ -127,8 +138,7 @@ def _ensemble(a, base, name):
     for f in ENSEMBLE_FACTORS:
         per[f] = []
         for sd in seeds:
-            case = {"kind": "random", "class": a.track_class, "speed": a.speed, "duration": a.duration, "seed": sd}
-            per[f].append(_ride_element(case, _scaled(base, f))["body_accel_rms_m_per_s2"])
+            per[f].append(_ride_scaled(base, _rail(a.track_class, a.speed, a.duration, sd), f)["body_accel_rms_m_per_s2"])
         print(f"ensemble, stiffness x {f:g}:", [f"{v:.4f}" for v in per[f]], file=sys.stderr, flush=True)
     key = "body_accel_rms_m_per_s2"
     fe = {}

@@ -51,6 +51,7 @@ RUNS = ROOT / "benchmarks" / "results" / "ride_comparison_runs"
 METRICS = (("body_accel_rms_m_per_s2", "body RMS"), ("body_accel_max_m_per_s2", "body max"),
            ("sperling_wz", "Wz"), ("bogie_accel_rms_m_per_s2", "bogie RMS"), ("spring_force_rms_N", "force RMS"))
 NPERSEG = 4096
+CLASSES, SPEEDS = (3, 4, 5), (10.0, 20.0, 30.0, 40.0)  # the table's random rails: track classes x speeds [m/s]
 
 
 def _psd(body, dt):
@@ -148,8 +149,8 @@ def _case_name(case):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--surfaces", required=True, help="sweep folder (or its surfaces.csv) for (b)")
-    ap.add_argument("--classes", type=int, nargs="+", default=[3, 4, 5])
-    ap.add_argument("--speeds", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
+    ap.add_argument("--classes", type=int, nargs="+", default=list(CLASSES))
+    ap.add_argument("--speeds", type=float, nargs="+", default=list(SPEEDS))
     ap.add_argument("--duration", type=float, default=60.0, help="ride time of the random rails [s]")
     ap.add_argument("--bump-speeds", type=float, nargs="*", default=[20.0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0],
