@@ -29,9 +29,9 @@ velocity-like rig effect (``gap.diagnose.VELOCITY_LIKE``), designed on comb1's f
 two now right, two still wrong); nothing of comb2 seen before its run. "asym1": the asymmetric spring
 (``leafspring/data/asymmetric-spring.toml``, meshed whole; its CalculiX full-spring records at mu 0.3 and 0.2,
 ``benchmarks/calculix/results/asymmetric/``, loops at 1, 5, 10 mm and the static path at mu 0.3), diagnosed
-with that spring's own FE as the model and no model-form budget (none is shipped for it: the floor is the
-noise alone): half of its campaigns with two or three effects at once, the others one effect or none, for the
-diagnoser of comb2; nothing of asym1 seen before its run. "asym2": the same plan on a fresh seed, for the
+with that spring's own FE as the model and no model-form budget (none was shipped for it then: the floor is
+the noise alone; ``STREAM_DIAGNOSER`` keeps it so): half of its campaigns with two or three effects at once,
+the others one effect or none, for the diagnoser of comb2; nothing of asym1 seen before its run. "asym2": the same plan on a fresh seed, for the
 model-form budget of the asymmetric spring's FE (``bench_gap_independent.py --budget --spring FILE``,
 shipped in ``leafspring/data/model-budget/``), measured after asym1 named a friction mu 0.3017 beside a series
 spring (its effect-free campaigns fitted mu 0.302 and 0.3006: the FE's model-form offset, which without a
@@ -73,6 +73,12 @@ STREAM_SPRINGS = {"asym1": ASYMMETRIC, "asym2": ASYMMETRIC, "asym3": ASYMMETRIC,
 #: the loop amplitudes of a stream's campaigns (default AMPLITUDES, those of them with CalculiX loops): asym1-3
 #: were made when the asymmetric spring had CalculiX loops at 1, 5 and 10 mm only
 STREAM_AMPLITUDES = {"asym1": (0.001, 0.005, 0.010), "asym2": (0.001, 0.005, 0.010), "asym3": (0.001, 0.005, 0.010)}
+#: how a stream was scored where that differs from today's diagnoser (``gap.verdict.DEFAULTS`` options, and
+#: ``budget`` False: the noise alone as the floor), so that a rerun diagnoses as its table did; the flags below
+#: add to it
+STREAM_DIAGNOSER = {"comb1": {"velocity_check": False}, "comb2": {"stribeck_alternatives": "velocity"},
+                    "asym1": {"stribeck_alternatives": "velocity", "budget": False},
+                    "asym2": {"stribeck_alternatives": "velocity"}}
 FRICTION_PAIRS = ("force_gain", "series_compliance", "signal_delay", "viscous_damping")
 RIG_PAIRS = (("series_compliance", "signal_delay"), ("signal_delay", "force_gain"),
              ("viscous_damping", "force_gain"), ("series_compliance", "force_gain"))
@@ -162,10 +168,10 @@ def main(argv=None) -> int:
     ap.add_argument("--without-velocity-check", action="store_true",
                     help="diagnose without checking a Stribeck verdict against a Coulomb mu plus a velocity-like "
                          "rig effect (the diagnoser before comb2; give another --out)")
-    ap.add_argument("--stribeck-alternatives", choices=("rig", "velocity"), default="rig",
+    ap.add_argument("--stribeck-alternatives", choices=("rig", "velocity"), default=None,
                     help="what a Stribeck verdict is checked against: a Coulomb mu with any one-parameter rig effect "
-                         "(default) or with a viscous damping or signal delay only (the diagnoser before comb3 and "
-                         "asym3; give another --out)")
+                         "(today's default) or with a viscous damping or signal delay only (the diagnoser before comb3 "
+                         "and asym3; give another --out); default: as the stream was scored")
     ap.add_argument("--no-budget", action="store_true",
                     help="diagnose with the noise alone as the floor (ignore a stored or shipped model-form budget; "
                          "give another --out)")
@@ -181,6 +187,12 @@ def main(argv=None) -> int:
         if not items:
             ap.error(f"no campaign of {a.stream} diagnosed in {out / 'results'} yet")
     spring_file = STREAM_SPRINGS.get(a.stream)
+    options = dict(STREAM_DIAGNOSER.get(a.stream, {}))
+    with_budget = options.pop("budget", True) and not a.no_budget
+    if a.without_velocity_check:
+        options["velocity_check"] = False
+    if a.stribeck_alternatives:
+        options["stribeck_alternatives"] = a.stribeck_alternatives
     rig = None  # the FE rig, built when the first campaign is diagnosed (--stored-only builds none)
     bases, rows, t_start = {}, [], time.monotonic()
     ref_dir = out / "clean" / "reference-mu0.3"
@@ -201,9 +213,8 @@ def main(argv=None) -> int:
         if rig is None:
             rig = make_rig(load_spring(spring_file), "fe", cache_dir=a.cache)
         t0 = time.monotonic()
-        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget=None if a.no_budget else "auto",
-                            options={"velocity_check": not a.without_velocity_check,
-                                     "stribeck_alternatives": a.stribeck_alternatives})
+        rep = run_diagnosis(read_campaign(cdir), rig=rig, workers=a.workers, budget="auto" if with_budget else None,
+                            options=options)
         dt = time.monotonic() - t0
         best = rep["ranking"][0]
         row = {"id": it["id"], "verdict": rep["verdict"], "effects": rep["effects"], "steps": rep["steps"],
