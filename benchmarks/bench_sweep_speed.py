@@ -1,23 +1,22 @@
-"""Sweep speed, before and after the preload reuse and the mass scaling of slow points, side by side in one run.
+"""Sweep speed, before and after the assembled step bound and the horizontal mass scaling, side by side in one run.
 
 Issue 23. Run from the repository root (not a test)::
 
-    python benchmarks/bench_sweep_speed.py [--repeats 3] [--point-repeats 5] [--full [--full-before]]
+    python benchmarks/bench_sweep_speed.py [--repeats 3] [--point-repeats 5] [--full]
 
-Measured in one run, on this machine, each pair alternating (before, after, before, after, ...) so that a
-change of load hits both:
+"Before" is the code as the previous stop shipped it, bit for bit: the sweep with ``--horizontal-mass-scale 1
+--step-bound element`` (the preload reuse and the mass scaling of points below 2 Hz on, as shipped then); "after"
+is today's defaults (the assembled step bound, the ux masses of the points up to 5 Hz times 4). Measured in one
+run, on this machine, each pair alternating (before, after, before, after, ...) so that a change of load hits
+both:
 
-* one cyclic point, reference spring, default mesh, exactly 3 cycles at 5 Hz, A = 10 mm, in this process
-  (one core): from a fresh preload (the preload cache emptied before each run: the code as it was) and from a
-  reused one (a sweep's second and later points in a worker); median of ``--point-repeats``;
+* one cyclic point, reference spring, default mesh, exactly 3 cycles at 5 Hz, A = 10 mm, in this process (one
+  core, the preload reused); median of ``--point-repeats``;
 * README's main job as a whole command (``leafspring sweep --amplitudes 0.00005 0.0004 0.0012 0.02
-  --frequencies 0.7 6 --force-channel supports --out DIR``, 2 workers, plots included), before
-  (``LEAFSPRING_PRELOAD_CACHE=0`` and ``--mass-scaling-frequency 0``: every point preloads afresh and runs
-  unscaled, which is the code as it was, bit for bit) and after (the defaults); median of ``--repeats``;
-* with ``--full``: the default grid (``leafspring sweep --force-channel supports --out DIR``, 12 x 17
-  points), once after; with ``--full-before`` also once before (about twice as long).
-
-What the scaling changes in S and D is measured apart, point by point: ``benchmarks/mass_scaling.py``.
+  --frequencies 0.7 6 --force-channel supports --out DIR``, 2 workers, plots included); median of ``--repeats``;
+* with ``--full``: the default grid (``leafspring sweep --force-channel supports --out DIR``, 12 x 17 points),
+  once before and once after, and their surfaces compared point by point (S and D of the supports channel):
+  the largest differences, by point, against the goal (0.5 % in S, 2 % in D at every point).
 
 Goals (issue 23): the default grid < 60 s on 2 cores; one point < 0.4 s on one core.
 """
@@ -33,8 +32,8 @@ import sys
 import tempfile
 import time
 
-import leafspring.fem.dynamic_run as dynamic_run
 from leafspring.fem.rig import cyclic_test
+from leafspring.fem.sweep_commands import HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY
 from leafspring.fem.spring import load_spring
 from _table import emit
 
@@ -45,25 +44,52 @@ MAIN_JOB = ["sweep", "--amplitudes", "0.00005", "0.0004", "0.0012", "0.02", "--f
 LEAFSPRING = [sys.executable, "-c", "import sys; from leafspring.cli import main; sys.exit(main())"]
 
 
+BEFORE = ["--horizontal-mass-scale", "1", "--step-bound", "element"]  # the previous stop's sweep, bit for bit
+AFTER_POINT = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE,
+               "horizontal_scaling_frequency": HORIZONTAL_SCALING_FREQUENCY, "step_bound": "assembled"}
+
+
 def time_points(spec, repeats):
-    cyclic_test(spec, 0.010, 5.0, min_cycles=3, max_cycles=3)  # compile / load the cache; fills the preload cache
-    fresh, reused = [], []
+    """(before, after) wall times of one 3-cycle point, and the two summaries."""
+    runs = {"before": {}, "after": AFTER_POINT}
+    out = {k: [] for k in runs}
+    summaries = {}
+    for k, kw in runs.items():  # compile / load the cache; fills the preload cache
+        summaries[k] = cyclic_test(spec, 0.010, 5.0, min_cycles=3, max_cycles=3, **kw).summary
     for _ in range(repeats):
-        dynamic_run._PRELOADS.clear()
-        t0 = time.perf_counter()
-        cyclic_test(spec, 0.010, 5.0, min_cycles=3, max_cycles=3)
-        fresh.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        cyclic_test(spec, 0.010, 5.0, min_cycles=3, max_cycles=3)
-        reused.append(time.perf_counter() - t0)
-    return fresh, reused
+        for k, kw in runs.items():
+            t0 = time.perf_counter()
+            cyclic_test(spec, 0.010, 5.0, min_cycles=3, max_cycles=3, **kw)
+            out[k].append(time.perf_counter() - t0)
+    return out["before"], out["after"], summaries
 
 
-def time_command(args, env_extra):
-    env = {**os.environ, **env_extra}
+def compare_surfaces(before_dir, after_dir):
+    """Point-by-point relative differences (after / before - 1) of S and D, rows sorted by frequency."""
+    import csv
+
+    def read(d):
+        with open(os.path.join(d, "surfaces.csv")) as f:
+            return {(float(r["amplitude_m"]), float(r["frequency_Hz"])): r for r in csv.DictReader(f)}
+
+    b, a = read(before_dir), read(after_dir)
+    rows = []
+    for key in sorted(b, key=lambda k: (k[1], k[0])):
+        rb, ra = b[key], a[key]
+        rows.append({"A": key[0], "f": key[1],
+                     "dS": float(ra["stiffness_N_per_m"]) / float(rb["stiffness_N_per_m"]) - 1.0,
+                     "dD": float(ra["damping_D"]) / float(rb["damping_D"]) - 1.0,
+                     "D": float(rb["damping_D"]), "eb": max(float(ra["energy_balance_error"]),
+                                                             float(rb["energy_balance_error"])),
+                     "cycles": f"{rb['cycles']} / {ra['cycles']}"})
+    return rows
+
+
+def time_command(args, out=None):
+    """Wall time of one whole ``leafspring`` command (2 workers) writing to ``out`` (None: a temporary folder)."""
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        subprocess.run(LEAFSPRING + args + ["--workers", "2", "--out", os.path.join(d, "s")], check=True, env=env,
+        subprocess.run(LEAFSPRING + args + ["--workers", "2", "--out", out or os.path.join(d, "s")], check=True,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         return time.perf_counter() - t0
 
@@ -72,52 +98,78 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--point-repeats", type=int, default=5)
-    ap.add_argument("--full", action="store_true", help="also time the default grid (after)")
-    ap.add_argument("--full-before", action="store_true", help="with --full: the default grid before, too")
+    ap.add_argument("--full", action="store_true", help="also run the default grid, before and after")
     ap.add_argument("--out", default="benchmarks/results/sweep_speed.md")
     args = ap.parse_args()
     load0 = os.getloadavg()[0]
     spec = load_spring()
-    print("one point, fresh and reused preload ...", flush=True)
-    fresh, reused = time_points(spec, args.point_repeats)
-    before_env = {"LEAFSPRING_PRELOAD_CACHE": "0"}
-    time_command(MAIN_JOB + ["--no-plots"], {})  # numba's on-disk cache warm for the workers
+    print("one point, before and after ...", flush=True)
+    p_before, p_after, summaries = time_points(spec, args.point_repeats)
+    time_command(MAIN_JOB + ["--no-plots"])  # numba's on-disk cache warm for the workers
+    time_command(MAIN_JOB + ["--no-plots"] + BEFORE)
     mj_before, mj_after = [], []
     for r in range(args.repeats):
         print(f"main job, repeat {r + 1}/{args.repeats} ...", flush=True)
-        mj_before.append(time_command(MAIN_JOB + ["--mass-scaling-frequency", "0"], before_env))
-        mj_after.append(time_command(MAIN_JOB, {}))
-    full = full_before = None
+        mj_before.append(time_command(MAIN_JOB + BEFORE))
+        mj_after.append(time_command(MAIN_JOB))
+    full = full_before = rows = None
     if args.full:
-        if args.full_before:
+        with tempfile.TemporaryDirectory() as d:
             print("default grid, before ...", flush=True)
-            full_before = time_command(["sweep", "--force-channel", "supports", "--mass-scaling-frequency", "0"],
-                                       before_env)
-        print("default grid ...", flush=True)
-        full = time_command(["sweep", "--force-channel", "supports"], {})
+            full_before = time_command(["sweep", "--force-channel", "supports"] + BEFORE, os.path.join(d, "before"))
+            print("default grid, after ...", flush=True)
+            full = time_command(["sweep", "--force-channel", "supports"], os.path.join(d, "after"))
+            rows = compare_surfaces(os.path.join(d, "before"), os.path.join(d, "after"))
     med = statistics.median
 
     def cell(ts):
         return f"{med(ts):.2f} s (min {min(ts):.2f}, max {max(ts):.2f})"
 
+    sb, sa = summaries["before"], summaries["after"]
     lines = ["# Sweep speed before and after (issue 23)", "",
              f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh", "",
+             "Before: the element step bound, no horizontal mass scaling (the previous stop's code, bit for bit). "
+             f"After: the assembled step bound, and the ux masses x {HORIZONTAL_MASS_SCALE:g} at points up to "
+             f"{HORIZONTAL_SCALING_FREQUENCY:g} Hz.", "",
              "| measurement | before | after | speed-up |", "|---|---:|---:|---:|",
-             f"| one point: 3 cycles at 5 Hz, A = 10 mm, one core (median of {args.point_repeats}); before = a fresh "
-             f"preload, after = the preload reused | {cell(fresh)} | {cell(reused)} | {med(fresh) / med(reused):.2f}x |",
-             f"| README's main job, whole command, 2 workers (median of {args.repeats}); before = "
-             f"`LEAFSPRING_PRELOAD_CACHE=0 ... --mass-scaling-frequency 0` | {cell(mj_before)} | {cell(mj_after)} | "
-             f"{med(mj_before) / med(mj_after):.2f}x |"]
+             f"| one point: 3 cycles at 5 Hz, A = 10 mm, one core, the preload reused (median of "
+             f"{args.point_repeats}) | {cell(p_before)} | {cell(p_after)} | {med(p_before) / med(p_after):.2f}x |",
+             f"| its time step [us] | {sb['time_step_s'] * 1e6:.3f} | {sa['time_step_s'] * 1e6:.3f} | "
+             f"{sa['time_step_s'] / sb['time_step_s']:.2f}x |",
+             f"| its S (supports) [N/mm], D (supports) | {sb['channels']['supports']['stiffness_N_per_m'] / 1e3:.2f}, "
+             f"{sb['channels']['supports']['damping_D']:.4f} | "
+             f"{sa['channels']['supports']['stiffness_N_per_m'] / 1e3:.2f}, "
+             f"{sa['channels']['supports']['damping_D']:.4f} | |",
+             f"| README's main job, whole command, 2 workers (median of {args.repeats}) | {cell(mj_before)} | "
+             f"{cell(mj_after)} | {med(mj_before) / med(mj_after):.2f}x |"]
     if full is not None:
-        b = "-" if full_before is None else f"{full_before:.0f} s"
-        ratio = "-" if full_before is None else f"{full_before / full:.2f}x"
         lines.append(f"| the default grid, `leafspring sweep --force-channel supports --out DIR`, whole command, "
-                     f"2 workers (once each) | {b} | {full:.0f} s | {ratio} |")
+                     f"2 workers (once each) | {full_before:.0f} s | {full:.0f} s | {full_before / full:.2f}x |")
+        worst_s = max(rows, key=lambda r: abs(r["dS"]))
+        worst_d = max(rows, key=lambda r: abs(r["dD"]))
+        lines += ["", "## The default grid after against before, point by point (supports channel)", "",
+                  f"Points: {len(rows)}. Largest |S change| {abs(worst_s['dS']):.3%} at (A {worst_s['A'] * 1e3:.3g} mm, "
+                  f"f {worst_s['f']:g} Hz); largest |D change| {abs(worst_d['dD']):.2%} at (A "
+                  f"{worst_d['A'] * 1e3:.3g} mm, f {worst_d['f']:g} Hz); largest energy-balance error "
+                  f"{max(r['eb'] for r in rows):.2e}. Goal: |S| <= 0.5 %, |D| <= 2 % at every point: "
+                  f"{'met' if abs(worst_s['dS']) <= 0.005 and abs(worst_d['dD']) <= 0.02 else 'not met'}.", "",
+                  "The 12 largest differences (by |D change|, then the 4 largest by |S change| not among them):", "",
+                  "| A [mm] | f [Hz] | S change | D change | D before | cycles (before / after) |",
+                  "|---:|---:|---:|---:|---:|---|"]
+        by_d = sorted(rows, key=lambda r: -abs(r["dD"]))[:12]
+        by_s = [r for r in sorted(rows, key=lambda r: -abs(r["dS"])) if r not in by_d][:4]
+        for r in by_d + by_s:
+            lines.append(f"| {r['A'] * 1e3:.3g} | {r['f']:g} | {r['dS']:+.3%} | {r['dD']:+.2%} | {r['D']:.3g} | "
+                         f"{r['cycles']} |")
+        lines += ["", "Largest |change| by frequency:", "", "| f [Hz] | scaled | S | D |", "|---:|---|---:|---:|"]
+        for f in sorted({r["f"] for r in rows}):
+            rf = [r for r in rows if r["f"] == f]
+            lines.append(f"| {f:g} | {'yes' if f <= HORIZONTAL_SCALING_FREQUENCY else 'no'} | "
+                         f"{max(abs(r['dS']) for r in rf):.3%} | {max(abs(r['dD']) for r in rf):.2%} |")
     lines += ["", "Goals: the default grid < 60 s on 2 cores "
               + ("(not timed in this run)" if full is None else f"({'met' if full < 60 else 'not met'}: {full:.0f} s)")
-              + f"; one point < 0.4 s on one core ({'met' if med(reused) < 0.4 else 'not met'}: {med(reused):.2f} s "
-              f"with the preload reused)."]
+              + f"; one point < 0.4 s on one core ({'met' if med(p_after) < 0.4 else 'not met'}: {med(p_after):.2f} s)."]
     emit(lines, args.out)
 
 

@@ -80,7 +80,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
                 max_cycles: int = 6, min_cycles: int = 3, settings: SolverSettings | None = None,
                 progress=None, frames=None, force_cutoff: float | None = None,
                 force_channel: str = "actuator", mass_scaling_frequency: float | None = None,
-                mass_scale_max: float | None = None) -> CyclicResult:
+                mass_scale_max: float | None = None, horizontal_mass_scale: float = 1.0,
+                horizontal_scaling_frequency: float | None = None, step_bound: str = "element") -> CyclicResult:
     """Preload quasi-statically, then x(t) = x_pre + A sin(2 pi f t) (paper eq. 1) until the loop is steady.
 
     The first period is a run-in: the amplitude rises smoothly from 0 (see ``drive``); it counts as a cycle.
@@ -100,6 +101,16 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     metrics and the record's ``force`` hold; ``summary["channels"]`` gives the last cycle's metrics of every
     channel (plus its ``cycle_scatter`` and ``stiffness_unfiltered_N_per_m``), ``summary["force_channel"]``
     the one chosen and ``summary["clamp_side_mass_kg"]`` the compensated channel's mass (full spring).
+
+    ``horizontal_mass_scale`` (>= 1; 1: off) multiplies the lumped masses of every horizontal (ux) DOF: a
+    selective mass scaling of the leaves' axial inertia, whose modes (several kHz) set the explicit step, while
+    the vertical masses and rotary inertias that carry the spring's bending stay physical (the damping forces
+    stay those of the physical masses); with ``horizontal_scaling_frequency`` [Hz] only at frequencies up to it
+    (None: at every frequency). ``step_bound``: the stable-step estimate
+    (:class:`~leafspring.fem.explicit.ExplicitSolver`; ``"assembled"``: the assembled mesh's, tighter than the
+    default ``"element"`` bound). The summary records both, and ``horizontal_inertia_bound_fraction``: the
+    stiffness the scaled horizontal inertia would add were the spring moving in its preload deflection shape,
+    (s - 1) m_x (2 pi f)^2 / S, m_x = sum over the ux DOFs of m_i phi_i^2 (see :func:`clamp_side_mass`).
     """
     from . import loops
 
@@ -112,6 +123,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"frequency = {float(frequency)!r} Hz must be positive (e.g. 5.0)")
     if int(max_cycles) < 1:
         raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
+    if not (math.isfinite(horizontal_mass_scale) and horizontal_mass_scale >= 1.0):
+        raise ValueError(f"horizontal_mass_scale = {horizontal_mass_scale!r}: give a scale >= 1 (1: off; "
+                         f"4 the sweep's default)")
     settings, P, asm, qs, d_pre, _, st = preloaded_start(spec, preload, settings)
     if amplitude >= d_pre:
         raise ValueError(f"amplitude {amplitude:g} m (SI units: metres; {amplitude:g} mm is {amplitude / 1e3:g}) "
@@ -125,9 +139,16 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     model, omega2, damping = _mass_scaled(asm.model, asm.contact_omega2,
                                           solver_damping(spec, q_rig, asm.model.group, driven=True,
                                                          beta=settings.beta), M)
-    solver = ExplicitSolver(model, contact_omega2=omega2, **damping)
-    m_clamp = qs.factor * clamp_side_mass(asm.model, rig_reference(q_rig, asm.model.group, driven=True))
+    if horizontal_scaling_frequency is not None and frequency > horizontal_scaling_frequency:
+        horizontal_mass_scale = 1.0
+    model, damping_mass = horizontally_scaled(model, horizontal_mass_scale)
+    solver = ExplicitSolver(model, contact_omega2=omega2, damping_mass=damping_mass, step_bound=step_bound,
+                            **damping)
+    phi = rig_reference(q_rig, asm.model.group, driven=True)
+    m_clamp = qs.factor * clamp_side_mass(asm.model, phi)
     inertia_bound = (M - 1.0) * m_clamp * (2.0 * math.pi * frequency) ** 2
+    m_x = qs.factor * float(np.sum(asm.model.mass[0::3] * phi[0::3] ** 2))
+    horizontal_bound = M * (horizontal_mass_scale - 1.0) * m_x * (2.0 * math.pi * frequency) ** 2
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -176,6 +197,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
             "force_channel": force_channel, "clamp_side_mass_kg": m_clamp,
             "mass_scale": M, "inertia_bound_N_per_m": inertia_bound,
             "inertia_bound_fraction": inertia_bound / summary["stiffness_N_per_m"],
+            "horizontal_mass_scale": float(horizontal_mass_scale), "step_bound": step_bound,
+            "horizontal_inertia_bound_fraction": horizontal_bound / summary["stiffness_N_per_m"],
             "channels": {c: channel_summary(c) for c in FORCE_CHANNELS},
         })
         return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(forces[force_channel]),
@@ -231,6 +254,17 @@ def mass_scale(frequency: float, mass_scaling_frequency: float | None, largest: 
     if not largest >= 1.0:
         raise ValueError(f"mass_scale_max = {largest!r}: the largest mass scale must be >= 1 (1: no scaling)")
     return float(min((mass_scaling_frequency / frequency) ** 2, largest))
+
+
+def horizontally_scaled(model, scale: float):
+    """(model with the ux masses times ``scale``, the physical masses for the damping) or (model, None) at 1."""
+    if scale == 1.0:
+        return model, None
+    import dataclasses
+
+    mass = model.mass.copy()
+    mass[0::3] *= scale
+    return dataclasses.replace(model, mass=mass), model.mass
 
 
 def _mass_scaled(model, contact_omega2, damping: dict, M: float):

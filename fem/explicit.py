@@ -34,7 +34,7 @@ from leafspring.contact.kernels import contact_forces
 from leafspring.contact.model import no_contact
 
 from .beam import internal_forces_relative
-from .model import Model, critical_time_step
+from .model import Model, assembled_time_step, critical_time_step
 
 SAFETY = 0.9  # fraction of the element-eigenvalue stability bound used as time step (geometric stiffening margin)
 BLOWUP_FACTOR = 0.5  # energy-balance error (fraction of the largest energy) that stops a run as unstable
@@ -51,7 +51,9 @@ N_ENERGY = 9
 # caches _run with them (cache=True); the contact bundle is leafspring.contact.model.ContactArgs.
 Steps = namedtuple("Steps", ("n_steps", "dt", "t0", "sample_every", "dr_tol", "kinetic_damping"))
 Beam = namedtuple("Beam", ("X0", "conn", "l0", "c0", "s0", "EA", "EI", "GAs"))  # mesh and sections
-Inertia = namedtuple("Inertia", ("mass", "alpha", "beta", "beta_a", "damp_ref", "d_f"))  # masses and damping
+# masses and damping; damp_mass: the masses the mass-proportional damping acts on (``mass`` itself unless a
+# selective mass scaling has raised some of them: the damping forces stay those of the physical masses)
+Inertia = namedtuple("Inertia", ("mass", "alpha", "beta", "beta_a", "damp_ref", "d_f", "damp_mass"))
 Rig = namedtuple("Rig", ("fixed", "group", "group_mass", "mode", "drive", "f_ext", "load"))  # supports, clamp, loads
 Fields = namedtuple("Fields", ("q", "v", "energy", "f_int", "f_net", "eint", "f_c"))  # state and work arrays
 # per-sample outputs: time, clamp uy, actuator force, clamp acceleration, support reaction (all y)
@@ -101,6 +103,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     X0, conn, l0, c0, s0, EA, EI, GAs = beam.X0, beam.conn, beam.l0, beam.c0, beam.s0, beam.EA, beam.EI, beam.GAs
     mass, alpha, beta, beta_a, damp_ref, d_f = (inertia.mass, inertia.alpha, inertia.beta, inertia.beta_a,
                                                 inertia.damp_ref, inertia.d_f)
+    damp_mass = inertia.damp_mass
     fixed, group, group_mass, mode, drive, f_ext_pat, load = (rig.fixed, rig.group, rig.group_mass, rig.mode,
                                                               rig.drive, rig.f_ext, rig.load)
     q, v, energy, f_int, f_net, eint, f_c = (fields.q, fields.v, fields.energy, fields.f_int, fields.f_net,
@@ -162,7 +165,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         if alpha > 0.0:
             for i in range(ndof):
                 r = f_ext_pat[i] * lk - f_int[i]
-                fd = alpha * mass[i] * (v[i] - damp_ref[i] * v_ref)
+                fd = alpha * damp_mass[i] * (v[i] - damp_ref[i] * v_ref)
                 f_net[i] = r - fd
                 pm += fd * v[i]
                 if is_free[i] and abs(r) > rmax:
@@ -339,6 +342,12 @@ class ExplicitSolver:
         relative to damping_reference * v_clamp (None: on the absolute velocity). See :mod:`leafspring.fem.damping`.
     beta_tau : float [s]  time constant of the first-order low-pass filter on the beta damping's deformation
         rates (0: no filter, classic Rayleigh beta, which bounds the stable step; see below).
+    damping_mass : (3n,) array or None  the masses the mass-proportional damping acts on (None: the model's);
+        a selectively mass-scaled model passes its physical masses, so that its damping forces stay physical.
+    step_bound : ``"element"`` (default: the element-eigenvalue bound plus the contact springs' own bound,
+        :func:`~leafspring.fem.model.critical_time_step`) or ``"assembled"`` (the assembled mesh's largest
+        frequency with every contact point closed and stuck, :func:`~leafspring.fem.model.assembled_time_step`;
+        tighter, as the element bound and the contact bound add as if their fastest modes were one).
 
     Mass-proportional damping with the lagged velocity v(n-1/2) keeps central difference explicit; its
     stable step is dt <= (2/w_max) sqrt(1 - alpha dt / 2) (from the characteristic polynomial
@@ -349,9 +358,20 @@ class ExplicitSolver:
     CHUNK = 20000  # steps per kernel call between Python-side checks (NaN, energy blow-up)
 
     def __init__(self, model: Model, dt=None, beta=0.0, alpha=0.0, allow_unstable=False, contact_omega2=None,
-                 damping_reference=None, beta_tau=0.0):
+                 damping_reference=None, beta_tau=0.0, damping_mass=None, step_bound="element"):
         self.model = model
-        self.dt_crit = critical_time_step(model, contact_omega2)
+        if step_bound == "element":
+            self.dt_crit = critical_time_step(model, contact_omega2)
+        elif step_bound == "assembled":
+            self.dt_crit = assembled_time_step(model)
+        else:
+            raise ValueError(f"step_bound = {step_bound!r}: choose 'element' (the element-eigenvalue bound) or "
+                             f"'assembled' (the assembled mesh's largest frequency, every contact closed)")
+        self.step_bound = step_bound
+        self.damping_mass = (model.mass if damping_mass is None
+                             else np.ascontiguousarray(damping_mass, dtype=float))
+        if self.damping_mass.shape != model.mass.shape:
+            raise ValueError(f"damping_mass has shape {self.damping_mass.shape}; expected {model.mass.shape}")
         if alpha > 0:
             # lagged mass-proportional damping: (2/w) sqrt(1 - alpha dt/2) with dt ~ 2/w
             self.dt_crit *= math.sqrt(max(1.0 - alpha * self.dt_crit / 2.0, 0.0))
@@ -364,7 +384,7 @@ class ExplicitSolver:
             dt = SAFETY * self.dt_crit
         elif dt > self.dt_crit and not allow_unstable:
             raise SimulationError(f"time step dt = {dt:.3e} s is above the stability limit {self.dt_crit:.3e} s "
-                                  f"(element-eigenvalue estimate); use dt <= {SAFETY * self.dt_crit:.3e} s or "
+                                  f"({self.step_bound} estimate); use dt <= {SAFETY * self.dt_crit:.3e} s or "
                                   f"leave dt unset")
         if beta > 0 and beta_tau <= 0:
             # stiffness-proportional damping lowers the stable step: dt <= 2/w (sqrt(1+xi^2) - xi), xi = beta w/2
@@ -420,6 +440,9 @@ class ExplicitSolver:
         """
         m = self.model
         dt = self.dt if dt is None else dt
+        # the damping acts on the physical masses (the same array unless selectively scaled); a fictitious
+        # relaxation mass carries its own damping, as before
+        damp_mass = self.damping_mass if mass is None else mass
         mass = m.mass if mass is None else mass
         f_pat = np.zeros(m.n_dof) if f_ext is None else np.asarray(f_ext, dtype=float)
         n_samples = n_steps // sample_every + 1
@@ -441,7 +464,7 @@ class ExplicitSolver:
             lv = np.asarray(load(t[:-1]), dtype=float) if load is not None else np.zeros(k)
             status, steps, ns = _run(Steps(k, dt, state.t, sample_every, dr_tol, kinetic_damping), self._beam,
                                      Inertia(mass, self.alpha, self.beta, self._beta_weight(dt),
-                                             self.damping_reference, self._d_f),
+                                             self.damping_reference, self._d_f, damp_mass),
                                      Rig(m.fixed, m.group, m.group_mass, mode, dv, f_pat, lv), fields,
                                      Samples(*(o[n_out:] for o in out)), contact,
                                      self._qs_friction(state, dr_tol > 0.0))

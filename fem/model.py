@@ -123,3 +123,103 @@ def critical_time_step(model: Model, contact_omega2=None) -> float:
     if contact_omega2 is not None and len(contact_omega2):
         wmax2 = wmax2 + float(np.max(contact_omega2))
     return 2.0 / math.sqrt(wmax2)
+
+
+# The assembled bound is computed densely up to this many DOFs (the default mesh has 231), by a sparse
+# Lanczos iteration above it.
+DENSE_EIGEN_DOFS = 3000
+
+
+def assembled_stiffness(model: Model) -> np.ndarray:
+    """Small-strain stiffness of the assembled model in the initial configuration, every contact point closed
+    and stuck, shape (3n, 3n) [N/m, N, N m].
+
+    The beams' :func:`~leafspring.fem.beam.local_stiffness` turned into the global frame, plus for every slave
+    point of ``model.contact`` its normal and tangential penalty springs (``sp_kn``, ``sp_kt``) on the point's
+    motion relative to the closest point of its master chain (arms included: a point's motion is
+    u_node + theta z x r). Open and slipping points carry less than this (nothing, or no tangential
+    stiffness), so its largest frequency bounds every contact state near the initial geometry.
+    """
+    n = model.n_dof
+    K = np.zeros((n, n))
+    Kl = local_stiffness(model.l0, model.EA, model.EI, model.GAs)
+    for e in range(model.conn.shape[0]):
+        c, s = model.c0[e], model.s0[e]
+        r = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        R = np.zeros((6, 6))
+        R[:3, :3] = r
+        R[3:, 3:] = r
+        i, j = model.conn[e]
+        idx = np.r_[3 * i:3 * i + 3, 3 * j:3 * j + 3]
+        K[np.ix_(idx, idx)] += R.T @ Kl[e] @ R
+    cs = model.contact
+    if cs is None or cs.n_slaves == 0:
+        return K
+    X0 = model.X0
+    mp_pos = X0[cs.mp_node] + cs.mp_off
+    for s_ in range(cs.n_slaves):
+        node = cs.sp_node[s_]
+        off = cs.sp_off[s_]
+        p = X0[node] + off
+        a0, a1 = cs.chain_ptr[cs.sp_chain[s_]], cs.chain_ptr[cs.sp_chain[s_] + 1]
+        best = None
+        for k in range(a0, a1 - 1):
+            d = mp_pos[k + 1] - mp_pos[k]
+            L = float(np.hypot(*d))
+            xi = float(np.clip((p - mp_pos[k]) @ d / (L * L), 0.0, 1.0))
+            dist = float(np.hypot(*(p - mp_pos[k] - xi * d)))
+            if best is None or dist < best[0]:
+                best = (dist, k, xi, d / L)
+        _, k, xi, t = best
+        nrm = np.array([-t[1], t[0]])
+        for direction, stiff in ((nrm, cs.sp_kn[s_]), (t, cs.sp_kt[s_])):
+            g = np.zeros(n)
+            for nd, arm, w in ((node, off, 1.0), (cs.mp_node[k], cs.mp_off[k], -(1.0 - xi)),
+                               (cs.mp_node[k + 1], cs.mp_off[k + 1], -xi)):
+                g[3 * nd] += w * direction[0]
+                g[3 * nd + 1] += w * direction[1]
+                g[3 * nd + 2] += w * (direction[1] * arm[0] - direction[0] * arm[1])  # d . (z x r)
+            K += stiff * np.outer(g, g)
+    return K
+
+
+def assembled_max_frequency(model: Model) -> float:
+    """Largest natural frequency of the assembled model [rad/s]: sqrt of the largest eigenvalue of
+    M^-1/2 K M^-1/2 (K :func:`assembled_stiffness`, every contact closed and stuck) over the DOFs that move:
+    the fixed DOFs held, the clamp's vertical DOFs one rigid DOF of mass ``group_mass`` plus theirs (free, the
+    larger of the clamp's two cases: held, the frequencies can only fall, by interlacing).
+
+    It is at most the element bound of :func:`element_max_frequency` combined with the contact springs' own
+    bound (which adds them as if their fastest modes were one; on the default spring the leaves' axial modes
+    set the largest frequency and the contact springs, which press on the transverse DOFs, hardly raise it).
+    """
+    K = assembled_stiffness(model)
+    n = model.n_dof
+    free = np.ones(n, dtype=bool)
+    free[np.asarray(model.fixed, dtype=int)] = False
+    group = np.asarray(model.group, dtype=int)
+    free[group] = False
+    cols = [np.eye(n)[:, free]]
+    masses = [model.mass[free]]
+    if group.size:
+        g = np.zeros((n, 1))
+        g[group, 0] = 1.0
+        cols.append(g)
+        masses.append(np.array([model.group_mass + float(np.sum(model.mass[group]))]))
+    T = np.hstack(cols)
+    d = 1.0 / np.sqrt(np.concatenate(masses))
+    A = (T.T @ K @ T) * d[:, None] * d[None, :]
+    A = 0.5 * (A + A.T)
+    if A.shape[0] <= DENSE_EIGEN_DOFS:
+        lam = float(np.linalg.eigvalsh(A)[-1])
+    else:
+        from scipy.sparse.linalg import eigsh
+
+        lam = float(eigsh(A, k=1, which="LA", return_eigenvectors=False)[0])
+    return math.sqrt(max(lam, 0.0))
+
+
+def assembled_time_step(model: Model) -> float:
+    """Stable time step 2 / omega_max [s] of the assembled model (:func:`assembled_max_frequency`; without the
+    safety factor)."""
+    return 2.0 / assembled_max_frequency(model)

@@ -35,13 +35,16 @@ __all__ = ["SolverSettings", "QuasiStatic", "check_preload", "preload_to", "PREL
 
 def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, element_size: float | None = None,
                  max_cycles: int | None = None, mass_scaling_frequency: float | None = None,
-                 mass_scale_max: float | None = None, **settings_kw) -> dict:
+                 mass_scale_max: float | None = None, horizontal_mass_scale: float = 1.0,
+                 horizontal_scaling_frequency: float | None = None, step_bound: str = "element",
+                 **settings_kw) -> dict:
     """One grid point of a sweep: the cyclic test's summary as a plain dict (picklable entry point).
 
     ``max_cycles`` None: the limit of ``fem.damping.cycle_limit`` (enough cycles for the start transient to
     ring down at the spring's structural damping and this frequency); the run stops earlier once steady.
     ``mass_scaling_frequency`` [Hz] and ``mass_scale_max``: see :func:`~leafspring.fem.cyclic.cyclic_test`
-    (None: off, and the default largest scale).
+    (None: off, and the default largest scale); ``horizontal_mass_scale``, ``horizontal_scaling_frequency`` and
+    ``step_bound`` likewise (their defaults: off, the element bound).
     """
     from .damping import cycle_limit
     from .spring import loads_spring
@@ -53,5 +56,7 @@ def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, e
     if element_size is not None:
         kw["element_size"] = element_size
     r = cyclic_test(spec, amplitude, frequency, max_cycles=max_cycles, settings=SolverSettings(**kw),
-                    mass_scaling_frequency=mass_scaling_frequency, mass_scale_max=mass_scale_max)
+                    mass_scaling_frequency=mass_scaling_frequency, mass_scale_max=mass_scale_max,
+                    horizontal_mass_scale=horizontal_mass_scale,
+                    horizontal_scaling_frequency=horizontal_scaling_frequency, step_bound=step_bound)
     return r.summary

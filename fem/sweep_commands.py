@@ -19,6 +19,15 @@ DEFAULT_FREQUENCIES = ["0.5:1.5:0.5", "2:15:1"]  # [Hz]
 # [Hz] points below it run mass-scaled to its inertia (fem.cyclic.cyclic_test): at 2 Hz the spring's inertia
 # changes S by about 0.3 % at gross slip (benchmarks/results/mass_scaling.md measures what it changes)
 DEFAULT_MASS_SCALING_FREQUENCY = 2.0
+# The horizontal (ux) masses of the points up to 5 Hz times 4 (fem.cyclic.cyclic_test), with the assembled
+# step bound: the leaves' axial modes set the explicit step, and with their masses x 4 the assembled step is
+# 5.65 us against 3.75 us (the element bound: 3.17 us); beyond x 4 it saturates (the leaves' bending and the
+# contact springs then set it; benchmarks/results/step_limits.md). Above 5 Hz the scaled inertia moves the
+# stuck spring's D (a few 1e-3, viscous only) by more than 2 %, up to 5 Hz by less than 0.5 %
+# (benchmarks/results/sweep_speed.md compares the default grid point by point); the points up to 5 Hz are
+# three quarters of the default grid's cost.
+HORIZONTAL_MASS_SCALE = 4.0
+HORIZONTAL_SCALING_FREQUENCY = 5.0  # [Hz]
 _DIGITS = 12  # range values are rounded to 12 significant digits so 0.0025*3 prints as 0.0075
 _LOG_DIGITS = 3  # log-spaced values are rounded to 3 significant digits (0.000847, not 0.000846624...)
 
@@ -106,6 +115,20 @@ def register(sub) -> None:
                         "damping forces stay the real masses'); each point records the scale and a bound on the "
                         "stiffness it adds "
                         f"(default {DEFAULT_MASS_SCALING_FREQUENCY:g} Hz; 0: off)")
+    p.add_argument("--horizontal-mass-scale", type=float, metavar="S", default=HORIZONTAL_MASS_SCALE,
+                   help="points up to --horizontal-scaling-frequency run with the horizontal (ux) masses times S, a "
+                        "selective mass scaling of the leaves' axial inertia, whose modes set the explicit step "
+                        "(the vertical masses, rotary inertias and damping forces stay physical); each point "
+                        "records S and a bound on the stiffness it adds "
+                        f"(default {HORIZONTAL_MASS_SCALE:g}; 1: off)")
+    p.add_argument("--horizontal-scaling-frequency", type=float, metavar="HZ",
+                   default=HORIZONTAL_SCALING_FREQUENCY,
+                   help=f"the highest frequency the horizontal mass scale is used at (default "
+                        f"{HORIZONTAL_SCALING_FREQUENCY:g} Hz)")
+    p.add_argument("--step-bound", choices=["assembled", "element"], default="assembled",
+                   help="the explicit step's stability estimate: assembled (default; the assembled mesh's largest "
+                        "frequency with every contact closed) or element (the element-eigenvalue bound plus the "
+                        "contact springs' bound, the rig commands' default)")
     p.add_argument("--point-function", metavar="MODULE:NAME", default=None,
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
                         "leafspring.fem.synthetic:synthetic_point is an analytic stand-in for dry runs)")
@@ -135,6 +158,10 @@ def check(args) -> None:
     check_number("--cycles", args.cycles, minimum=1, integer=True, example=6)
     check_number("--mass-scaling-frequency", getattr(args, "mass_scaling_frequency", 0.0), minimum=0.0, unit="Hz",
                  example=DEFAULT_MASS_SCALING_FREQUENCY)
+    check_number("--horizontal-mass-scale", getattr(args, "horizontal_mass_scale", 1.0), minimum=1.0,
+                 example=HORIZONTAL_MASS_SCALE)
+    check_number("--horizontal-scaling-frequency", getattr(args, "horizontal_scaling_frequency", 0.0),
+                 minimum=0.0, unit="Hz", example=HORIZONTAL_SCALING_FREQUENCY)
     if args.point_function is not None:
         from leafspring.fem.surfaces import SweepError
         from leafspring.fem.sweep import resolve_point_function
@@ -175,8 +202,16 @@ def run(args) -> int:
     from leafspring.fem.sweep import DEFAULT_POINT_FUNCTION, resolve_point_function
 
     fms = getattr(args, "mass_scaling_frequency", 0.0) or 0.0
-    if fms > 0.0 and resolve_point_function(args.point_function)[1] == DEFAULT_POINT_FUNCTION:
-        point_kwargs["mass_scaling_frequency"] = fms  # the FE rig's option (the synthetic stand-in has no masses)
+    if resolve_point_function(args.point_function)[1] == DEFAULT_POINT_FUNCTION:
+        # the FE rig's options (the synthetic stand-in has no masses); off, they stay out of the point keys
+        if fms > 0.0:
+            point_kwargs["mass_scaling_frequency"] = fms
+        hs = getattr(args, "horizontal_mass_scale", 1.0)
+        if hs != 1.0:
+            point_kwargs["horizontal_mass_scale"] = hs
+            point_kwargs["horizontal_scaling_frequency"] = args.horizontal_scaling_frequency
+        if getattr(args, "step_bound", "element") != "element":
+            point_kwargs["step_bound"] = args.step_bound
 
     bar = None
 

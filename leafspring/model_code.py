@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "9da5f92fd89c7d4d52a9af196349b6b2ed4454fe911dd45858dc8fbe7499d8ec",
+    1: "6ceb8a390c8e87016fed526044548e5cdcb5e7434c64f7b928880675e59ad318",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

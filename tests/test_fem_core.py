@@ -478,6 +478,61 @@ def test_rotary_scaling_gives_the_axial_time_step():
     assert critical_time_step(plain) < 0.5 * L / n / c  # without scaling the rotational mode limits
 
 
+@pytest.mark.parametrize("rotary_scaling,h", [(True, 0.005), (False, 0.005), (False, 0.05)])
+def test_assembled_step_is_the_mesh_s_largest_frequency(rotary_scaling, h):
+    """The assembled bound is the linearised mesh's largest frequency itself (an eigen solve of the same K and
+    M by another route, scipy's generalised eigh), and never above the element bound."""
+    from leafspring.fem.model import assembled_max_frequency, assembled_time_step
+
+    model = uniform_cantilever(0.5, 0.02, h, 20, rotary_scaling)
+    _, w_max = bending_frequencies(model)
+    assert assembled_max_frequency(model) == pytest.approx(w_max, rel=1e-9)
+    assert assembled_time_step(model) >= critical_time_step(model)
+
+
+@pytest.mark.parametrize("factor,stable", [(0.98, True), (1.03, False)])
+def test_assembled_step_is_sharp(factor, stable):
+    """Every mode excited: just below 2 / omega_max (assembled) the run stays bounded, just above it the fastest
+    mode grows (central difference's limit is sharp: the bound is the step, not a margin below it)."""
+    model = uniform_cantilever(0.5, 0.02, 0.005, 20, rotary_scaling=False)
+    solver = ExplicitSolver(model, step_bound="assembled")
+    solver = ExplicitSolver(model, dt=factor * solver.dt_crit, allow_unstable=True, step_bound="assembled")
+    st = _random_velocity_state(model)
+    e0 = st.energy[E_EXTERNAL]
+    try:
+        solver.run(st, 20000, sample_every=5000)
+        e = st.energies()
+        grew = not (0.5 < (e["kinetic_J"] + e["strain_J"]) / e0 < 2.0)
+    except SimulationError:
+        grew = True
+    assert grew is not stable
+
+
+def test_assembled_stiffness_of_the_spring_with_contact():
+    """The default spring's assembled stiffness (beams + every contact point closed and stuck): symmetric, no
+    force for a rigid translation (the contact springs act on relative motion, weights 1, -(1 - xi), -xi), and
+    its largest frequency between the beams' alone and the Weyl bound that adds the contact springs' own
+    bound (what the element route does)."""
+    import dataclasses
+
+    from leafspring.fem.dynamic_run import preloaded_start
+    from leafspring.fem.model import assembled_max_frequency, assembled_stiffness
+
+    _, _, asm, _, _, _, _ = preloaded_start(load_spring(default_spring_path()), None, None)
+    m = asm.model
+    K = assembled_stiffness(m)
+    scale = np.max(np.abs(K))
+    assert np.max(np.abs(K - K.T)) <= 1e-12 * scale
+    for d in (0, 1):
+        t = np.zeros(m.n_dof)
+        t[d::3] = 1.0
+        assert np.max(np.abs(K @ t)) <= 1e-9 * scale
+    w_beams = assembled_max_frequency(dataclasses.replace(m, contact=None))
+    w = assembled_max_frequency(m)
+    assert w_beams <= w <= np.sqrt(w_beams**2 + np.max(asm.contact_omega2))
+    assert 2.0 / w > critical_time_step(m, asm.contact_omega2)  # the point of it: a longer stable step
+
+
 def _random_velocity_state(model, seed=0):
     st = State.zero(model)
     st.v[:] = np.random.default_rng(seed).normal(0.0, 1e-3, model.n_dof)

@@ -125,3 +125,47 @@ def test_sweep_help_states_the_largest_mass_scale():
     sweep = build_parser()._subparsers._group_actions[0].choices["sweep"]
     text = next(a.help for a in sweep._actions if "--mass-scaling-frequency" in a.option_strings)
     assert f"at most {MASS_SCALE_MAX:g}," in text
+
+
+# ---------------------------------------------------------------------------------------------
+# the horizontal (ux) mass scaling and the assembled step bound (the sweep's defaults)
+# ---------------------------------------------------------------------------------------------
+
+def test_horizontal_scale_one_and_the_element_bound_are_the_point_as_it_was():
+    """Off (scale 1, element bound: the rig commands' defaults) the point is bit for bit the point without the
+    options; and a scale above the point's frequency limit is off too."""
+    spec = load_spring()
+    plain = _point(spec)
+    for kw in ({"horizontal_mass_scale": 1.0, "step_bound": "element"},
+               {"horizontal_mass_scale": 4.0, "horizontal_scaling_frequency": 5.0}):
+        other = cyclic_test(spec, 0.004, 8.0, min_cycles=2, max_cycles=2, settings=COARSE, force_channel="supports",
+                            **kw)
+        _same(plain, other)
+
+
+def test_horizontal_mass_scaling_keeps_the_loop_and_lengthens_the_step():
+    """ux masses x 4 with the assembled bound at 4 Hz, A = 4 mm: the step is at least 1.5 x the element one,
+    and S and D of every channel move by less than the sweep's goals (0.5 %, 2 %); the horizontal inertia's
+    own bound on S is recorded and small."""
+    spec = load_spring()
+    kw = dict(min_cycles=3, max_cycles=3, settings=COARSE)
+    plain = cyclic_test(spec, 0.004, 4.0, **kw)
+    fast = cyclic_test(spec, 0.004, 4.0, horizontal_mass_scale=4.0, step_bound="assembled", **kw)
+    p, s = plain.summary, fast.summary
+    assert s["time_step_s"] > 1.5 * p["time_step_s"]
+    assert s["horizontal_mass_scale"] == 4.0 and s["step_bound"] == "assembled"
+    assert 0.0 < s["horizontal_inertia_bound_fraction"] < 1e-4
+    for c in ("actuator", "supports", "compensated"):
+        assert abs(s["channels"][c]["stiffness_N_per_m"] / p["channels"][c]["stiffness_N_per_m"] - 1.0) < 0.005
+        assert abs(s["channels"][c]["damping_D"] / p["channels"][c]["damping_D"] - 1.0) < 0.02
+    assert s["energy_balance_error"] < 0.01
+
+
+def test_a_bad_horizontal_scale_or_step_bound_is_refused():
+    import pytest
+
+    spec = load_spring()
+    with pytest.raises(ValueError, match="horizontal_mass_scale"):
+        cyclic_test(spec, 0.004, 4.0, horizontal_mass_scale=0.5, settings=COARSE)
+    with pytest.raises(ValueError, match="step_bound"):
+        cyclic_test(spec, 0.004, 4.0, step_bound="fastest", settings=COARSE)
