@@ -26,10 +26,11 @@ cyclic test a penalty ~80 times the default (step 0.32 us) makes the contact cha
 ``--spring FILE``: a spring meshed whole against its CalculiX full-spring loops
 (``benchmarks/calculix/results/<tag>/``, ``run.py loops --spring FILE``), to ``accuracy_loops_<tag>.md``.
 
-``--scaled``: the sweep's mass-scaled slow points (``cyclic_test(mass_scaling_frequency=2)``: below 2 Hz every
-mass x M = min((2 Hz / f)^2, 4), see ``fem.cyclic.mass_scale``) against the same CalculiX loops, beside the
-unscaled 2 Hz test, at mu 0.3 (``--mus``) and 0.5 and 1 Hz (``--frequencies``), 20 mm elements. The scaled
-points are otherwise only compared with the unscaled FE (``benchmarks/mass_scaling.py``); this is their check
+``--scaled``: the sweep's points as ``leafspring sweep`` runs them by default (below 2 Hz every mass x M =
+min((2 Hz / f)^2, 4), see ``fem.cyclic.mass_scale``; up to 5 Hz the horizontal masses x 4 more; the assembled
+step bound) against the same CalculiX loops, beside the rig command's 2 Hz test, at mu 0.3 (``--mus``) and 0.5,
+1 (``--frequencies``), 2 and 5 Hz, 20 mm elements. The scaled points are otherwise only compared with the
+unscaled FE (``benchmarks/mass_scaling.py``, ``benchmarks/bench_sweep_speed.py --full``); this is their check
 against an independent code.
 """
 from __future__ import annotations
@@ -83,10 +84,10 @@ QS_STEPS = 160  # quasi-static loop increments per cycle (the stuck secant spans
 
 
 def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, mass_scaling_frequency=None,
-                    spring=None):
-    """leafspring's cyclic test at ``frequency`` (default 2 Hz; ``mass_scaling_frequency`` as in ``cyclic_test``)
-    or, ``protocol="quasi-static"``, its quasi-static loop: metrics of the last cycle, energy error, wall time,
-    the loop. ``spring``: a spring file (default the reference)."""
+                    spring=None, options=None):
+    """leafspring's cyclic test at ``frequency`` (default 2 Hz; ``mass_scaling_frequency`` and ``options``, more
+    keywords, as in ``cyclic_test``) or, ``protocol="quasi-static"``, its quasi-static loop: metrics of the last
+    cycle, energy error, wall time, the loop. ``spring``: a spring file (default the reference)."""
     from leafspring.fem.assemble import SolverSettings, assemble
     from leafspring.fem.explicit import ExplicitSolver
     from leafspring.fem.loops import loop_metrics, stuck_stiffness
@@ -101,13 +102,16 @@ def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, 
         asm = assemble(spec, settings)
         extra = dict(energy_error=math.nan, cycles=2, dt=ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2).dt)
     else:
-        r = cyclic_test(spec, A, frequency, settings=settings, mass_scaling_frequency=mass_scaling_frequency)
+        r = cyclic_test(spec, A, frequency, settings=settings, mass_scaling_frequency=mass_scaling_frequency,
+                        **(options or {}))
         wall = time.perf_counter() - t0
         last = r.time >= r.cycle_start[-1] - 1e-12
         x, F = r.displacement[last], r.force[last]
         extra = dict(energy_error=r.summary["energy_balance_error"], cycles=r.summary["cycles"],
                      dt=r.summary["time_step_s"], mass_scale=r.summary.get("mass_scale", 1.0),
-                     inertia_bound=r.summary.get("inertia_bound_fraction", 0.0))
+                     inertia_bound=r.summary.get("inertia_bound_fraction", 0.0),
+                     horizontal=r.summary.get("horizontal_mass_scale", 1.0),
+                     horizontal_bound=r.summary.get("horizontal_inertia_bound_fraction", 0.0))
     m = loop_metrics(x, F, frequency)
     return dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), wall=wall, x=x, F=F,
                 **extra)
@@ -262,47 +266,58 @@ BOUNDS = dict(S=0.02, E=0.10, kst=0.05)  # issue 23's accuracy goals against Cal
 def scaled(a):
     from leafspring.fem.cyclic import mass_scale
     from leafspring.fem.sweep_commands import DEFAULT_MASS_SCALING_FREQUENCY as SCALING_FREQUENCY
+    from leafspring.fem.sweep_commands import HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY
+
+    sweep = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE,
+             "horizontal_scaling_frequency": HORIZONTAL_SCALING_FREQUENCY, "step_bound": "assembled"}
 
     ref = ccx_loops()
     keys = sorted(k for k in ref if any(abs(k[0] - mu) < 1e-9 for mu in a.mus))
     if not keys:
         sys.exit(f"accuracy_loops: no CalculiX loop at mu {a.mus}")
-    cases = [(FREQUENCY, None)] + [(f, SCALING_FREQUENCY) for f in a.frequencies]
-    jobs = [(mu, A, {"element_size": SIZES[0]}, "cyclic", f, fm) for (mu, A) in keys for f, fm in cases]
-    res = dict(zip([(j[0], j[1], j[4]) for j in jobs], run_all(jobs, a.workers)))
-    lines = ["# Mass-scaled slow points against CalculiX (reference spring, 20 mm elements)", "",
+    # (label, frequency, mass-scaling frequency, options): the plain 2 Hz test, then the sweep's settings
+    cases = [("2 Hz", FREQUENCY, None, None)] + [(f"{f:g} Hz, sweep", f, SCALING_FREQUENCY, sweep)
+                                                  for f in sorted({*a.frequencies, FREQUENCY,
+                                                                   HORIZONTAL_SCALING_FREQUENCY})]
+    jobs = [(mu, A, {"element_size": SIZES[0]}, "cyclic", f, fm, None, o) for (mu, A) in keys
+            for _, f, fm, o in cases]
+    res = dict(zip([(j[0], j[1], j[4], j[7] is not None) for j in jobs], run_all(jobs, a.workers)))
+    lines = ["# The sweep's settings against CalculiX (reference spring, 20 mm elements)", "",
              f"`{' '.join(['python', *sys.argv])}`", "",
-             f"leafspring: `cyclic_test` at f, last cycle; below {SCALING_FREQUENCY:g} Hz with every mass x M = "
-             f"min(({SCALING_FREQUENCY:g} Hz / f)^2, 4), as `leafspring sweep` runs them by default. CalculiX: "
+             f"leafspring: `cyclic_test` at f, last cycle; \"2 Hz\": the rig command's defaults; \"sweep\": as "
+             f"`leafspring sweep` runs the point by default: below {SCALING_FREQUENCY:g} Hz every mass x M = "
+             f"min(({SCALING_FREQUENCY:g} Hz / f)^2, 4), up to {HORIZONTAL_SCALING_FREQUENCY:g} Hz the horizontal "
+             f"(ux) masses x {HORIZONTAL_MASS_SCALE:g} more (column H), the assembled step bound. CalculiX: "
              "quasi-static loop, last cycle (`benchmarks/calculix/`). kst = stuck stiffness after the top reversal "
              "(secant over its first 0.5 mm). Inertia bound: (M - 1) m_c (2 pi f)^2 / S, the stiffness the extra "
-             "clamp-side inertia can add at most.", "",
-             "| mu | A [mm] | code | M | S [kN/mm] | E [J] | kst [kN/mm] | inertia bound | energy error | cycles | "
-             "wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "clamp-side inertia can add at most (with H: plus (H - 1) M m_x (2 pi f)^2 / S of the horizontal inertia).",
+             "", "| mu | A [mm] | code | M | H | S [kN/mm] | E [J] | kst [kN/mm] | inertia bound | energy error | "
+             "cycles | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     worst = {}
     for (mu, A) in keys:
         c = ref[(mu, A)]
-        lines.append(f"| {mu:g} | {A * 1e3:g} | CalculiX | | {c['S'] / 1e6:.4f} | {c['E']:.3f} | {c['kst'] / 1e6:.3f} "
-                     "| | | | |")
-        for f, fm in cases:
-            r = res[(mu, A, f)]
-            lines.append(f"| | | leafspring {f:g} Hz | {r['mass_scale']:g} | {r['S'] / 1e6:.4f} ({_rel(r['S'], c['S'])}) "
-                         f"| {r['E']:.3f} ({_rel(r['E'], c['E'], 'E')}) | {r['kst'] / 1e6:.3f} "
-                         f"({_rel(r['kst'], c['kst'])}) | {r['inertia_bound']:.1e} | {r['energy_error']:.1e} | "
+        lines.append(f"| {mu:g} | {A * 1e3:g} | CalculiX | | | {c['S'] / 1e6:.4f} | {c['E']:.3f} | "
+                     f"{c['kst'] / 1e6:.3f} | | | | |")
+        for label, f, fm, o in cases:
+            r = res[(mu, A, f, o is not None)]
+            bound = r["inertia_bound"] + r["horizontal_bound"]
+            lines.append(f"| | | leafspring {label} | {r['mass_scale']:g} | {r['horizontal']:g} | {r['S'] / 1e6:.4f} "
+                         f"({_rel(r['S'], c['S'])}) | {r['E']:.3f} ({_rel(r['E'], c['E'], 'E')}) | "
+                         f"{r['kst'] / 1e6:.3f} ({_rel(r['kst'], c['kst'])}) | {bound:.1e} | {r['energy_error']:.1e} | "
                          f"{r['cycles']} | {r['wall']:.1f} |")
             if A >= 1e-3 - 1e-12:
                 for name in BOUNDS:
                     d = abs(r[name] / c[name] - 1)
-                    w = worst.setdefault((f, name), [0.0, None])
+                    w = worst.setdefault((label, name), [0.0, None])
                     if d > w[0]:
-                        worst[(f, name)] = [d, (mu, A)]
+                        worst[(label, name)] = [d, (mu, A)]
     lines += ["", "Largest deviation from CalculiX over A = 1-15 mm (bounds: "
               + ", ".join(f"{n} {b:.0%}" for n, b in BOUNDS.items()) + "):", "",
-              "| f [Hz] | M | S | E | kst | within the bounds |", "|---|---|---|---|---|---|"]
-    for f, fm in cases:
-        cells = [f"{worst[(f, n)][0]:.1%} ({worst[(f, n)][1][1] * 1e3:g} mm)" for n in BOUNDS]
-        ok = all(worst[(f, n)][0] <= b for n, b in BOUNDS.items())
-        lines.append(f"| {f:g} | {mass_scale(f, fm):g} | " + " | ".join(cells) + f" | {'yes' if ok else 'no'} |")
+              "| leafspring | M | S | E | kst | within the bounds |", "|---|---|---|---|---|---|"]
+    for label, f, fm, o in cases:
+        cells = [f"{worst[(label, n)][0]:.1%} ({worst[(label, n)][1][1] * 1e3:g} mm)" for n in BOUNDS]
+        ok = all(worst[(label, n)][0] <= b for n, b in BOUNDS.items())
+        lines.append(f"| {label} | {mass_scale(f, fm):g} | " + " | ".join(cells) + f" | {'yes' if ok else 'no'} |")
     emit(lines + [""], a.out)
 
 

@@ -53,7 +53,7 @@ def _contact_loop(n, X0, q, v, dt, c, f):
     for _ in range(n):
         contact_forces(X0, q, v, dt, c.sp_node, c.sp_off, c.sp_chain, c.sp_kn, c.sp_kt, c.sp_cn, c.mp_node, c.mp_off,
                        c.chain_ptr, c.mu_static, c.mu_kinetic, c.v_stribeck, c.sp_seg, c.sp_T, c.sp_gap, c.sp_xi,
-                       c.sp_status, f, c.energy, c.sp_mu)
+                       c.sp_status, f, c.energy, c.sp_mu, c.sp_r, c.mp_r)
 
 
 def main():

@@ -67,10 +67,11 @@ def _add_point_force(f, node, rx, ry, fx, fy):
 
 
 @njit(cache=True)
-def _master_motion(v, mp_node, mp_off):
+def _master_motion(v, mp_node, mp_off, mp_r=None):
     """Common velocity (ux, uy) and radius w [m/s]: every master point's velocity lies within w of
     (ux, uy), the centre of the box of the nodes' velocities (w = its half-diagonal plus the largest
-    |theta_dot| |r| of a master point). NaN in v gives a NaN radius."""
+    |theta_dot| |r| of a master point; ``mp_r`` the arms' lengths |r|, precomputed, or None). NaN in v gives a
+    NaN radius."""
     lo_x = lo_y = inf
     hi_x = hi_y = -inf
     w_rot = 0.0
@@ -82,9 +83,13 @@ def _master_motion(v, mp_node, mp_off):
         hi_x = max(hi_x, vx)
         lo_y = min(lo_y, vy)
         hi_y = max(hi_y, vy)
-        ox = mp_off[m, 0]
-        oy = mp_off[m, 1]
-        w = abs(v[i3 + 2]) * sqrt(ox * ox + oy * oy) + 0.0 * (vx + vy)  # NaN if any velocity is NaN or inf
+        if mp_r is None:
+            ox = mp_off[m, 0]
+            oy = mp_off[m, 1]
+            r = sqrt(ox * ox + oy * oy)
+        else:
+            r = mp_r[m]
+        w = abs(v[i3 + 2]) * r + 0.0 * (vx + vy)  # NaN if any velocity is NaN or inf
         if w > w_rot or w != w:
             w_rot = w  # a NaN sticks (NaN > x is false): then no point is skipped
     if mp_node.shape[0] == 0:
@@ -95,14 +100,23 @@ def _master_motion(v, mp_node, mp_off):
 
 
 @njit(cache=True)
-def _relative_motion(v, node, ox, oy, h, ux, uy, w_m):
+def _relative_motion(v, node, r, h, ux, uy, w_m):
     """Bound [m] of the motion over h [s] of a slave point (node, offset) relative to its chain:
-    ``h (|v_node - u| + |theta_dot| |r| + w_m)``, u = (ux, uy) and w_m from :func:`_master_motion`
-    (distances do not change under a common translation, so the motion relative to u is what counts)."""
+    ``h (|v_node - u| + |theta_dot| |r| + w_m)``, u = (ux, uy) and w_m from :func:`_master_motion`, r the
+    length of the point's arm (distances do not change under a common translation, so the motion relative to u
+    is what counts)."""
     i3 = 3 * node
     ex = v[i3] - ux
     ey = v[i3 + 1] - uy
-    return h * (sqrt(ex * ex + ey * ey) + abs(v[i3 + 2]) * sqrt(ox * ox + oy * oy) + w_m)
+    return h * (sqrt(ex * ex + ey * ey) + abs(v[i3 + 2]) * r + w_m)
+
+
+@njit(cache=True, inline="always")
+def _arm(sp_off, sp_r, s):
+    """Length of slave point s's arm: precomputed (``sp_r``) or from its offset."""
+    if sp_r is None:
+        return sqrt(sp_off[s, 0] * sp_off[s, 0] + sp_off[s, 1] * sp_off[s, 1])
+    return sp_r[s]
 
 
 @njit(cache=True)
@@ -312,7 +326,7 @@ def contact_forces(X0, q, v, dt,
                    mp_node, mp_off, chain_ptr,
                    mu_static, mu_kinetic, v_stribeck,
                    sp_seg, sp_T, sp_gap, sp_xi, sp_status,
-                   f_out, energy_out, sp_mu=None):
+                   f_out, energy_out, sp_mu=None, sp_r=None, mp_r=None):
     """Penalty normal contact and Coulomb/Stribeck friction of slave points on master chains.
 
     Node-to-segment contact [1]_: each slave point is projected on its master chain (search by
@@ -376,6 +390,9 @@ def contact_forces(X0, q, v, dt,
         ``[3]`` normal contact-damping dissipation (accumulated).
     sp_mu : ndarray, shape (ns,), [-], optional
         Per-slave factor on the friction coefficient (a liner with its own friction); None: 1 for all.
+    sp_r, mp_r : ndarray, shapes (ns,), (nm,), [m], optional
+        Lengths of the slave and master points' arms, ``|sp_off|`` and ``|mp_off|``, precomputed (the same
+        values, so the same results, as computed here when None); they bound the motion of skipped points.
 
     Notes
     -----
@@ -445,8 +462,8 @@ def contact_forces(X0, q, v, dt,
         g_low = sp_gap[s]
         if sp_status[s] == OPEN and T_old == 0.0 and 0.0 < g_low < inf:
             if w_m < 0.0:
-                ux, uy, w_m = _master_motion(v, mp_node, mp_off)
-            g_low -= _relative_motion(v, node, sp_off[s, 0], sp_off[s, 1], h, ux, uy, w_m) / SKIP_FRACTION
+                ux, uy, w_m = _master_motion(v, mp_node, mp_off, mp_r)
+            g_low -= _relative_motion(v, node, _arm(sp_off, sp_r, s), h, ux, uy, w_m) / SKIP_FRACTION
             if g_low > 0.0:
                 sp_gap[s] = g_low
                 continue
@@ -541,8 +558,8 @@ def contact_forces(X0, q, v, dt,
             if g > 0.0:
                 # open: store the certified lower bound, less this call's motion allowance (see Notes)
                 if w_m < 0.0:
-                    ux, uy, w_m = _master_motion(v, mp_node, mp_off)
-                g_low = g - _relative_motion(v, node, sp_off[s, 0], sp_off[s, 1], h, ux, uy, w_m) / SKIP_FRACTION
+                    ux, uy, w_m = _master_motion(v, mp_node, mp_off, mp_r)
+                g_low = g - _relative_motion(v, node, _arm(sp_off, sp_r, s), h, ux, uy, w_m) / SKIP_FRACTION
                 sp_gap[s] = g_low if g_low > 0.0 else 0.0
             continue
 

@@ -21,14 +21,15 @@ N_ENERGY = 4  # energy_out slots: stored normal, stored tangential, friction los
 # field and caches the loop that takes it.
 ContactArgs = namedtuple("ContactArgs", ("sp_node", "sp_off", "sp_chain", "sp_kn", "sp_kt", "sp_cn", "mp_node",
                                          "mp_off", "chain_ptr", "mu_static", "mu_kinetic", "v_stribeck",
-                                         "sp_seg", "sp_T", "sp_gap", "sp_xi", "sp_status", "energy", "sp_mu"))
+                                         "sp_seg", "sp_T", "sp_gap", "sp_xi", "sp_status", "energy", "sp_mu",
+                                         "sp_r", "mp_r"))
 
 
 def no_contact() -> ContactArgs:
     """The contact-free case: no slave points, a single-entry chain pointer, the kernel's dtypes."""
     z, zi = np.zeros(0), np.zeros(0, dtype=np.int64)
     return ContactArgs(zi, np.zeros((0, 2)), zi, z, z, z, zi, np.zeros((0, 2)), np.zeros(1, np.int64),
-                       0.0, 0.0, 0.0, zi, z, z, z, np.zeros(0, np.int8), np.zeros(N_ENERGY), np.ones(0))
+                       0.0, 0.0, 0.0, zi, z, z, z, np.zeros(0, np.int8), np.zeros(N_ENERGY), np.ones(0), z, z)
 
 
 def _as(a, dtype, shape_tail, name):
@@ -221,8 +222,18 @@ class ContactSet:
                 state.seg, state.T, state.gap, state.xi, state.status)
 
     def kernel_bundle(self, law: FrictionLaw, state: ContactState) -> ContactArgs:
-        """:meth:`kernel_args` plus ``state.energy`` and ``sp_mu``, as one named bundle (see :class:`ContactArgs`)."""
-        return ContactArgs(*self.kernel_args(law, state), state.energy, self.sp_mu)
+        """:meth:`kernel_args` plus ``state.energy``, ``sp_mu`` and the points' arm lengths, as one named bundle
+        (see :class:`ContactArgs`)."""
+        return ContactArgs(*self.kernel_args(law, state), state.energy, self.sp_mu, *self.arm_lengths)
+
+    @property
+    def arm_lengths(self) -> tuple:
+        """``(|sp_off|, |mp_off|)`` per point [m] (the kernel's ``sp_r``, ``mp_r``), computed once."""
+        got = self.__dict__.get("_arm_lengths")
+        if got is None:
+            got = tuple(np.sqrt(o[:, 0] * o[:, 0] + o[:, 1] * o[:, 1]) for o in (self.sp_off, self.mp_off))
+            object.__setattr__(self, "_arm_lengths", got)
+        return got
 
     def forces(self, X0, q, v, dt, law: FrictionLaw, state: ContactState, f_out=None) -> np.ndarray:
         """Validate, then compute the contact forces on the nodes (see the kernel for conventions).

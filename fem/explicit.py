@@ -115,17 +115,20 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     mp_node, mp_off, chain_ptr = c.mp_node, c.mp_off, c.chain_ptr
     mu_s, mu_k, v_s = c.mu_static, c.mu_kinetic, c.v_stribeck
     sp_seg, sp_T, sp_gap, sp_xi, sp_status = c.sp_seg, c.sp_T, c.sp_gap, c.sp_xi, c.sp_status
-    e_c, sp_mu = c.energy, c.sp_mu
+    e_c, sp_mu, sp_r, mp_r = c.energy, c.sp_mu, c.sp_r, c.mp_r
     qs_friction, q_conv, T_conv, e_conv, v_rel = qsf.on, qsf.q_conv, qsf.T_conv, qsf.e_conv, qsf.v_rel
     cn_zero = qsf.cn_zero
     ndof = q.shape[0]
     ng = group.shape[0]
+    has_contact = sp_node.shape[0] > 0
     is_free = np.ones(ndof, dtype=np.bool_)
+    is_group = np.zeros(ndof, dtype=np.bool_)
     for k in range(fixed.shape[0]):
         is_free[fixed[k]] = False
     mg = group_mass
     for k in range(ng):
         is_free[group[k]] = False
+        is_group[group[k]] = True
         mg += mass[group[k]]
     acc_t = 0.0
     acc_u = 0.0
@@ -141,7 +144,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         v_ref = v[group[0]] if ng > 0 else 0.0  # lagged clamp velocity v(n-1/2): the reference field's scale
         internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, beta_a, damp_ref, v_ref, d_f,
                                  f_int, eint)
-        if sp_node.shape[0] > 0 and qs_friction:
+        if has_contact and qs_friction:
             for i in range(sp_T.shape[0]):
                 sp_T[i] = T_conv[i]
             for i in range(4):
@@ -150,20 +153,23 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
                 v_rel[i] = q[i] - q_conv[i]
             contact_forces(X0, q, v_rel, 1.0, sp_node, sp_off, sp_chain, sp_kn, sp_kt, cn_zero, mp_node,
                            mp_off, chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c,
-                           sp_mu)
+                           sp_mu, sp_r, mp_r)
             for i in range(ndof):
                 f_int[i] -= f_c[i]
-        elif sp_node.shape[0] > 0:
+        elif has_contact:
             contact_forces(X0, q, v, dt, sp_node, sp_off, sp_chain, sp_kn, sp_kt, sp_cn, mp_node, mp_off,
-                           chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, sp_mu)
-            for i in range(ndof):
-                f_int[i] -= f_c[i]
+                           chain_ptr, mu_s, mu_k, v_s, sp_seg, sp_T, sp_gap, sp_xi, sp_status, f_c, e_c, sp_mu,
+                           sp_r, mp_r)
+        # the contact forces leave f_int below, in the net-force loop (the quasi-static path already did)
+        sub_c = has_contact and not qs_friction
         lk = load[k]
         gsum = 0.0
         rmax = 0.0
         pm = 0.0
         if alpha > 0.0:
             for i in range(ndof):
+                if sub_c:
+                    f_int[i] -= f_c[i]
                 r = f_ext_pat[i] * lk - f_int[i]
                 fd = alpha * damp_mass[i] * (v[i] - damp_ref[i] * v_ref)
                 f_net[i] = r - fd
@@ -172,6 +178,8 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
                     rmax = abs(r)
         else:  # the undamped path: no damping terms at all
             for i in range(ndof):
+                if sub_c:
+                    f_int[i] -= f_c[i]
                 r = f_ext_pat[i] * lk - f_int[i]
                 f_net[i] = r
                 if is_free[i] and abs(r) > rmax:
@@ -195,49 +203,92 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
             if ng == 0 or mode == 1 or abs(q[group[0]] - drive[k]) <= 1e-14 * (1.0 + abs(drive[k])):
                 return STATUS_CONVERGED, k, n_out
         # --- half-step velocities v(n+1/2); work over [n-1/2, n+1/2] with v(n) = mean of the two
-        dW = 0.0
-        ke = 0.0
-        for i in range(ndof):
-            if is_free[i]:
-                vold = v[i]
-                v[i] = vold + dt * f_net[i] / mass[i]
-                dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
-        if ng > 0:
-            vg_old = v[group[0]]
-            if mode == 0:
-                vg = (drive[k] - q[group[0]]) / dt
-            else:
-                vg = vg_old + dt * (gsum + drive[k]) / mg
-            ag = (vg - vg_old) / dt
-            f_act = mg * ag - gsum  # the force the actuator (or the applied load) puts on the clamp
-            for g in range(ng):
-                gi = group[g]
-                dW += (f_ext_pat[gi] * lk) * 0.5 * (vg_old + vg) * dt
-                v[gi] = vg
-            dW += f_act * 0.5 * (vg_old + vg) * dt
-            ke += 0.5 * group_mass * vg * vg
-        else:
-            ag = 0.0
-            f_act = 0.0
-        for i in range(ndof):
-            ke += 0.5 * mass[i] * v[i] * v[i]
-        # kinetic damping (dynamic relaxation): at a kinetic-energy peak, stop all motion
-        if kinetic_damping and ke < ke_old:
+        if kinetic_damping:
+            dW = 0.0
+            ke = 0.0
             for i in range(ndof):
                 if is_free[i]:
-                    v[i] = 0.0
+                    vold = v[i]
+                    v[i] = vold + dt * f_net[i] / mass[i]
+                    dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
+            if ng > 0:
+                vg_old = v[group[0]]
+                if mode == 0:
+                    vg = (drive[k] - q[group[0]]) / dt
+                else:
+                    vg = vg_old + dt * (gsum + drive[k]) / mg
+                ag = (vg - vg_old) / dt
+                f_act = mg * ag - gsum  # the force the actuator (or the applied load) puts on the clamp
+                for g in range(ng):
+                    gi = group[g]
+                    dW += (f_ext_pat[gi] * lk) * 0.5 * (vg_old + vg) * dt
+                    v[gi] = vg
+                dW += f_act * 0.5 * (vg_old + vg) * dt
+                ke += 0.5 * group_mass * vg * vg
+            else:
+                ag = 0.0
+                f_act = 0.0
+            for i in range(ndof):
+                ke += 0.5 * mass[i] * v[i] * v[i]
+            # kinetic damping (dynamic relaxation): at a kinetic-energy peak, stop all motion
+            if kinetic_damping and ke < ke_old:
+                for i in range(ndof):
+                    if is_free[i]:
+                        v[i] = 0.0
+                ke = 0.0
+            ke_old = ke
+            n_acc += 1
+            acc_t += t
+            acc_u += q[group[0]] if ng > 0 else 0.0
+            acc_f += f_act
+            acc_a += ag
+            acc_r += react
+            dU = 0.0
+            for i in range(ndof):
+                q[i] += dt * v[i]
+                dU += 0.5 * f_int[i] * dt * v[i]
+        else:
+            # the same arithmetic in one pass over the DOFs (each sum in the same order as the pass-by-pass
+            # form above, so the two give identical results): the clamp's velocity first (it depends on no
+            # free DOF), then per DOF its velocity, kinetic energy, displacement and strain-energy increment
+            acc_u += q[group[0]] if ng > 0 else 0.0
             ke = 0.0
-        ke_old = ke
-        n_acc += 1
-        acc_t += t
-        acc_u += q[group[0]] if ng > 0 else 0.0
-        acc_f += f_act
-        acc_a += ag
-        acc_r += react
-        dU = 0.0
-        for i in range(ndof):
-            q[i] += dt * v[i]
-            dU += 0.5 * f_int[i] * dt * v[i]
+            if ng > 0:
+                vg_old = v[group[0]]
+                if mode == 0:
+                    vg = (drive[k] - q[group[0]]) / dt
+                else:
+                    vg = vg_old + dt * (gsum + drive[k]) / mg
+                ag = (vg - vg_old) / dt
+                f_act = mg * ag - gsum
+                ke += 0.5 * group_mass * vg * vg
+            else:
+                vg = vg_old = 0.0
+                ag = 0.0
+                f_act = 0.0
+            dW = 0.0
+            dU = 0.0
+            for i in range(ndof):
+                if is_free[i]:
+                    vold = v[i]
+                    v[i] = vold + dt * f_net[i] / mass[i]
+                    dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
+                elif is_group[i]:
+                    v[i] = vg
+                vi = v[i]
+                ke += 0.5 * mass[i] * vi * vi
+                q[i] += dt * vi
+                dU += 0.5 * f_int[i] * dt * vi
+            if ng > 0:
+                for g in range(ng):
+                    dW += (f_ext_pat[group[g]] * lk) * 0.5 * (vg_old + vg) * dt
+                dW += f_act * 0.5 * (vg_old + vg) * dt
+            ke_old = ke
+            n_acc += 1
+            acc_t += t
+            acc_f += f_act
+            acc_a += ag
+            acc_r += react
         energy[E_KIN] = ke
         # strain energy at the half step, U(n) + f_int(n).(q(n+1) - q(n))/2, to pair with the half-step
         # kinetic energy (for stiff contact springs U(n) alone leaves an O(omega dt) bookkeeping error)

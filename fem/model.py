@@ -162,24 +162,24 @@ def assembled_stiffness(model: Model) -> np.ndarray:
         off = cs.sp_off[s_]
         p = X0[node] + off
         a0, a1 = cs.chain_ptr[cs.sp_chain[s_]], cs.chain_ptr[cs.sp_chain[s_] + 1]
-        best = None
-        for k in range(a0, a1 - 1):
-            d = mp_pos[k + 1] - mp_pos[k]
-            L = float(np.hypot(*d))
-            xi = float(np.clip((p - mp_pos[k]) @ d / (L * L), 0.0, 1.0))
-            dist = float(np.hypot(*(p - mp_pos[k] - xi * d)))
-            if best is None or dist < best[0]:
-                best = (dist, k, xi, d / L)
-        _, k, xi, t = best
+        # the closest point of the chain: every segment's foot (clipped to the segment), the nearest one
+        A, B = mp_pos[a0:a1 - 1], mp_pos[a0 + 1:a1]
+        d = B - A
+        L2 = np.einsum("ij,ij->i", d, d)
+        xi_all = np.clip(np.einsum("ij,ij->i", p - A, d) / L2, 0.0, 1.0)
+        foot = A + xi_all[:, None] * d
+        j = int(np.argmin(np.einsum("ij,ij->i", p - foot, p - foot)))
+        k, xi = a0 + j, float(xi_all[j])
+        t = d[j] / math.sqrt(L2[j])
         nrm = np.array([-t[1], t[0]])
         for direction, stiff in ((nrm, cs.sp_kn[s_]), (t, cs.sp_kt[s_])):
-            g = np.zeros(n)
+            idx, g = [], []
             for nd, arm, w in ((node, off, 1.0), (cs.mp_node[k], cs.mp_off[k], -(1.0 - xi)),
                                (cs.mp_node[k + 1], cs.mp_off[k + 1], -xi)):
-                g[3 * nd] += w * direction[0]
-                g[3 * nd + 1] += w * direction[1]
-                g[3 * nd + 2] += w * (direction[1] * arm[0] - direction[0] * arm[1])  # d . (z x r)
-            K += stiff * np.outer(g, g)
+                idx += [3 * nd, 3 * nd + 1, 3 * nd + 2]
+                g += [w * direction[0], w * direction[1], w * (direction[1] * arm[0] - direction[0] * arm[1])]
+            idx, g = np.array(idx), np.array(g)  # d . (z x r) is the rotation's share
+            np.add.at(K, (idx[:, None], idx[None, :]), stiff * np.outer(g, g))
     return K
 
 

@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "6ceb8a390c8e87016fed526044548e5cdcb5e7434c64f7b928880675e59ad318",
+    1: "0fd2b8dc7a0db1ada5c86ceed7536dbc34e4488bfb72b326a17b352085bf59f4",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

@@ -429,7 +429,8 @@ def low_pass(y, rate: float, cutoff: float = 100.0) -> np.ndarray:
     return np.fft.irfft(np.fft.rfft(ext) / (1.0 + (fk / fd) ** 4), ext.size)[:n] + line
 
 
-def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, settings=None, ramp: float = 0.0):
+def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, settings=None, ramp: float = 0.0,
+               horizontal_mass_scale: float = 1.0, step_bound: str = "element"):
     """The FE spring driven at its clamp by x(t) = x_pre + deflection(t) from the relaxed preload state.
 
     deflection : callable t [s] -> deflection about the preload [m] (vectorised; down = compression positive,
@@ -440,14 +441,21 @@ def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, setti
     ``supports`` channel of :mod:`leafspring.fem.cyclic`: the actuator force less the rate of change of the
     spring's momentum, so without the spring's inertia, as the wagon model's k1 needs it); ``*_filtered``: the
     rig's 100 Hz channel (:func:`low_pass`), as :func:`leafspring.fem.rig.cyclic_test` measures them.
+    ``horizontal_mass_scale`` and ``step_bound``: as in :func:`leafspring.fem.cyclic.cyclic_test` (at every
+    frequency; defaults: off, the element bound).
     """
+    from leafspring.fem.cyclic import horizontally_scaled
     from leafspring.fem.damping import solver_damping
     from leafspring.fem.dynamic_run import preloaded_start, run_in_pieces
     from leafspring.fem.explicit import ExplicitSolver
 
     settings, P, asm, qs, d_pre, F_pre, st = preloaded_start(spec, None, settings)
     q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
-    solver = ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2,
+    if not (math.isfinite(horizontal_mass_scale) and horizontal_mass_scale >= 1.0):
+        raise ValueError(f"horizontal_mass_scale = {horizontal_mass_scale!r}: give a scale >= 1 (1: off)")
+    model, damping_mass = horizontally_scaled(asm.model, horizontal_mass_scale)
+    solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2, damping_mass=damping_mass,
+                            step_bound=step_bound,
                             **solver_damping(spec, q_rig, asm.model.group, driven=True, beta=settings.beta))
     every = max(1, int(math.ceil(1.0 / (rate * solver.dt))))
     dt = 1.0 / (rate * every)

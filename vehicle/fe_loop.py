@@ -163,20 +163,28 @@ class FESpring:
     spec : SpringSpec
     element_size : float [m]
     channel : "supports" or "actuator" (module docstring)
+    horizontal_mass_scale, step_bound : as in :func:`leafspring.fem.cyclic.cyclic_test` (defaults: off, the
+        element bound); the forces read back use the vertical masses, which the scale leaves physical
 
     Attributes after construction: ``d_pre`` [m] preload displacement, ``F_pre`` [N] its force (full spring),
     ``k_reversal`` [N/m] (:func:`reversal_stiffness`), ``dt`` the FE step, ``factor`` (2: half model).
     """
 
-    def __init__(self, spec, element_size: float = 0.020, channel: str = "supports"):
+    def __init__(self, spec, element_size: float = 0.020, channel: str = "supports", *,
+                 horizontal_mass_scale: float = 1.0, step_bound: str = "element"):
         from leafspring.fem.assemble import SolverSettings
+        from leafspring.fem.cyclic import horizontally_scaled
         from leafspring.fem.damping import solver_damping
         from leafspring.fem.dynamic_run import preloaded_start
         from leafspring.fem.explicit import ExplicitSolver
 
         settings, P, asm, qs, d_pre, F_pre, st = preloaded_start(spec, None, SolverSettings(element_size=element_size))
         q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
-        self.solver = ExplicitSolver(asm.model, contact_omega2=asm.contact_omega2,
+        if not (math.isfinite(horizontal_mass_scale) and horizontal_mass_scale >= 1.0):
+            raise ValueError(f"horizontal_mass_scale = {horizontal_mass_scale!r}: give a scale >= 1 (1: off)")
+        model, damping_mass = horizontally_scaled(asm.model, horizontal_mass_scale)
+        self.solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2, damping_mass=damping_mass,
+                                     step_bound=step_bound,
                                      **solver_damping(spec, q_rig, asm.model.group, driven=True))
         self.qs, self.state, self.channel = qs, st, channel
         self.d_pre, self.F_pre, self.preload = float(d_pre), float(F_pre), float(P)

@@ -1,0 +1,130 @@
+"""The FE spring on a ride-like drive, one core: real-time factor before and after the fast settings (issue 23).
+
+Run from the repository root (not a test)::
+
+    python benchmarks/bench_fe_spring.py [--duration 6] [--repeats 3]
+
+The drive is a ride's own spring deflection: the shipped element's ride (``leafspring/data/reference-element.toml``,
+class 4 rail, seed 0, 20 m/s), axle 1, its first ``--duration`` seconds, ramped in over 0.5 s. The reference
+spring's FE (default mesh) is driven with it at its clamp in this process, one core, two ways, alternating
+(before, after, before, ...) so that a change of load hits both; median of ``--repeats``:
+
+* as the ride's FE spring runs today (``vehicle.element.fe_history``: the element step bound, physical masses);
+* with the fast settings (the assembled step bound and the horizontal (ux) masses x 4 at every frequency:
+  ``horizontal_mass_scale``, ``step_bound``).
+
+Also, the FE spring as the ride loop drives it (``vehicle.fe_loop.FESpring.advance``, one call per 1 ms exchange
+step, with its Python round trip), each way. Accuracy of the fast settings on this drive: the RMS of the force
+difference (supports channel, the rig's 100 Hz filter) against the RMS of the force, over the drive after its
+ramp; and the FE's energy-balance error.
+
+Goal (issue 23): the FE spring >= 2x real time on one core on a ride-like drive.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from _table import emit
+
+#: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
+RESULTS = ("fe_spring.md",)
+FAST = {"horizontal_mass_scale": 4.0, "step_bound": "assembled"}
+RAMP = 0.5  # [s]
+
+
+def ride_deflection(duration):
+    """(t, q): the element ride's axle-1 deflection (compression positive), 1 ms steps."""
+    from leafspring.vehicle.element import read_element
+    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.track import random_track
+
+    el = read_element(os.path.join(os.path.dirname(__file__), "..", "leafspring", "data", "reference-element.toml"))
+    r = simulate_element(random_track(4, 400.0, 0), ElementRideConfig(speed=20.0, output_rate=None), el,
+                         duration=duration)
+    q = -np.asarray(r.outputs["deflection_axle1"])
+    return np.arange(q.size) * 1e-3, q
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=6.0, help="seconds of ride drive (default 6)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default="benchmarks/results/fe_spring.md")
+    args = ap.parse_args()
+    from leafspring.fem.spring import load_spring
+    from leafspring.vehicle.element import fe_history
+    from leafspring.vehicle.fe_loop import FESpring
+
+    load0 = os.getloadavg()[0]
+    spec = load_spring()
+    tq, q = ride_deflection(args.duration)
+
+    def drive(t):
+        return np.clip(t / RAMP, 0.0, 1.0) ** 2 * np.interp(t, tq, q)
+
+    ways = {"before": {}, "after": FAST}
+    runs = {k: [] for k in ways}
+    recs = {}
+    for k, kw in ways.items():  # compile / load the caches, and the records compared below
+        recs[k] = fe_history(spec, drive, args.duration, **kw)
+    for r in range(args.repeats):
+        for k, kw in ways.items():
+            print(f"history {k}, repeat {r + 1}/{args.repeats} ...", flush=True)
+            c0, t0 = time.process_time(), time.perf_counter()
+            fe_history(spec, drive, args.duration, **kw)
+            runs[k].append((time.perf_counter() - t0, time.process_time() - c0))
+    loop = {}
+    h = 1e-3
+    n_ex = int(round(args.duration / h))
+    for k, kw in ways.items():
+        print(f"exchange loop {k} ...", flush=True)
+        sp = FESpring(spec, **kw)
+        sp.set_exchange_step(h)
+        d = drive(np.arange(n_ex + 1) * h)
+        t0 = time.perf_counter()
+        for i in range(n_ex):
+            sp.advance(d[i], d[i + 1])
+        loop[k] = (time.perf_counter() - t0, sp.dt, sp.n_sub, sp.energy()["energy_balance_error"])
+    med = statistics.median
+    b, a = recs["before"], recs["after"]
+    sel = b["t"] >= RAMP
+    Fb, Fa = b["F_supports_filtered"][sel], a["F_supports_filtered"][sel]
+    rms = float(np.sqrt(np.mean((Fb - Fb.mean()) ** 2)))
+    drms = float(np.sqrt(np.mean((Fa - Fb) ** 2)))
+    lines = ["# The FE spring on a ride-like drive (issue 23)", "",
+             f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
+             f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh, one core", "",
+             f"Drive: the shipped element's ride (class 4, seed 0, 20 m/s), axle-1 deflection, {args.duration:g} s "
+             f"(ramped in over {RAMP:g} s); stroke range {1e3 * (q.max() - q.min()):.2f} mm. Before: the element "
+             "step bound, physical masses (the ride's FE spring today). After: the assembled step bound, horizontal "
+             "masses x 4.", "",
+             "| measurement | before | after | speed-up |", "|---|---:|---:|---:|"]
+    for label, i in (("`fe_history`, wall [s]", 0), ("`fe_history`, CPU [s]", 1)):
+        vb, va = med(x[i] for x in runs["before"]), med(x[i] for x in runs["after"])
+        lines.append(f"| {label} (median of {args.repeats}) | {vb:.2f} | {va:.2f} | {vb / va:.2f}x |")
+    wb, wa = med(x[0] for x in runs["before"]), med(x[0] for x in runs["after"])
+    lines.append(f"| real-time factor, `fe_history` (simulated / wall) | {args.duration / wb:.2f}x | "
+                 f"{args.duration / wa:.2f}x | |")
+    lb, la = loop["before"], loop["after"]
+    lines += [f"| the ride loop's `FESpring.advance`, 1 ms exchange steps, wall [s] | {lb[0]:.2f} | {la[0]:.2f} | "
+              f"{lb[0] / la[0]:.2f}x |",
+              f"| real-time factor, `FESpring.advance` | {args.duration / lb[0]:.2f}x | {args.duration / la[0]:.2f}x | |",
+              f"| FE step [us] (sub-steps per 1 ms) | {lb[1] * 1e6:.3f} ({lb[2]}) | {la[1] * 1e6:.3f} ({la[2]}) | |",
+              f"| energy-balance error (`fe_history`; `advance`) | {b['energy_balance_error']:.1e}; {lb[3]:.1e} | "
+              f"{a['energy_balance_error']:.1e}; {la[3]:.1e} | |",
+              "", f"Force (supports channel, 100 Hz filter) after the ramp: RMS {rms:.0f} N about its mean; RMS of the "
+              f"difference after - before {drms:.1f} N, {drms / rms:.2%} of it.", "",
+              f"Goal: >= 2x real time on one core ({'met' if args.duration / wa >= 2.0 else 'not met'}: "
+              f"{args.duration / wa:.2f}x with `fe_history`, {args.duration / la[0]:.2f}x through `FESpring.advance`)."]
+    emit(lines, args.out)
+
+
+if __name__ == "__main__":
+    main()
