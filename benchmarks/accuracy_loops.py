@@ -117,6 +117,34 @@ def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, 
                 **extra)
 
 
+def leafspring_chain(mu, A, settings_kw, frequencies, mass_scaling_frequency, options):
+    """The sweep's continuation at one amplitude: ``cyclic_test`` at each of ``frequencies`` in turn, each started
+    from the top of the stroke of the one before (the first from the preload); per frequency the metrics of
+    :func:`leafspring_loop` (without the loop itself)."""
+    from leafspring.fem.assemble import SolverSettings
+    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.fem.rig import cyclic_test
+    from leafspring.fem.spring import load_spring
+
+    spec, settings = load_spring().with_friction(mu), SolverSettings(**settings_kw)
+    out, start = [], None
+    for f in frequencies:
+        t0 = time.perf_counter()
+        r = cyclic_test(spec, A, f, settings=settings, mass_scaling_frequency=mass_scaling_frequency, start=start,
+                        hand_over=True, **options)
+        wall = time.perf_counter() - t0
+        start = r.continuation
+        last = r.time >= r.cycle_start[-1] - 1e-12
+        x, F = r.displacement[last], r.force[last]
+        m = loop_metrics(x, F, f)
+        out.append(dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), wall=wall,
+                        energy_error=r.summary["energy_balance_error"], cycles=r.summary["cycles"],
+                        mass_scale=r.summary["mass_scale"], inertia_bound=r.summary["inertia_bound_fraction"],
+                        horizontal=r.summary["horizontal_mass_scale"],
+                        horizontal_bound=r.summary["horizontal_inertia_bound_fraction"]))
+    return out
+
+
 E_STUCK = 0.01  # [J] a reference loop with less energy than this is fully stuck: its E is compared absolutely
 
 
@@ -126,9 +154,9 @@ def _rel(a, b, name=""):
     return f"{a / b - 1:+.1%}"
 
 
-def run_all(jobs, workers):
-    """Results of leafspring_loop for each job tuple, in job order, on ``workers`` local processes (the
-    project's executor, :func:`leafspring.executor.run_tasks`)."""
+def run_all(jobs, workers, task="leafspring_loop"):
+    """Results of ``task`` (this module's leafspring_loop, or leafspring_chain) for each job tuple, in job order, on
+    ``workers`` local processes (the project's executor, :func:`leafspring.executor.run_tasks`)."""
     from leafspring.executor import run_tasks
     from leafspring.progress import Progress
 
@@ -142,7 +170,7 @@ def run_all(jobs, workers):
         bar.update(1)
 
     try:
-        run_tasks([(i, accuracy_loops.leafspring_loop, job, None) for i, job in enumerate(jobs)], finished,
+        run_tasks([(i, getattr(accuracy_loops, task), job, None) for i, job in enumerate(jobs)], finished,
                   workers=workers)
     finally:
         bar.close()
@@ -282,12 +310,23 @@ def scaled(a):
     jobs = [(mu, A, {"element_size": SIZES[0]}, "cyclic", f, fm, None, o) for (mu, A) in keys
             for _, f, fm, o in cases]
     res = dict(zip([(j[0], j[1], j[4], j[7] is not None) for j in jobs], run_all(jobs, a.workers)))
+    # the sweep continues each amplitude's points from the one before: the same frequencies as a chain
+    chain_f = [f for _, f, _, o in cases if o is not None]
+    chains = run_all([(mu, A, {"element_size": SIZES[0]}, chain_f, SCALING_FREQUENCY, sweep) for (mu, A) in keys],
+                     a.workers, task="leafspring_chain")
+    for (mu, A), got in zip(keys, chains):
+        for f, r in zip(chain_f[1:], got[1:]):
+            res[(mu, A, f, "continued")] = r
+    cases += [(f"{f:g} Hz, sweep, continued from {fp:g} Hz", f, SCALING_FREQUENCY, "continued")
+              for fp, f in zip(chain_f, chain_f[1:])]
     lines = ["# The sweep's settings against CalculiX (reference spring, 20 mm elements)", "",
              f"`{' '.join(['python', *sys.argv])}`", "",
              f"leafspring: `cyclic_test` at f, last cycle; \"2 Hz\": the rig command's defaults; \"sweep\": as "
              f"`leafspring sweep` runs the point by default: below {SCALING_FREQUENCY:g} Hz every mass x M = "
              f"min(({SCALING_FREQUENCY:g} Hz / f)^2, 4), up to {HORIZONTAL_SCALING_FREQUENCY:g} Hz the horizontal "
-             f"(ux) masses x {HORIZONTAL_MASS_SCALE:g} more (column H), the assembled step bound. CalculiX: "
+             f"(ux) masses x {HORIZONTAL_MASS_SCALE:g} more (column H), the assembled step bound; \"continued\": "
+             f"started from the top of the stroke of the frequency before it, as the sweep runs an amplitude's "
+             f"points one after another. CalculiX: "
              "quasi-static loop, last cycle (`benchmarks/calculix/`). kst = stuck stiffness after the top reversal "
              "(secant over its first 0.5 mm). Inertia bound: (M - 1) m_c (2 pi f)^2 / S, the stiffness the extra "
              "clamp-side inertia can add at most (with H: plus (H - 1) M m_x (2 pi f)^2 / S of the horizontal inertia).",
@@ -299,7 +338,7 @@ def scaled(a):
         lines.append(f"| {mu:g} | {A * 1e3:g} | CalculiX | | | {c['S'] / 1e6:.4f} | {c['E']:.3f} | "
                      f"{c['kst'] / 1e6:.3f} | | | | |")
         for label, f, fm, o in cases:
-            r = res[(mu, A, f, o is not None)]
+            r = res[(mu, A, f, o if o == "continued" else o is not None)]
             bound = r["inertia_bound"] + r["horizontal_bound"]
             lines.append(f"| | | leafspring {label} | {r['mass_scale']:g} | {r['horizontal']:g} | {r['S'] / 1e6:.4f} "
                          f"({_rel(r['S'], c['S'])}) | {r['E']:.3f} ({_rel(r['E'], c['E'], 'E')}) | "

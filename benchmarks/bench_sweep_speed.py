@@ -5,8 +5,9 @@ Issue 23. Run from the repository root (not a test)::
     python benchmarks/bench_sweep_speed.py [--repeats 3] [--point-repeats 5] [--full]
 
 "Before" is the code as the previous stop shipped it, bit for bit: the sweep with ``--horizontal-mass-scale 1
---step-bound element`` (the preload reuse and the mass scaling of points below 2 Hz on, as shipped then); "after"
-is today's defaults (the assembled step bound, the ux masses of the points up to 5 Hz times 4). Measured in one
+--step-bound element --no-continuation`` (the preload reuse and the mass scaling of points below 2 Hz on, as
+shipped then); "after" is today's defaults (the assembled step bound, the ux masses of the points up to 5 Hz
+times 4, continuation along each amplitude's frequencies). Measured in one
 run, on this machine, each pair alternating (before, after, before, after, ...) so that a change of load hits
 both:
 
@@ -16,7 +17,10 @@ both:
   --frequencies 0.7 6 --force-channel supports --out DIR``, 2 workers, plots included); median of ``--repeats``;
 * with ``--full``: the default grid (``leafspring sweep --force-channel supports --out DIR``, 12 x 17 points),
   once before and once after, and their surfaces compared point by point (S and D of the supports channel):
-  the largest differences, by point, against the goal (0.5 % in S, 2 % in D at every point).
+  the largest differences, by point, against the goal (0.5 % in S, 2 % in D at every point). Where before
+  and after differ by more than that, neither is taken as the truth: the point is run once more from the
+  preload with the after settings until its loop has settled far below the sweep's steadiness test
+  (``--settle-cycles``, default 12 cycles), and both are compared with that.
 
 Goals (issue 23): the default grid < 60 s on 2 cores; one point < 0.4 s on one core.
 """
@@ -44,7 +48,8 @@ MAIN_JOB = ["sweep", "--amplitudes", "0.00005", "0.0004", "0.0012", "0.02", "--f
 LEAFSPRING = [sys.executable, "-c", "import sys; from leafspring.cli import main; sys.exit(main())"]
 
 
-BEFORE = ["--horizontal-mass-scale", "1", "--step-bound", "element"]  # the previous stop's sweep, bit for bit
+# the previous stop's sweep, bit for bit
+BEFORE = ["--horizontal-mass-scale", "1", "--step-bound", "element", "--no-continuation"]
 AFTER_POINT = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE,
                "horizontal_scaling_frequency": HORIZONTAL_SCALING_FREQUENCY, "step_bound": "assembled"}
 
@@ -79,7 +84,9 @@ def compare_surfaces(before_dir, after_dir):
         rows.append({"A": key[0], "f": key[1],
                      "dS": float(ra["stiffness_N_per_m"]) / float(rb["stiffness_N_per_m"]) - 1.0,
                      "dD": float(ra["damping_D"]) / float(rb["damping_D"]) - 1.0,
-                     "D": float(rb["damping_D"]), "eb": max(float(ra["energy_balance_error"]),
+                     "D": float(rb["damping_D"]), "Db": float(rb["damping_D"]), "Da": float(ra["damping_D"]),
+                     "Sb": float(rb["stiffness_N_per_m"]), "Sa": float(ra["stiffness_N_per_m"]),
+                     "eb": max(float(ra["energy_balance_error"]),
                                                              float(rb["energy_balance_error"])),
                      "cycles": f"{rb['cycles']} / {ra['cycles']}"})
     return rows
@@ -99,6 +106,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--point-repeats", type=int, default=5)
     ap.add_argument("--full", action="store_true", help="also run the default grid, before and after")
+    ap.add_argument("--settle-cycles", type=int, default=12,
+                    help="cycles of the settled reference run at points where before and after disagree")
     ap.add_argument("--out", default="benchmarks/results/sweep_speed.md")
     args = ap.parse_args()
     load0 = os.getloadavg()[0]
@@ -129,9 +138,11 @@ def main():
     lines = ["# Sweep speed before and after (issue 23)", "",
              f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh", "",
-             "Before: the element step bound, no horizontal mass scaling (the previous stop's code, bit for bit). "
-             f"After: the assembled step bound, and the ux masses x {HORIZONTAL_MASS_SCALE:g} at points up to "
-             f"{HORIZONTAL_SCALING_FREQUENCY:g} Hz.", "",
+             "Before: the element step bound, no horizontal mass scaling, every point from the preload (the previous "
+             f"stop's code, bit for bit). After: the assembled step bound, the ux masses x {HORIZONTAL_MASS_SCALE:g} "
+             f"at points up to {HORIZONTAL_SCALING_FREQUENCY:g} Hz, and the sweep's points of each amplitude "
+             "continued one from the other (the one-point rows: one point from the preload, so without "
+             "continuation).", "",
              "| measurement | before | after | speed-up |", "|---|---:|---:|---:|",
              f"| one point: 3 cycles at 5 Hz, A = 10 mm, one core, the preload reused (median of "
              f"{args.point_repeats}) | {cell(p_before)} | {cell(p_after)} | {med(p_before) / med(p_after):.2f}x |",
@@ -148,6 +159,13 @@ def main():
                      f"2 workers (once each) | {full_before:.0f} s | {full:.0f} s | {full_before / full:.2f}x |")
         worst_s = max(rows, key=lambda r: abs(r["dS"]))
         worst_d = max(rows, key=lambda r: abs(r["dD"]))
+        apart = [r for r in rows if abs(r["dS"]) > 0.005 or abs(r["dD"]) > 0.02]
+        for r in apart:  # a settled reference where they disagree
+            print(f"settled reference at A {r['A']} m, f {r['f']} Hz ...", flush=True)
+            ref = cyclic_test(spec, r["A"], r["f"], min_cycles=args.settle_cycles, max_cycles=args.settle_cycles,
+                              mass_scaling_frequency=2.0, force_channel="supports", **AFTER_POINT).summary
+            r["ref_S"], r["ref_D"] = ref["stiffness_N_per_m"], ref["damping_D"]
+            r["ref_scatter"] = ref["cycle_scatter"]
         lines += ["", "## The default grid after against before, point by point (supports channel)", "",
                   f"Points: {len(rows)}. Largest |S change| {abs(worst_s['dS']):.3%} at (A {worst_s['A'] * 1e3:.3g} mm, "
                   f"f {worst_s['f']:g} Hz); largest |D change| {abs(worst_d['dD']):.2%} at (A "
@@ -162,6 +180,22 @@ def main():
         for r in by_d + by_s:
             lines.append(f"| {r['A'] * 1e3:.3g} | {r['f']:g} | {r['dS']:+.3%} | {r['dD']:+.2%} | {r['D']:.3g} | "
                          f"{r['cycles']} |")
+        if apart:
+            lines += ["", f"Points where before and after differ by more than 0.5 % in S or 2 % in D: {len(apart)}, "
+                      f"each against a settled reference (the after settings from the preload, "
+                      f"{args.settle_cycles} cycles; its D from the last cycle, its last cycle-to-cycle change "
+                      "given):", "",
+                      "| A [mm] | f [Hz] | D settled | its last change | D before, error | D after, error | "
+                      "S before, error | S after, error |", "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+            for r in apart:
+                eb, ea = r["Db"] / r["ref_D"] - 1, r["Da"] / r["ref_D"] - 1
+                sb, sa = r["Sb"] / r["ref_S"] - 1, r["Sa"] / r["ref_S"] - 1
+                lines.append(f"| {r['A'] * 1e3:.3g} | {r['f']:g} | {r['ref_D']:.4g} | {r['ref_scatter']:.1e} | "
+                             f"{r['Db']:.4g}, {eb:+.1%} | {r['Da']:.4g}, {ea:+.1%} | {sb:+.3%} | {sa:+.3%} |")
+            worst_b = max(abs(r["Db"] / r["ref_D"] - 1) for r in apart)
+            worst_a = max(abs(r["Da"] / r["ref_D"] - 1) for r in apart)
+            lines += ["", f"At these points the largest |D error| against the settled reference: before {worst_b:.1%}, "
+                      f"after {worst_a:.1%}."]
         lines += ["", "Largest |change| by frequency:", "", "| f [Hz] | scaled | S | D |", "|---:|---|---:|---:|"]
         for f in sorted({r["f"] for r in rows}):
             rf = [r for r in rows if r["f"] == f]

@@ -34,7 +34,7 @@ from leafspring.fem.beam import internal_forces_relative
 from leafspring.fem.damping import solver_damping
 from leafspring.fem.dynamic_run import preloaded_start
 from leafspring.fem.explicit import SAFETY, ExplicitSolver
-from leafspring.fem.model import critical_time_step, element_max_frequency
+from leafspring.fem.model import assembled_time_step, critical_time_step, element_max_frequency
 from leafspring.fem.spring import load_spring
 from _table import emit
 
@@ -75,25 +75,32 @@ def main():
              f"{m.contact.n_slaves} contact points), at the preload", "",
              "## The stable step", "",
              "| masses | largest element frequency [rad/s] | contact bound [rad/s] | stable step 2/w [us] | step used (x "
-             f"{SAFETY}) [us] |", "|---|---:|---:|---:|---:|"]
+             f"{SAFETY}) [us] | assembled bound: stable step [us] | step used [us] |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
 
     def row(label, mass, contact_scale):
         mm = dataclasses.replace(m, mass=mass)
         w = float(np.max(element_max_frequency(mm)))
         dt = critical_time_step(mm, asm.contact_omega2 / contact_scale)
+        dta = assembled_time_step(mm)
         lines.append(f"| {label} | {w:.4g} | {w_c / np.sqrt(contact_scale):.4g} | {dt * 1e6:.3f} | "
-                     f"{SAFETY * dt * 1e6:.3f} |")
+                     f"{SAFETY * dt * 1e6:.3f} | {dta * 1e6:.3f} | {SAFETY * dta * 1e6:.3f} |")
 
     row(f"as they are (the fastest element: no. {e}, {m.l0[e] * 1e3:.1f} mm long)", m.mass, 1.0)
-    for label, dofs, cs in (("ux x 4", (0,), 1.0), ("ux x 4, rotary x 4", (0, 2), 1.0),
-                            ("ux x 4, rotary x 4, uy x 2", (0, 1, 2), 2.0)):
+    for label, dofs, cs in (("ux x 2", ((0, 2.0),), 1.0), ("ux x 4 (the sweep's, up to 5 Hz)", ((0, 4.0),), 1.0),
+                            ("ux x 8", ((0, 8.0),), 1.0), ("ux x 4, rotary x 4", ((0, 4.0), (2, 4.0)), 1.0),
+                            ("ux x 4, rotary x 4, uy x 2", ((0, 4.0), (2, 4.0), (1, 2.0)), 2.0)):
         mass = m.mass.copy()
-        for d in dofs:
-            mass[d::3] *= 2.0 if d == 1 else 4.0
-        row(label + " (what-if)", mass, cs)
+        for d, f in dofs:
+            mass[d::3] *= f
+        row(label + ("" if "sweep" in label else " (what-if)"), mass, cs)
     lines += ["", "The contact bound is k (1/m_slave + 1/m_master) of the stiffest contact spring; it scales with the "
-              "translational (uy) masses only in the last row. The step is the element bound and the contact bound "
-              "combined, 2 / sqrt(w_el^2 + w_c^2).", "",
+              "translational (uy) masses only in the last row. The element route combines the element bound and the "
+              "contact bound, 2 / sqrt(w_el^2 + w_c^2), as if their fastest modes were one. The assembled bound "
+              "(`fem.model.assembled_time_step`, the sweep's `--step-bound assembled`) is the largest frequency of "
+              "the assembled mesh with every contact point closed and stuck: the leaves' axial modes (ux) set it, "
+              "the contact springs press on the transverse DOFs and hardly raise it, and beyond ux x 4 the "
+              "bending and the contact springs take over.", "",
               "## The cost of one step (one core)", "",
               "| part | time per step [us] (median) | min | max |", "|---|---:|---:|---:|"]
     q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled

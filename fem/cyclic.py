@@ -58,6 +58,7 @@ class CyclicResult:
     # ``force`` is the channel of summary["force_channel"]
     channel_forces: dict = field(repr=False, default=None, compare=False)
     clamp_acceleration: np.ndarray = field(repr=False, default=None, compare=False)
+    continuation: "Continuation | None" = field(repr=False, default=None, compare=False)  # with hand_over
 
 
 def check_force_channel(force_channel: str) -> str:
@@ -81,7 +82,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
                 progress=None, frames=None, force_cutoff: float | None = None,
                 force_channel: str = "actuator", mass_scaling_frequency: float | None = None,
                 mass_scale_max: float | None = None, horizontal_mass_scale: float = 1.0,
-                horizontal_scaling_frequency: float | None = None, step_bound: str = "element") -> CyclicResult:
+                horizontal_scaling_frequency: float | None = None, step_bound: str = "element",
+                start: "Continuation | None" = None, hand_over: bool = False) -> CyclicResult:
     """Preload quasi-statically, then x(t) = x_pre + A sin(2 pi f t) (paper eq. 1) until the loop is steady.
 
     The first period is a run-in: the amplitude rises smoothly from 0 (see ``drive``); it counts as a cycle.
@@ -111,6 +113,14 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     default ``"element"`` bound). The summary records both, and ``horizontal_inertia_bound_fraction``: the
     stiffness the scaled horizontal inertia would add were the spring moving in its preload deflection shape,
     (s - 1) m_x (2 pi f)^2 / S, m_x = sum over the ux DOFs of m_i phi_i^2 (see :func:`clamp_side_mass`).
+
+    Continuation (a sweep's points of one amplitude, one after another): ``hand_over`` ends the run at the top
+    of the stroke (x_pre + A, where the clamp is at rest) and puts that state in ``result.continuation`` (a
+    :class:`Continuation`): after the last cycle a point started from the preload runs a quarter period more,
+    to the top (not part of its cycles). ``start`` (such a state, of the same spring, preload, settings and
+    amplitude) starts the run there instead of from the preload: x = x_pre + A cos(2 pi f t') from the top, with
+    no run-in (the friction state is that of the loop before), so its first cycle counts and ``min_cycles`` is
+    one less; it ends at the top again. Its energy bookkeeping carries on from the state it starts from.
     """
     from . import loops
 
@@ -127,6 +137,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"horizontal_mass_scale = {horizontal_mass_scale!r}: give a scale >= 1 (1: off; "
                          f"4 the sweep's default)")
     settings, P, asm, qs, d_pre, _, st = preloaded_start(spec, preload, settings)
+    if start is not None:
+        st = start.state_for(asm, amplitude)
+        min_cycles = max(1, int(min_cycles) - 1)  # no run-in cycle
     if amplitude >= d_pre:
         raise ValueError(f"amplitude {amplitude:g} m (SI units: metres; {amplitude:g} mm is {amplitude / 1e3:g}) "
                          f"is not below the preload deflection {d_pre:.4g} m: the clamp would lift off the "
@@ -144,6 +157,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     model, damping_mass = horizontally_scaled(model, horizontal_mass_scale)
     solver = ExplicitSolver(model, contact_omega2=omega2, damping_mass=damping_mass, step_bound=step_bound,
                             **damping)
+    if start is not None:
+        solver._d_f[:] = start.d_f  # the low-passed damping's filter state carries on too
+    t_begin = st.t
     phi = rig_reference(q_rig, asm.model.group, driven=True)
     m_clamp = qs.factor * clamp_side_mass(asm.model, phi)
     inertia_bound = (M - 1.0) * m_clamp * (2.0 * math.pi * frequency) ** 2
@@ -160,7 +176,10 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     def drive(t):
         """Clamp uy (down is negative y): x_pre + A e(t) sin(w t), the envelope e rising smoothly from 0 to 1
         over the first period (e = (1 - cos(pi t / T)) / 2), so the clamp starts from rest instead of with a
-        velocity jump A w that would ring the leaves' bending modes."""
+        velocity jump A w that would ring the leaves' bending modes. Continued (``start``): x_pre + A cos(w t')
+        from the top, t' = t - t_begin, at rest there as the state it starts from."""
+        if start is not None:
+            return qs.clamp_uy(d_pre + amplitude * np.cos(w * (t - t_begin)))
         e = np.where(t < period, 0.5 * (1.0 - np.cos(np.pi * t / period)), 1.0)
         return qs.clamp_uy(d_pre + amplitude * e * np.sin(w * t))
 
@@ -171,6 +190,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     accs = []
     steady = False
     balance = friction = math.nan
+    handed = None
 
     def channel_summary(c):
         out = by_channel[c][-1].as_dict()
@@ -205,7 +225,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
                             np.array(starts), summary, [m.as_dict() for m in by_channel[force_channel]],
                             assembly=assembly_view(asm, qs),
                             channel_forces={c: np.concatenate(forces[c]) for c in FORCE_CHANNELS},
-                            clamp_acceleration=np.concatenate(accs))
+                            clamp_acceleration=np.concatenate(accs), continuation=handed)
 
     for c in range(max_cycles):
         try:
@@ -235,6 +255,13 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         if c + 1 >= min_cycles and loops.is_steady(metrics):
             steady = True
             break
+    if hand_over:
+        if start is None:  # a quarter period more, to the top of the stroke (not recorded)
+            n_q = n_cycle // 4 // sample_every * sample_every
+            dt_q = 0.25 * period / n_q
+            run_in_pieces(solver, st, n_q, pieces=max(1, FRAMES_PER_CYCLE // 4), mode=0, drive=drive,
+                          sample_every=sample_every, dt=dt_q)
+        handed = Continuation.capture(st, solver, amplitude, frequency)
     return result()
 
 
@@ -279,6 +306,73 @@ def _mass_scaled(model, contact_omega2, damping: dict, M: float):
         damping["alpha"] = damping["alpha"] / M
     omega2 = None if contact_omega2 is None else np.asarray(contact_omega2) / M
     return dataclasses.replace(model, mass=model.mass * M, group_mass=model.group_mass * M), omega2, damping
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """A cyclic run's state at the top of its stroke, to start the next point of a sweep from (``start``).
+
+    Everything a run carries from step to step: the time, step count, displacements, velocities, energy
+    bookkeeping, the contact history (segments, tangential forces, gaps, local coordinates, statuses, contact
+    energies) and the low-passed damping's filter state; plus the amplitude and frequency of the run it
+    ends (a state is continued at its own amplitude only). :meth:`as_json` / :meth:`from_json`: the exact
+    values as plain JSON (floats round-trip exactly; non-finite ones as strings), so a sweep resumed from a
+    point file continues bit for bit as the uninterrupted one."""
+
+    amplitude: float
+    frequency: float
+    arrays: dict  # name -> ndarray
+
+    @classmethod
+    def capture(cls, st, solver, amplitude, frequency) -> "Continuation":
+        cs = st.contact
+        arrays = {"q": st.q, "v": st.v, "energy": st.energy, "d_f": solver._d_f, "t": np.array(st.t),
+                  "n_steps": np.array(st.n_steps)}
+        if cs is not None:
+            arrays.update(seg=cs.seg, T=cs.T, gap=cs.gap, xi=cs.xi, status=cs.status, contact_energy=cs.energy)
+        return cls(float(amplitude), float(frequency), {k: np.array(v, copy=True) for k, v in arrays.items()})
+
+    @property
+    def d_f(self) -> np.ndarray:
+        return self.arrays["d_f"]
+
+    def state_for(self, asm, amplitude):
+        """The :class:`~leafspring.fem.explicit.State` to start a run of ``asm`` at ``amplitude`` from."""
+        from leafspring.contact.model import ContactState
+
+        from .explicit import State
+
+        if not math.isclose(amplitude, self.amplitude, rel_tol=1e-12, abs_tol=0.0):
+            raise ValueError(f"continuation: a state at the top of a {self.amplitude:g} m stroke cannot start a "
+                             f"run of amplitude {amplitude:g} m; continue points of one amplitude only")
+        a = self.arrays
+        n = asm.model.n_dof
+        if a["q"].shape != (n,) or a["d_f"].shape != (asm.model.conn.shape[0], 6):
+            raise ValueError(f"continuation: a state of {a['q'].shape[0]} DOFs cannot start a model of {n}; it was "
+                             f"made with another spring or mesh")
+        cs = None
+        if asm.model.contact is not None:
+            cs = ContactState(seg=a["seg"].astype(np.int64), T=a["T"].copy(), gap=a["gap"].copy(),
+                              xi=a["xi"].copy(), status=a["status"].astype(np.int8),
+                              energy=a["contact_energy"].copy())
+        return State(float(a["t"]), a["q"].copy(), a["v"].copy(), a["energy"].copy(), cs, int(a["n_steps"]))
+
+    def as_json(self) -> dict:
+        def values(x):
+            flat = np.asarray(x).ravel().tolist()
+            return [v if isinstance(v, int) or math.isfinite(v) else repr(v) for v in flat]
+
+        return {"amplitude_m": self.amplitude, "frequency_Hz": self.frequency,
+                "arrays": {k: {"shape": list(np.shape(v)), "dtype": np.asarray(v).dtype.str, "values": values(v)}
+                           for k, v in self.arrays.items()}}
+
+    @classmethod
+    def from_json(cls, data: dict) -> "Continuation":
+        arrays = {}
+        for k, d in data["arrays"].items():
+            flat = [float(v) if isinstance(v, str) else v for v in d["values"]]
+            arrays[k] = np.array(flat, dtype=np.dtype(d["dtype"])).reshape(d["shape"])
+        return cls(float(data["amplitude_m"]), float(data["frequency_Hz"]), arrays)
 
 
 class CyclicRunError(SimulationError):

@@ -28,7 +28,7 @@ from .static import STATIC_PEAK, STATIC_RELOAD, STATIC_STEPS, STATIC_UNLOAD, Sta
 __all__ = ["SolverSettings", "QuasiStatic", "check_preload", "preload_to", "PRELOAD_TOL",
            "StaticResult", "static_test", "static_summary", "quasi_static_loop",
            "STATIC_PEAK", "STATIC_UNLOAD", "STATIC_RELOAD", "STATIC_STEPS",
-           "CyclicResult", "CyclicRunError", "cyclic_test", "cyclic_point", "SAMPLES_PER_CYCLE",
+           "CyclicResult", "CyclicRunError", "cyclic_test", "cyclic_point", "cyclic_chain", "SAMPLES_PER_CYCLE",
            "ImpactResult", "impact_test", "HAMMER_PEAK", "HAMMER_DURATION", "IMPACT_RECORD",
            "identify_decay", "first_mode_frequency"]
 
@@ -60,3 +60,39 @@ def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, e
                     horizontal_mass_scale=horizontal_mass_scale,
                     horizontal_scaling_frequency=horizontal_scaling_frequency, step_bound=step_bound)
     return r.summary
+
+
+def cyclic_chain(spring_toml_text: str, amplitude: float, frequencies, *, start: dict | None = None,
+                 element_size: float | None = None, max_cycles: int | None = None,
+                 mass_scaling_frequency: float | None = None, mass_scale_max: float | None = None,
+                 horizontal_mass_scale: float = 1.0, horizontal_scaling_frequency: float | None = None,
+                 step_bound: str = "element", **settings_kw):
+    """Sweep points of one amplitude, one after another, each started from the top of the stroke of the one
+    before (continuation; a generator, picklable entry point).
+
+    The first point starts from the preload (or from ``start``, the JSON form of a
+    :class:`~leafspring.fem.cyclic.Continuation`, to resume a chain); every point runs
+    :func:`~leafspring.fem.cyclic.cyclic_test` with ``hand_over`` and yields ``(summary, end_state, wall time
+    [s])``, ``end_state`` the JSON form of the state it hands on. Keywords as :func:`cyclic_point`.
+    """
+    import time
+
+    from .cyclic import Continuation
+    from .damping import cycle_limit
+    from .spring import loads_spring
+
+    spec = loads_spring(spring_toml_text, source="<sweep spring>")
+    kw = dict(settings_kw)
+    if element_size is not None:
+        kw["element_size"] = element_size
+    settings = SolverSettings(**kw)
+    state = None if start is None else Continuation.from_json(start)
+    for f in frequencies:
+        t0 = time.perf_counter()
+        r = cyclic_test(spec, amplitude, f, max_cycles=cycle_limit(spec, f) if max_cycles is None else max_cycles,
+                        settings=settings, mass_scaling_frequency=mass_scaling_frequency,
+                        mass_scale_max=mass_scale_max, horizontal_mass_scale=horizontal_mass_scale,
+                        horizontal_scaling_frequency=horizontal_scaling_frequency, step_bound=step_bound,
+                        start=state, hand_over=True)
+        state = r.continuation
+        yield r.summary, state.as_json(), time.perf_counter() - t0

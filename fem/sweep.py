@@ -28,6 +28,8 @@ __all__ = ["run_sweep", "point_key", "point_filename", "resolve_point_function",
 
 #: The FE cyclic rig test run at each grid point ("module:function", imported lazily).
 DEFAULT_POINT_FUNCTION = "leafspring.fem.rig:cyclic_point"
+#: The same test continued from point to point along an amplitude's frequencies (``run_sweep(continuation=...)``).
+CHAIN_FUNCTION = "leafspring.fem.rig:cyclic_chain"
 SURFACES_FORMAT = "leafspring-surfaces/1"  # version tag of surfaces.json and of the point files
 POINT_FORMAT = "leafspring-sweep-point/1"
 #: Point functions that moved keep the name they were known by: it names them in surfaces.json and is
@@ -92,16 +94,20 @@ def resolve_point_function(point_fn):
     return point_fn, POINT_FUNCTION_NAMES.get(name, name)
 
 
-def point_key(spring_text: str, point_function: str, point_kwargs: dict, amplitude: float, frequency: float) -> str:
+def point_key(spring_text: str, point_function: str, point_kwargs: dict, amplitude: float, frequency: float,
+              continued_from=None) -> str:
     """Cache key of one grid point: SHA-256 of the model code (:func:`leafspring.model_code.model_key`), the
     spring text, the point function's name, its keyword arguments and the point (JSON, sorted keys). A point
-    file is reused only if its key matches."""
+    file is reused only if its key matches. ``continued_from`` (continuation): the frequencies of the points
+    of its amplitude run before it, in order (``[]`` for the first), which its start state depends on; None
+    (each point from the preload) leaves it out of the key."""
     from leafspring.model_code import model_key
 
-    payload = json.dumps({"model": model_key(), "spring": spring_text, "point_function": point_function,
-                          "point_kwargs": point_kwargs, "amplitude_m": float(amplitude),
-                          "frequency_Hz": float(frequency)},
-                         sort_keys=True, separators=(",", ":"), allow_nan=False)
+    content = {"model": model_key(), "spring": spring_text, "point_function": point_function,
+               "point_kwargs": point_kwargs, "amplitude_m": float(amplitude), "frequency_Hz": float(frequency)}
+    if continued_from is not None:
+        content["continued_from"] = [float(f) for f in continued_from]
+    payload = json.dumps(content, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(payload.encode()).hexdigest()
 
 
@@ -115,6 +121,14 @@ def _call_point(point_fn, spring_text, amplitude, frequency, point_kwargs):
     t0 = time.perf_counter()
     result = point_fn(spring_text, amplitude, frequency, **point_kwargs)
     return result, time.perf_counter() - t0
+
+
+def _call_chain(chain_fn, spring_text, amplitude, frequencies, point_kwargs, start):
+    """Run the points of one amplitude in a worker, one after another: yields (index, result dict, end state,
+    wall time [s]) per point as it finishes (a generator task: the parent writes each point file at once)."""
+    for k, (result, end_state, elapsed) in enumerate(chain_fn(spring_text, amplitude, frequencies, start=start,
+                                                              **point_kwargs)):
+        yield k, result, end_state, elapsed
 
 
 def _normalise_row(result, fn_name, amplitude, frequency) -> dict:
@@ -203,7 +217,7 @@ def _versions() -> dict:
 
 def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kwargs=None, workers=None,
               scheduler=None, progress=None, plots: bool = True,
-              force_channel: str = DEFAULT_FORCE_CHANNEL) -> Surfaces:
+              force_channel: str = DEFAULT_FORCE_CHANNEL, continuation: bool | None = None) -> Surfaces:
     """Run the amplitude x frequency grid of cyclic rig tests; resumable; write the surfaces.
 
     Parameters
@@ -245,6 +259,12 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
         ``supports`` or ``compensated``); recorded in ``surfaces.json``. The FE rig records every channel
         in each point file, so the channel is not part of the cache key: one sweep's points serve every
         channel (a point file without the channel asked for, e.g. from an older sweep, is recomputed).
+    continuation : bool, optional
+        Run the points of each amplitude one after another, in rising frequency, each started from the top
+        of the stroke of the one before (:func:`leafspring.fem.rig.cyclic_chain`): the friction state is
+        already that of the loop, so a point needs no run-in and about half the cycles. One task per
+        amplitude; each point file holds the state it hands on, so a resumed sweep continues where it
+        stopped, bit for bit. Default (None): on for the FE rig's point function, off otherwise (only it can).
 
     Returns
     -------
@@ -288,18 +308,37 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     from leafspring.fem.cyclic import check_force_channel
 
     check_force_channel(force_channel)
+    if continuation is None:
+        continuation = fn_name == DEFAULT_POINT_FUNCTION
+    if continuation and fn_name != DEFAULT_POINT_FUNCTION:
+        raise ValueError(f"continuation: only the FE rig's point function {DEFAULT_POINT_FUNCTION} can continue "
+                         f"from point to point, not {fn_name}; pass continuation=False")
     text = spring.to_toml()
     out = Path(out_dir)
     points_dir = out / "points"
     points_dir.mkdir(parents=True, exist_ok=True)
 
-    grid = [(a, f, point_key(text, fn_name, kwargs, a, f), points_dir / point_filename(a, f))
-            for a in amps for f in freqs]
+    grid = [(a, f, point_key(text, fn_name, kwargs, a, f, list(freqs[:i]) if continuation else None),
+             points_dir / point_filename(a, f)) for a in amps for i, f in enumerate(freqs)]
     total = len(grid)
     def usable(data):
-        return data is not None and _channel_row(data, force_channel) is not None
+        return (data is not None and _channel_row(data, force_channel) is not None
+                and (not continuation or isinstance(data.get("end_state"), dict)))
 
-    todo = [g for g in grid if not usable(_read_point(g[3], g[2]))]
+    done_data = {g[2]: d for g in grid if usable(d := _read_point(g[3], g[2]))}
+    if continuation:
+        # per amplitude: the points from the first one missing on (the ones before it hand on their state)
+        chains, todo = [], []
+        for ia in range(len(amps)):
+            row = grid[ia * len(freqs):(ia + 1) * len(freqs)]
+            first = next((k for k, g in enumerate(row) if g[2] not in done_data), None)
+            if first is None:
+                continue
+            start = done_data[row[first - 1][2]]["end_state"] if first > 0 else None
+            chains.append((row[first:], start))
+            todo += row[first:]
+    else:
+        todo = [g for g in grid if g[2] not in done_data]
     reused = total - len(todo)
     log.info("sweep %s: %d points, %d reused from %s, %d to compute", fn_name, total, reused, points_dir, len(todo))
     done = reused
@@ -308,7 +347,7 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
 
     failures = []
 
-    def finished(gp, outcome):
+    def finished(gp, outcome, end_state=None):
         nonlocal done
         a, f, key, path = gp
         try:
@@ -330,6 +369,8 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
                   "frequency_Hz": f, "row": row, "extra": extra, "elapsed_s": elapsed}
         if isinstance(channels, dict):  # every force channel's loop metrics (fem.cyclic)
             record["channels"] = channels
+        if end_state is not None:  # the state it hands on (continuation): a resumed sweep starts from it
+            record["end_state"] = end_state
         write_json(path, record)
         done += 1
         log.debug("point A=%r m, f=%r Hz done in %.2f s", a, f, elapsed)
@@ -339,10 +380,33 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     if todo:
         from leafspring.executor import ClusterUnavailable, run_tasks
 
-        # the content key makes the Dask task key: identical points are computed once on a shared cluster
-        tasks = [(gp, _call_point, (fn, text, gp[0], gp[1], kwargs), f"leafspring-point-{gp[2]}") for gp in todo]
+        if continuation:
+            chain_fn, _ = resolve_point_function(CHAIN_FUNCTION)
+            progress_in = {}
+
+            def chain_finished(chain, outcome):
+                row = chain
+                k = progress_in.get(id(row), 0)
+                try:
+                    i, result, end_state, elapsed = outcome()
+                except Exception as exc:  # the chain stopped: its point k and the ones after it are not done
+                    for gp in row[k:]:
+                        finished(gp, _raising(exc))
+                    progress_in[id(row)] = len(row)
+                    return
+                progress_in[id(row)] = i + 1
+                finished(row[i], lambda: (result, elapsed), end_state)
+
+            tasks = [(row, _call_chain, (chain_fn, text, row[0][0], [g[1] for g in row], kwargs, start),
+                      f"leafspring-chain-{row[0][2]}") for row, start in chains]
+            callback = chain_finished
+        else:
+            # the content key makes the Dask task key: identical points are computed once on a shared cluster
+            tasks = [(gp, _call_point, (fn, text, gp[0], gp[1], kwargs), f"leafspring-point-{gp[2]}")
+                     for gp in todo]
+            callback = finished
         try:
-            executor = run_tasks(tasks, finished, workers=workers, scheduler=scheduler)
+            executor = run_tasks(tasks, callback, workers=workers, scheduler=scheduler)
         except ClusterUnavailable as exc:
             raise SweepError(str(exc)) from exc
     else:
@@ -371,6 +435,7 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
                  "order": "amplitude-major: all frequencies of the first amplitude first"},
         "point_function": fn_name,
         "point_kwargs": kwargs,
+        "continuation": bool(continuation),
         "force_channel": force_channel,
         "versions": _versions(),
         "columns": COLUMN_DOC,
@@ -389,6 +454,12 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
 
         plot_surfaces(surf, out)
     return surf
+
+
+def _raising(exc):
+    def outcome():
+        raise exc
+    return outcome
 
 
 def _write_csv(path: Path, rows) -> None:

@@ -129,6 +129,10 @@ def register(sub) -> None:
                    help="the explicit step's stability estimate: assembled (default; the assembled mesh's largest "
                         "frequency with every contact closed) or element (the element-eigenvalue bound plus the "
                         "contact springs' bound, the rig commands' default)")
+    p.add_argument("--no-continuation", action="store_true",
+                   help="start every point from the preload (default: the points of each amplitude run one after "
+                        "another in rising frequency, each started from the top of the stroke of the one before, "
+                        "which needs no run-in and about half the cycles; the FE rig's point function only)")
     p.add_argument("--point-function", metavar="MODULE:NAME", default=None,
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
                         "leafspring.fem.synthetic:synthetic_point is an analytic stand-in for dry runs)")
@@ -225,9 +229,11 @@ def run(args) -> int:
 
     plots = not getattr(args, "no_plots", False)
     try:
+        fe_rig = resolve_point_function(args.point_function)[1] == DEFAULT_POINT_FUNCTION
         surf = run_sweep(spring, amps, freqs, args.out, point_fn=args.point_function, point_kwargs=point_kwargs,
                          workers=args.workers, scheduler=args.scheduler, progress=progress,
-                         plots=plots, force_channel=getattr(args, "force_channel", "actuator"))
+                         plots=plots, force_channel=getattr(args, "force_channel", "actuator"),
+                         continuation=fe_rig and not getattr(args, "no_continuation", False))
     except (ValueError, TypeError) as exc:
         raise UserError(str(exc)) from None
     finally:

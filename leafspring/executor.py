@@ -12,6 +12,7 @@ no semaphores behind.
 """
 from __future__ import annotations
 
+import inspect
 import logging
 
 from .parallel import default_workers
@@ -30,6 +31,9 @@ def run_tasks(tasks, finished, *, workers: int | None = None, scheduler=None) ->
         ``func(*args)`` is run; ``item`` is handed back to ``finished``; ``key`` (str or None)
         names the task on a Dask cluster (equal keys are computed once there).
     finished : callable(item, outcome)
+        Called with a callable ``outcome`` that returns the task's value or raises its exception. A task whose
+        ``func`` is a generator function reports every item it yields as it comes (local processes and in
+        this process; on a Dask cluster all at its end), and an exception once, where it stops.
     workers : int, optional
         Local worker processes (default: the cores available); 1 runs in this process.
     scheduler : str or distributed.Client, optional
@@ -40,10 +44,23 @@ def run_tasks(tasks, finished, *, workers: int | None = None, scheduler=None) ->
     return _run_local(tasks, finished, workers or default_workers())
 
 
+def _raise(exc):
+    def outcome():
+        raise exc
+    return outcome
+
+
 def _run_local(tasks, finished, workers) -> str:
     if workers == 1:
         for item, func, args, _ in tasks:
-            finished(item, lambda func=func, args=args: func(*args))
+            if inspect.isgeneratorfunction(func):
+                try:
+                    for value in func(*args):
+                        finished(item, lambda value=value: value)
+                except Exception as exc:  # noqa: BLE001 - reported as the task's outcome
+                    finished(item, _raise(exc))
+            else:
+                finished(item, lambda func=func, args=args: func(*args))
         return "in-process (1 worker)"
     from contextlib import closing
 
@@ -55,10 +72,18 @@ def _run_local(tasks, finished, workers) -> str:
     for item, func, args, _ in tasks:
         by_func.setdefault(func, []).append((item, args))
     for func, group in by_func.items():
+        streams = inspect.isgeneratorfunction(func)
         with closing(map_unordered(func, [args for _, args in group], n)) as outcomes:
             for o in outcomes:
+                if streams and o.error is None and not o.partial:
+                    continue  # a generator task's end: its items were reported
                 finished(group[o.index][0], o.result)
     return f"local processes ({n} workers)"
+
+
+def _listed(func, *args) -> list:
+    """The items of the generator ``func(*args)`` as a list (a generator task on a cluster)."""
+    return list(func(*args))
 
 
 class ClusterUnavailable(RuntimeError):
@@ -78,11 +103,19 @@ def _run_dask(tasks, finished, scheduler) -> str:
     log.info("running %d tasks on Dask scheduler %s (%d workers)", len(tasks), address, n_workers)
     futures = {}
     try:
+        streams = {}
         for item, func, args, key in tasks:
+            if inspect.isgeneratorfunction(func):  # a cluster task returns once: the generator's items as a list
+                func, args = _listed, (func, *args)
             fut = client.submit(func, *args, key=key) if key else client.submit(func, *args, pure=False)
             futures[fut] = item
+            streams[fut] = func is _listed
         for fut in as_completed(list(futures)):
-            finished(futures[fut], fut.result)
+            if streams[fut] and fut.status != "error":
+                for value in fut.result():
+                    finished(futures[fut], lambda value=value: value)
+            else:
+                finished(futures[fut], fut.result)
     except BaseException:
         client.cancel(list(futures))
         raise

@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "0fd2b8dc7a0db1ada5c86ceed7536dbc34e4488bfb72b326a17b352085bf59f4",
+    1: "2760da9ebaf49cd602d4ce1afe0b8dd5be08e5179743fb613086584731a761b8",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

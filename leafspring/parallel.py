@@ -21,6 +21,7 @@ Ctrl-C reaches the parent, which then kills them.
 """
 from __future__ import annotations
 
+import inspect
 import logging
 import os
 import pickle
@@ -50,6 +51,7 @@ class Outcome:
     index: int
     value: object = None
     error: BaseException | None = None
+    partial: bool = False  # one item a generator task yielded (the task runs on); False: the task's end
 
     def result(self):
         """The task's value; re-raises the task's exception."""
@@ -154,7 +156,14 @@ def worker_main() -> None:
         except EOFError:
             return
         try:
-            reply = (task_id, True, fn(*args))
+            value = fn(*args)
+            if inspect.isgenerator(value):  # each item goes back as it comes, the task's end after them
+                for item in value:
+                    _send(chan_out, (task_id, "part", item))
+                value = None
+            reply = (task_id, True, value)
+        except BrokenPipeError:
+            return
         except Exception as exc:  # noqa: BLE001 - handed back to the parent as the task's outcome
             exc.__traceback__ = None
             reply = (task_id, False, exc, traceback.format_exc())
@@ -179,6 +188,9 @@ class _Worker:
     def __init__(self, setup):
         self.proc = subprocess.Popen([sys.executable, "-c", _WORKER_CODE, str(os.getpid())],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, close_fds=True)
+        # results are read unbuffered: a buffered reader would read ahead into the next frame (a generator
+        # task sends several), which then sits in its buffer while select() waits on the empty pipe
+        self.results = open(self.proc.stdout.fileno(), "rb", buffering=0, closefd=False)
         self.task = None
         _send(self.proc.stdin, setup)
 
@@ -197,7 +209,8 @@ def map_unordered(fn, arg_tuples, workers: int | None = None):
     """Run ``fn(*args)`` for each tuple of ``arg_tuples`` on ``workers`` local processes (default:
     all cores; 1 runs in this process); yield an :class:`Outcome` per task in finishing order.
 
-    ``fn`` and the arguments must be picklable (a module-level function). A task's exception comes
+    A task whose ``fn`` returns a generator reports each item it yields as it comes (``Outcome.partial``),
+    then its end (value None). ``fn`` and the arguments must be picklable (a module-level function). A task's exception comes
     back in its outcome; a worker that dies mid-task gives :class:`WorkerError` for that task and is
     replaced. Closing the generator before the end (use ``contextlib.closing``, so an exception or
     Ctrl-C in the loop body closes it at once) kills the workers; on normal completion they exit on
@@ -209,6 +222,10 @@ def map_unordered(fn, arg_tuples, workers: int | None = None):
         for i, args in enumerate(tasks):
             try:
                 value = fn(*args)
+                if inspect.isgenerator(value):
+                    for item in value:
+                        yield Outcome(i, item, partial=True)
+                    value = None
             except Exception as exc:  # noqa: BLE001 - the caller decides via Outcome.result()
                 yield Outcome(i, error=exc)
             else:
@@ -224,7 +241,7 @@ def map_unordered(fn, arg_tuples, workers: int | None = None):
     def start():
         w = _Worker(setup)
         pool.append(w)
-        sel.register(w.proc.stdout, selectors.EVENT_READ, w)
+        sel.register(w.results, selectors.EVENT_READ, w)
         return w
 
     def give(w) -> bool:
@@ -250,9 +267,9 @@ def map_unordered(fn, arg_tuples, workers: int | None = None):
             for key, _ in sel.select():
                 w = key.data
                 try:
-                    raw = _recv_bytes(w.proc.stdout)
+                    raw = _recv_bytes(w.results)
                 except EOFError:
-                    sel.unregister(w.proc.stdout)
+                    sel.unregister(w.results)
                     pool.remove(w)
                     w.kill()
                     running -= 1
@@ -271,6 +288,9 @@ def map_unordered(fn, arg_tuples, workers: int | None = None):
                 except Exception as exc:  # noqa: BLE001 - e.g. an exception type that cannot be rebuilt
                     msg = (w.task, False, RuntimeError(f"task result could not be read back: {exc!r}"), "")
                 i, ok = msg[0], msg[1]
+                if ok == "part":  # an item of a generator task: the worker runs on with it
+                    yield Outcome(i, msg[2], partial=True)
+                    continue
                 w.task = None
                 running -= 1
                 if ok:

@@ -169,3 +169,42 @@ def test_a_bad_horizontal_scale_or_step_bound_is_refused():
         cyclic_test(spec, 0.004, 4.0, horizontal_mass_scale=0.5, settings=COARSE)
     with pytest.raises(ValueError, match="step_bound"):
         cyclic_test(spec, 0.004, 4.0, step_bound="fastest", settings=COARSE)
+
+
+# ---------------------------------------------------------------------------------------------
+# continuation: a point started from the top of the stroke of the point before (the sweep's default)
+# ---------------------------------------------------------------------------------------------
+
+def test_a_continued_point_is_the_point_in_half_the_cycles():
+    """4 mm: 5 Hz continued from the 4 Hz loop's top against 5 Hz from the preload. The continued one needs no
+    run-in (its first cycle counts), so fewer cycles; S within 0.5 % and D within 2 % of the standalone point
+    (the issue's bounds), every channel. The state survives its JSON form exactly."""
+    import json
+
+    from leafspring.fem.cyclic import Continuation
+
+    spec = load_spring()
+    kw = dict(settings=COARSE, max_cycles=6)
+    plain = cyclic_test(spec, 0.004, 5.0, **kw)
+    first = cyclic_test(spec, 0.004, 4.0, hand_over=True, **kw)
+    c = first.continuation
+    back = Continuation.from_json(json.loads(json.dumps(c.as_json())))
+    assert back.arrays.keys() == c.arrays.keys()
+    for k in c.arrays:
+        assert back.arrays[k].dtype == c.arrays[k].dtype and np.array_equal(back.arrays[k], c.arrays[k])
+    cont = cyclic_test(spec, 0.004, 5.0, start=back, hand_over=True, **kw)
+    assert cont.summary["cycles"] < plain.summary["cycles"]
+    for ch in ("actuator", "supports", "compensated"):
+        p, q = plain.summary["channels"][ch], cont.summary["channels"][ch]
+        assert abs(q["stiffness_N_per_m"] / p["stiffness_N_per_m"] - 1.0) < 0.005
+        assert abs(q["damping_D"] / p["damping_D"] - 1.0) < 0.02
+    assert cont.continuation is not None and cont.summary["energy_balance_error"] < 0.01
+
+
+def test_a_continuation_refuses_another_amplitude():
+    import pytest
+
+    spec = load_spring()
+    c = cyclic_test(spec, 0.004, 4.0, settings=COARSE, max_cycles=3, hand_over=True).continuation
+    with pytest.raises(ValueError, match="amplitude"):
+        cyclic_test(spec, 0.005, 5.0, settings=COARSE, max_cycles=3, start=c)

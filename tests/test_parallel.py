@@ -24,6 +24,33 @@ def _square(x, delay=0.0):
     return x * x
 
 
+def _count_up(n, fail_at=None):
+    for k in range(n):
+        if k == fail_at:
+            raise ValueError(f"stopped at {k}")
+        yield k * 10
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_generator_tasks_report_each_item_as_it_comes(workers):
+    """A task that yields (a sweep's chain of points) reports every item (the executor's callback once per
+    item), and an exception once, after the items before it."""
+    from leafspring.executor import run_tasks
+
+    got = []
+    run_tasks([(n, _count_up, (n, fail), None) for n, fail in ((3, None), (4, 2))],
+              lambda item, outcome: got.append((item, _value_or_error(outcome))), workers=workers)
+    assert sorted(got, key=repr) == sorted([(3, 0), (3, 10), (3, 20), (4, 0), (4, 10), (4, "stopped at 2")],
+                                           key=repr)
+
+
+def _value_or_error(outcome):
+    try:
+        return outcome()
+    except ValueError as exc:
+        return str(exc)
+
+
 def test_results_errors_and_dead_workers_come_back():
     got = {}
     with closing(map_unordered(_square, [(i, 0.05) for i in range(8)], 2)) as outcomes:
