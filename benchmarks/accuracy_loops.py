@@ -310,9 +310,13 @@ def scaled(a):
     jobs = [(mu, A, {"element_size": SIZES[0]}, "cyclic", f, fm, None, o) for (mu, A) in keys
             for _, f, fm, o in cases]
     res = dict(zip([(j[0], j[1], j[4], j[7] is not None) for j in jobs], run_all(jobs, a.workers)))
-    # the sweep continues each amplitude's points from the one before: the same frequencies as a chain
-    chain_f = [f for _, f, _, o in cases if o is not None]
-    chains = run_all([(mu, A, {"element_size": SIZES[0]}, chain_f, SCALING_FREQUENCY, sweep) for (mu, A) in keys],
+    # the sweep continues each amplitude's points from the one before, from the highest frequency down: the same
+    # frequencies as such a chain
+    chain_f = sorted((f for _, f, _, o in cases if o is not None), reverse=True)
+    from leafspring.fem.sweep_commands import CONTINUED_MASS_SCALE_MAX
+
+    continued = {**sweep, "mass_scale_max": CONTINUED_MASS_SCALE_MAX}
+    chains = run_all([(mu, A, {"element_size": SIZES[0]}, chain_f, SCALING_FREQUENCY, continued) for (mu, A) in keys],
                      a.workers, task="leafspring_chain")
     for (mu, A), got in zip(keys, chains):
         for f, r in zip(chain_f[1:], got[1:]):
@@ -326,7 +330,8 @@ def scaled(a):
              f"min(({SCALING_FREQUENCY:g} Hz / f)^2, 4), up to {HORIZONTAL_SCALING_FREQUENCY:g} Hz the horizontal "
              f"(ux) masses x {HORIZONTAL_MASS_SCALE:g} more (column H), the assembled step bound; \"continued\": "
              f"started from the top of the stroke of the frequency before it, as the sweep runs an amplitude's "
-             f"points one after another. CalculiX: "
+             f"points one after another, from the highest frequency down, and with the masses of its slow points scaled "
+             f"by up to {CONTINUED_MASS_SCALE_MAX:g} (it has no run-in to ring). CalculiX: "
              "quasi-static loop, last cycle (`benchmarks/calculix/`). kst = stuck stiffness after the top reversal "
              "(secant over its first 0.5 mm). Inertia bound: (M - 1) m_c (2 pi f)^2 / S, the stiffness the extra "
              "clamp-side inertia can add at most (with H: plus (H - 1) M m_x (2 pi f)^2 / S of the horizontal inertia).",
@@ -356,7 +361,8 @@ def scaled(a):
     for label, f, fm, o in cases:
         cells = [f"{worst[(label, n)][0]:.1%} ({worst[(label, n)][1][1] * 1e3:g} mm)" for n in BOUNDS]
         ok = all(worst[(label, n)][0] <= b for n, b in BOUNDS.items())
-        lines.append(f"| {label} | {mass_scale(f, fm):g} | " + " | ".join(cells) + f" | {'yes' if ok else 'no'} |")
+        cap = CONTINUED_MASS_SCALE_MAX if o == "continued" else None
+        lines.append(f"| {label} | {mass_scale(f, fm, cap):g} | " + " | ".join(cells) + f" | {'yes' if ok else 'no'} |")
     emit(lines + [""], a.out)
 
 

@@ -260,7 +260,7 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
         in each point file, so the channel is not part of the cache key: one sweep's points serve every
         channel (a point file without the channel asked for, e.g. from an older sweep, is recomputed).
     continuation : bool, optional
-        Run the points of each amplitude one after another, in rising frequency, each started from the top
+        Run the points of each amplitude one after another, in falling frequency, each started from the top
         of the stroke of the one before (:func:`leafspring.fem.rig.cyclic_chain`): the friction state is
         already that of the loop, so a point needs no run-in and about half the cycles. One task per
         amplitude; each point file holds the state it hands on, so a resumed sweep continues where it
@@ -318,7 +318,9 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
     points_dir = out / "points"
     points_dir.mkdir(parents=True, exist_ok=True)
 
-    grid = [(a, f, point_key(text, fn_name, kwargs, a, f, list(freqs[:i]) if continuation else None),
+    # continuation runs an amplitude's points from the highest frequency down: the first, from the preload, is
+    # the cheapest to run in full (a few short periods) and the slow points are all continued (half the cycles)
+    grid = [(a, f, point_key(text, fn_name, kwargs, a, f, list(freqs[:i:-1]) if continuation else None),
              points_dir / point_filename(a, f)) for a in amps for i, f in enumerate(freqs)]
     total = len(grid)
     def usable(data):
@@ -330,7 +332,7 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
         # per amplitude: the points from the first one missing on (the ones before it hand on their state)
         chains, todo = [], []
         for ia in range(len(amps)):
-            row = grid[ia * len(freqs):(ia + 1) * len(freqs)]
+            row = grid[ia * len(freqs):(ia + 1) * len(freqs)][::-1]  # falling frequency
             first = next((k for k, g in enumerate(row) if g[2] not in done_data), None)
             if first is None:
                 continue

@@ -28,6 +28,12 @@ DEFAULT_MASS_SCALING_FREQUENCY = 2.0
 # three quarters of the default grid's cost.
 HORIZONTAL_MASS_SCALE = 4.0
 HORIZONTAL_SCALING_FREQUENCY = 5.0  # [Hz]
+# The largest mass scale of the slow points when they are continued (the default): 16, so 0.5 Hz runs with the
+# inertia of 2 Hz. The cap of 4 (fem.cyclic.MASS_SCALE_MAX) is for points started from the preload, whose run-in
+# rings the spring's modes, which a large scale slows and damps less; a continued point has no run-in, and its
+# 0.5 Hz loop at M = 16 is within 0.13 % in S and 0.3 % in D of a settled M = 4 run (0.05-20 mm;
+# benchmarks/results/sweep_speed.md compares the whole grid).
+CONTINUED_MASS_SCALE_MAX = 16.0
 _DIGITS = 12  # range values are rounded to 12 significant digits so 0.0025*3 prints as 0.0075
 _LOG_DIGITS = 3  # log-spaced values are rounded to 3 significant digits (0.000847, not 0.000846624...)
 
@@ -112,8 +118,9 @@ def register(sub) -> None:
     p.add_argument("--mass-scaling-frequency", type=float, metavar="HZ", default=DEFAULT_MASS_SCALING_FREQUENCY,
                    help="points below this frequency run with the masses scaled by (HZ/f)^2, at most 4, so that "
                         "their inertia is the spring's at up to HZ and their time step sqrt of that longer (the "
-                        "damping forces stay the real masses'); each point records the scale and a bound on the "
-                        "stiffness it adds "
+                        "damping forces stay the real masses'); continued points (the default), which have no "
+                        f"run-in to ring, at most {CONTINUED_MASS_SCALE_MAX:g}; each point records the scale and a "
+                        "bound on the stiffness it adds "
                         f"(default {DEFAULT_MASS_SCALING_FREQUENCY:g} Hz; 0: off)")
     p.add_argument("--horizontal-mass-scale", type=float, metavar="S", default=HORIZONTAL_MASS_SCALE,
                    help="points up to --horizontal-scaling-frequency run with the horizontal (ux) masses times S, a "
@@ -131,7 +138,7 @@ def register(sub) -> None:
                         "contact springs' bound, the rig commands' default)")
     p.add_argument("--no-continuation", action="store_true",
                    help="start every point from the preload (default: the points of each amplitude run one after "
-                        "another in rising frequency, each started from the top of the stroke of the one before, "
+                        "another in falling frequency, each started from the top of the stroke of the one before, "
                         "which needs no run-in and about half the cycles; the FE rig's point function only)")
     p.add_argument("--point-function", metavar="MODULE:NAME", default=None,
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
@@ -210,6 +217,8 @@ def run(args) -> int:
         # the FE rig's options (the synthetic stand-in has no masses); off, they stay out of the point keys
         if fms > 0.0:
             point_kwargs["mass_scaling_frequency"] = fms
+            if not getattr(args, "no_continuation", False):
+                point_kwargs["mass_scale_max"] = CONTINUED_MASS_SCALE_MAX
         hs = getattr(args, "horizontal_mass_scale", 1.0)
         if hs != 1.0:
             point_kwargs["horizontal_mass_scale"] = hs

@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "2760da9ebaf49cd602d4ce1afe0b8dd5be08e5179743fb613086584731a761b8",
+    1: "873063b1d147f7087dc0c1cc86bf556fdd7caa7e89f5d6dbf52e767e8eb1cfb2",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

@@ -208,3 +208,30 @@ def test_a_continuation_refuses_another_amplitude():
     c = cyclic_test(spec, 0.004, 4.0, settings=COARSE, max_cycles=3, hand_over=True).continuation
     with pytest.raises(ValueError, match="amplitude"):
         cyclic_test(spec, 0.005, 5.0, settings=COARSE, max_cycles=3, start=c)
+
+
+def test_the_sweep_command_continues_and_records_its_settings(tmp_path):
+    """`leafspring sweep` on the FE rig: continuation on, the assembled step, the horizontal scale up to 5 Hz and
+    the continued points' mass-scale cap in every point's key (surfaces.json's point_kwargs); the points of an
+    amplitude hand their state on (each file holds it) and the later ones need no run-in."""
+    import json
+
+    from leafspring.cli import main
+
+    out = tmp_path / "s"
+    assert main(["sweep", "--amplitudes", "0.004", "--frequencies", "1", "6", "--element-size", "0.04",
+                 "--workers", "1", "--no-plots", "--force-channel", "supports", "--out", str(out)]) == 0
+    meta = json.loads((out / "surfaces.json").read_text())
+    assert meta["continuation"] is True
+    kw = meta["point_kwargs"]
+    assert kw["step_bound"] == "assembled" and kw["horizontal_mass_scale"] == 4.0
+    assert kw["horizontal_scaling_frequency"] == 5.0 and kw["mass_scale_max"] == 16.0
+    pts = {p.name: json.loads(p.read_text()) for p in (out / "points").glob("*.json")}
+    assert len(pts) == 2 and all(isinstance(p["end_state"], dict) for p in pts.values())
+    first, later = pts["A0.004m_f6.0Hz.json"], pts["A0.004m_f1.0Hz.json"]  # from the highest frequency down
+    assert later["row"]["cycles"] < first["row"]["cycles"]
+    off = tmp_path / "off"
+    assert main(["sweep", "--amplitudes", "0.004", "--frequencies", "6", "--element-size", "0.04", "--workers", "1",
+                 "--no-plots", "--no-continuation", "--out", str(off)]) == 0
+    meta = json.loads((off / "surfaces.json").read_text())
+    assert meta["continuation"] is False and "mass_scale_max" not in meta["point_kwargs"]
