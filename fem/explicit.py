@@ -66,6 +66,19 @@ class SimulationError(RuntimeError):
     """A run became unstable or invalid; the message names step, time and the likely cause."""
 
 
+@njit(cache=True, inline="always")
+def _clamp_motion(mode, target, q_g, vg_old, dt, gsum, mg):
+    """The clamp's half-step velocity v(n+1/2), its acceleration and the force the actuator (or the applied load)
+    puts on it: mode 0 displacement-driven to ``target`` at step n+1, mode 1 force-driven by ``target``; ``gsum``
+    the net force of the structure on the clamp, ``mg`` its rigid mass."""
+    if mode == 0:
+        vg = (target - q_g) / dt
+    else:
+        vg = vg_old + dt * (gsum + target) / mg
+    ag = (vg - vg_old) / dt
+    return vg, ag, mg * ag - gsum
+
+
 @njit(cache=True)
 def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     """Advance ``steps.n_steps`` central-difference steps in place (see module docstring).
@@ -213,12 +226,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
                     dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
             if ng > 0:
                 vg_old = v[group[0]]
-                if mode == 0:
-                    vg = (drive[k] - q[group[0]]) / dt
-                else:
-                    vg = vg_old + dt * (gsum + drive[k]) / mg
-                ag = (vg - vg_old) / dt
-                f_act = mg * ag - gsum  # the force the actuator (or the applied load) puts on the clamp
+                vg, ag, f_act = _clamp_motion(mode, drive[k], q[group[0]], vg_old, dt, gsum, mg)
                 for g in range(ng):
                     gi = group[g]
                     dW += (f_ext_pat[gi] * lk) * 0.5 * (vg_old + vg) * dt
@@ -255,12 +263,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
             ke = 0.0
             if ng > 0:
                 vg_old = v[group[0]]
-                if mode == 0:
-                    vg = (drive[k] - q[group[0]]) / dt
-                else:
-                    vg = vg_old + dt * (gsum + drive[k]) / mg
-                ag = (vg - vg_old) / dt
-                f_act = mg * ag - gsum
+                vg, ag, f_act = _clamp_motion(mode, drive[k], q[group[0]], vg_old, dt, gsum, mg)
                 ke += 0.5 * group_mass * vg * vg
             else:
                 vg = vg_old = 0.0

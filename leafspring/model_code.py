@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "873063b1d147f7087dc0c1cc86bf556fdd7caa7e89f5d6dbf52e767e8eb1cfb2",
+    1: "a7ce8a1fb42243754c381cfdfefd2d46250d5f1247e3c367bbe38fe90dad9359",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line
