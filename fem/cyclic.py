@@ -137,6 +137,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"horizontal_mass_scale = {horizontal_mass_scale!r}: give a scale >= 1 (1: off; "
                          f"4 the sweep's default)")
     settings, P, asm, qs, d_pre, _, st = preloaded_start(spec, preload, settings)
+    # the rig's imposed motion is measured from the assembled free state, in the preload's deflection shape
+    # (a continued point too: its damping reference and clamp-side mass are those of a point from the preload)
+    q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
     if start is not None:
         st = start.state_for(asm, amplitude)
         min_cycles = max(1, int(min_cycles) - 1)  # no run-in cycle
@@ -146,8 +149,6 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
                          f"spring; lower the amplitude or raise the preload")
     from .damping import rig_reference, solver_damping
 
-    # the rig's imposed motion is measured from the assembled free state
-    q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
     M = mass_scale(frequency, mass_scaling_frequency, mass_scale_max)
     model, omega2, damping = _mass_scaled(asm.model, asm.contact_omega2,
                                           solver_damping(spec, q_rig, asm.model.group, driven=True,

@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "a7ce8a1fb42243754c381cfdfefd2d46250d5f1247e3c367bbe38fe90dad9359",
+    1: "7fe87eaad53bd75066378945e6b2e1158ee884709024263c6204a398e3768c44",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line
