@@ -133,9 +133,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
         raise ValueError(f"frequency = {float(frequency)!r} Hz must be positive (e.g. 5.0)")
     if int(max_cycles) < 1:
         raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
-    if not (math.isfinite(horizontal_mass_scale) and horizontal_mass_scale >= 1.0):
-        raise ValueError(f"horizontal_mass_scale = {horizontal_mass_scale!r}: give a scale >= 1 (1: off; "
-                         f"4 the sweep's default)")
+    check_horizontal_mass_scale(horizontal_mass_scale)  # before the preload's work
     settings, P, asm, qs, d_pre, _, st = preloaded_start(spec, preload, settings)
     # the rig's imposed motion is measured from the assembled free state, in the preload's deflection shape
     # (a continued point too: its damping reference and clamp-side mass are those of a point from the preload)
@@ -284,9 +282,17 @@ def mass_scale(frequency: float, mass_scaling_frequency: float | None, largest: 
     return float(min((mass_scaling_frequency / frequency) ** 2, largest))
 
 
+def check_horizontal_mass_scale(scale: float) -> float:
+    """``scale`` if it is a horizontal mass scale (finite, >= 1), else ``ValueError`` saying what to give."""
+    if not (math.isfinite(scale) and scale >= 1.0):
+        raise ValueError(f"horizontal_mass_scale = {scale!r}: give a scale >= 1 (1: off; 4 the sweep's default)")
+    return scale
+
+
 def horizontally_scaled(model, scale: float):
-    """(model with the ux masses times ``scale``, the physical masses for the damping) or (model, None) at 1."""
-    if scale == 1.0:
+    """(model with the ux masses times ``scale``, the physical masses for the damping) or (model, None) at 1;
+    ``scale`` checked by :func:`check_horizontal_mass_scale`."""
+    if check_horizontal_mass_scale(scale) == 1.0:
         return model, None
     import dataclasses
 

@@ -215,83 +215,54 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
             # converged only once a driven clamp has reached its prescribed position
             if ng == 0 or mode == 1 or abs(q[group[0]] - drive[k]) <= 1e-14 * (1.0 + abs(drive[k])):
                 return STATUS_CONVERGED, k, n_out
-        # --- half-step velocities v(n+1/2); work over [n-1/2, n+1/2] with v(n) = mean of the two
+        acc_u += q[group[0]] if ng > 0 else 0.0  # the clamp's displacement q(n), before the update below
+        # --- half-step velocities v(n+1/2); work over [n-1/2, n+1/2] with v(n) = mean of the two. One pass over
+        # the DOFs: the clamp's velocity first (it depends on no free DOF), then per DOF its velocity, kinetic
+        # energy and (outside dynamic relaxation) displacement and strain-energy increment; dynamic relaxation's
+        # kinetic damping may stop all motion at a kinetic-energy peak, so it moves the DOFs in a pass of its own
+        ke = 0.0
+        if ng > 0:
+            vg_old = v[group[0]]
+            vg, ag, f_act = _clamp_motion(mode, drive[k], q[group[0]], vg_old, dt, gsum, mg)
+            ke += 0.5 * group_mass * vg * vg
+        else:
+            vg = vg_old = 0.0
+            ag = 0.0
+            f_act = 0.0
+        dW = 0.0
+        dU = 0.0
+        move = not kinetic_damping
+        for i in range(ndof):
+            if is_free[i]:
+                vold = v[i]
+                v[i] = vold + dt * f_net[i] / mass[i]
+                dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
+            elif is_group[i]:
+                v[i] = vg
+            vi = v[i]
+            ke += 0.5 * mass[i] * vi * vi
+            if move:
+                q[i] += dt * vi
+                dU += 0.5 * f_int[i] * dt * vi
+        if ng > 0:
+            for g in range(ng):
+                dW += (f_ext_pat[group[g]] * lk) * 0.5 * (vg_old + vg) * dt
+            dW += f_act * 0.5 * (vg_old + vg) * dt
         if kinetic_damping:
-            dW = 0.0
-            ke = 0.0
-            for i in range(ndof):
-                if is_free[i]:
-                    vold = v[i]
-                    v[i] = vold + dt * f_net[i] / mass[i]
-                    dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
-            if ng > 0:
-                vg_old = v[group[0]]
-                vg, ag, f_act = _clamp_motion(mode, drive[k], q[group[0]], vg_old, dt, gsum, mg)
-                for g in range(ng):
-                    gi = group[g]
-                    dW += (f_ext_pat[gi] * lk) * 0.5 * (vg_old + vg) * dt
-                    v[gi] = vg
-                dW += f_act * 0.5 * (vg_old + vg) * dt
-                ke += 0.5 * group_mass * vg * vg
-            else:
-                ag = 0.0
-                f_act = 0.0
-            for i in range(ndof):
-                ke += 0.5 * mass[i] * v[i] * v[i]
-            # kinetic damping (dynamic relaxation): at a kinetic-energy peak, stop all motion
-            if kinetic_damping and ke < ke_old:
+            if ke < ke_old:
                 for i in range(ndof):
                     if is_free[i]:
                         v[i] = 0.0
                 ke = 0.0
-            ke_old = ke
-            n_acc += 1
-            acc_t += t
-            acc_u += q[group[0]] if ng > 0 else 0.0
-            acc_f += f_act
-            acc_a += ag
-            acc_r += react
-            dU = 0.0
             for i in range(ndof):
                 q[i] += dt * v[i]
                 dU += 0.5 * f_int[i] * dt * v[i]
-        else:
-            # the same arithmetic in one pass over the DOFs (each sum in the same order as the pass-by-pass
-            # form above, so the two give identical results): the clamp's velocity first (it depends on no
-            # free DOF), then per DOF its velocity, kinetic energy, displacement and strain-energy increment
-            acc_u += q[group[0]] if ng > 0 else 0.0
-            ke = 0.0
-            if ng > 0:
-                vg_old = v[group[0]]
-                vg, ag, f_act = _clamp_motion(mode, drive[k], q[group[0]], vg_old, dt, gsum, mg)
-                ke += 0.5 * group_mass * vg * vg
-            else:
-                vg = vg_old = 0.0
-                ag = 0.0
-                f_act = 0.0
-            dW = 0.0
-            dU = 0.0
-            for i in range(ndof):
-                if is_free[i]:
-                    vold = v[i]
-                    v[i] = vold + dt * f_net[i] / mass[i]
-                    dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
-                elif is_group[i]:
-                    v[i] = vg
-                vi = v[i]
-                ke += 0.5 * mass[i] * vi * vi
-                q[i] += dt * vi
-                dU += 0.5 * f_int[i] * dt * vi
-            if ng > 0:
-                for g in range(ng):
-                    dW += (f_ext_pat[group[g]] * lk) * 0.5 * (vg_old + vg) * dt
-                dW += f_act * 0.5 * (vg_old + vg) * dt
-            ke_old = ke
-            n_acc += 1
-            acc_t += t
-            acc_f += f_act
-            acc_a += ag
-            acc_r += react
+        ke_old = ke
+        n_acc += 1
+        acc_t += t
+        acc_f += f_act
+        acc_a += ag
+        acc_r += react
         energy[E_KIN] = ke
         # strain energy at the half step, U(n) + f_int(n).(q(n+1) - q(n))/2, to pair with the half-step
         # kinetic energy (for stiff contact springs U(n) alone leaves an O(omega dt) bookkeeping error)

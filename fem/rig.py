@@ -33,66 +33,59 @@ __all__ = ["SolverSettings", "QuasiStatic", "check_preload", "preload_to", "PREL
            "identify_decay", "first_mode_frequency"]
 
 
+def _sweep_spring(spring_toml_text: str, element_size, settings_kw):
+    """(spring, solver settings) of a sweep point from its spring text and keywords."""
+    from .spring import loads_spring
+
+    spec = loads_spring(spring_toml_text, source="<sweep spring>")
+    kw = dict(settings_kw)
+    if element_size is not None:
+        kw["element_size"] = element_size
+    return spec, SolverSettings(**kw)
+
+
 def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, element_size: float | None = None,
-                 max_cycles: int | None = None, mass_scaling_frequency: float | None = None,
-                 mass_scale_max: float | None = None, horizontal_mass_scale: float = 1.0,
-                 horizontal_scaling_frequency: float | None = None, step_bound: str = "element",
-                 **settings_kw) -> dict:
+                 max_cycles: int | None = None, **kw) -> dict:
     """One grid point of a sweep: the cyclic test's summary as a plain dict (picklable entry point).
 
     ``max_cycles`` None: the limit of ``fem.damping.cycle_limit`` (enough cycles for the start transient to
     ring down at the spring's structural damping and this frequency); the run stops earlier once steady.
-    ``mass_scaling_frequency`` [Hz] and ``mass_scale_max``: see :func:`~leafspring.fem.cyclic.cyclic_test`
-    (None: off, and the default largest scale); ``horizontal_mass_scale``, ``horizontal_scaling_frequency`` and
-    ``step_bound`` likewise (their defaults: off, the element bound).
+    The keywords of :data:`SWEEP_OPTIONS` (``mass_scaling_frequency``, ``mass_scale_max``,
+    ``horizontal_mass_scale``, ``horizontal_scaling_frequency``, ``step_bound``) go to
+    :func:`~leafspring.fem.cyclic.cyclic_test` (their defaults there: off, the default largest scale, the element
+    bound); the others are :class:`~leafspring.fem.assemble.SolverSettings` fields.
     """
-    from .damping import cycle_limit
-    from .spring import loads_spring
+    return next(cyclic_chain(spring_toml_text, amplitude, [frequency], element_size=element_size,
+                             max_cycles=max_cycles, hand_over=False, **kw))[0]
 
-    spec = loads_spring(spring_toml_text, source="<sweep spring>")
-    if max_cycles is None:
-        max_cycles = cycle_limit(spec, frequency)
-    kw = dict(settings_kw)
-    if element_size is not None:
-        kw["element_size"] = element_size
-    r = cyclic_test(spec, amplitude, frequency, max_cycles=max_cycles, settings=SolverSettings(**kw),
-                    mass_scaling_frequency=mass_scaling_frequency, mass_scale_max=mass_scale_max,
-                    horizontal_mass_scale=horizontal_mass_scale,
-                    horizontal_scaling_frequency=horizontal_scaling_frequency, step_bound=step_bound)
-    return r.summary
+
+#: The sweep-point keywords that are options of ``cyclic_test``, not solver settings.
+SWEEP_OPTIONS = ("mass_scaling_frequency", "mass_scale_max", "horizontal_mass_scale", "horizontal_scaling_frequency",
+                 "step_bound")
 
 
 def cyclic_chain(spring_toml_text: str, amplitude: float, frequencies, *, start: dict | None = None,
-                 element_size: float | None = None, max_cycles: int | None = None,
-                 mass_scaling_frequency: float | None = None, mass_scale_max: float | None = None,
-                 horizontal_mass_scale: float = 1.0, horizontal_scaling_frequency: float | None = None,
-                 step_bound: str = "element", **settings_kw):
+                 element_size: float | None = None, max_cycles: int | None = None, hand_over: bool = True, **kw):
     """Sweep points of one amplitude, one after another, each started from the top of the stroke of the one
     before (continuation; a generator, picklable entry point).
 
     The first point starts from the preload (or from ``start``, the JSON form of a
     :class:`~leafspring.fem.cyclic.Continuation`, to resume a chain); every point runs
     :func:`~leafspring.fem.cyclic.cyclic_test` with ``hand_over`` and yields ``(summary, end_state, wall time
-    [s])``, ``end_state`` the JSON form of the state it hands on. Keywords as :func:`cyclic_point`.
+    [s])``, ``end_state`` the JSON form of the state it hands on (None without ``hand_over``, which only a chain of
+    one point, :func:`cyclic_point`, may leave off). Keywords as :func:`cyclic_point`.
     """
     import time
 
     from .cyclic import Continuation
     from .damping import cycle_limit
-    from .spring import loads_spring
 
-    spec = loads_spring(spring_toml_text, source="<sweep spring>")
-    kw = dict(settings_kw)
-    if element_size is not None:
-        kw["element_size"] = element_size
-    settings = SolverSettings(**kw)
+    options = {k: kw.pop(k) for k in SWEEP_OPTIONS if k in kw}
+    spec, settings = _sweep_spring(spring_toml_text, element_size, kw)
     state = None if start is None else Continuation.from_json(start)
     for f in frequencies:
         t0 = time.perf_counter()
         r = cyclic_test(spec, amplitude, f, max_cycles=cycle_limit(spec, f) if max_cycles is None else max_cycles,
-                        settings=settings, mass_scaling_frequency=mass_scaling_frequency,
-                        mass_scale_max=mass_scale_max, horizontal_mass_scale=horizontal_mass_scale,
-                        horizontal_scaling_frequency=horizontal_scaling_frequency, step_bound=step_bound,
-                        start=state, hand_over=True)
+                        settings=settings, start=state, hand_over=hand_over, **options)
         state = r.continuation
-        yield r.summary, state.as_json(), time.perf_counter() - t0
+        yield r.summary, None if state is None else state.as_json(), time.perf_counter() - t0

@@ -380,20 +380,19 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
             progress(done, total)
 
     if todo:
-        from leafspring.executor import ClusterUnavailable, run_tasks
+        from leafspring.executor import ClusterUnavailable, raising, run_tasks
 
         if continuation:
             chain_fn, _ = resolve_point_function(CHAIN_FUNCTION)
             progress_in = {}
 
-            def chain_finished(chain, outcome):
-                row = chain
+            def chain_finished(row, outcome):
                 k = progress_in.get(id(row), 0)
                 try:
                     i, result, end_state, elapsed = outcome()
                 except Exception as exc:  # the chain stopped: its point k and the ones after it are not done
                     for gp in row[k:]:
-                        finished(gp, _raising(exc))
+                        finished(gp, raising(exc))
                     progress_in[id(row)] = len(row)
                     return
                 progress_in[id(row)] = i + 1
@@ -456,12 +455,6 @@ def run_sweep(spec, amplitudes, frequencies, out_dir, *, point_fn=None, point_kw
 
         plot_surfaces(surf, out)
     return surf
-
-
-def _raising(exc):
-    def outcome():
-        raise exc
-    return outcome
 
 
 def _write_csv(path: Path, rows) -> None:

@@ -19,7 +19,7 @@ from .parallel import default_workers
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_tasks", "default_workers", "ClusterUnavailable"]
+__all__ = ["run_tasks", "raising", "default_workers", "ClusterUnavailable"]
 
 
 def run_tasks(tasks, finished, *, workers: int | None = None, scheduler=None) -> str:
@@ -44,7 +44,8 @@ def run_tasks(tasks, finished, *, workers: int | None = None, scheduler=None) ->
     return _run_local(tasks, finished, workers or default_workers())
 
 
-def _raise(exc):
+def raising(exc):
+    """An ``outcome`` callable (as ``run_tasks`` hands to ``finished``) that raises ``exc``."""
     def outcome():
         raise exc
     return outcome
@@ -58,7 +59,7 @@ def _run_local(tasks, finished, workers) -> str:
                     for value in func(*args):
                         finished(item, lambda value=value: value)
                 except Exception as exc:  # noqa: BLE001 - reported as the task's outcome
-                    finished(item, _raise(exc))
+                    finished(item, raising(exc))
             else:
                 finished(item, lambda func=func, args=args: func(*args))
         return "in-process (1 worker)"

@@ -36,7 +36,7 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "7fe87eaad53bd75066378945e6b2e1158ee884709024263c6204a398e3768c44",
+    1: "5c27e109ddb5c534af7729bb1d71fea1e4d2deda1b495557ce07d6c56d3beab8",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

@@ -451,8 +451,6 @@ def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, setti
 
     settings, P, asm, qs, d_pre, F_pre, st = preloaded_start(spec, None, settings)
     q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
-    if not (math.isfinite(horizontal_mass_scale) and horizontal_mass_scale >= 1.0):
-        raise ValueError(f"horizontal_mass_scale = {horizontal_mass_scale!r}: give a scale >= 1 (1: off)")
     model, damping_mass = horizontally_scaled(asm.model, horizontal_mass_scale)
     solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2, damping_mass=damping_mass,
                             step_bound=step_bound,
