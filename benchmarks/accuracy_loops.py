@@ -11,7 +11,7 @@ For every (mu, A) that ``benchmarks/calculix/results/loops_summary.csv`` holds (
 5, 10, 15 mm), leafspring's ``cyclic_test`` at 2 Hz (its inertia effect on S and E is below 0.1 % there:
 ``benchmarks/results/accuracy_cyclic.md``) on two meshes (20 and 10 mm elements) beside CalculiX's quasi-static
 loop: dynamic stiffness S = F0/x0, loop energy E, D = E/(F0 x0) and the stuck stiffness after the top reversal
-(``fem.loops.stuck_stiffness``: secant over the first 0.5 mm of the unloading branch), all computed by the same
+(``fem.metrics.loops.stuck_stiffness``: secant over the first 0.5 mm of the unloading branch), all computed by the same
 functions from both codes' last cycle, and leafspring's energy-balance error. Also plots the loops
 (``accuracy_loops.png``).
 
@@ -27,7 +27,7 @@ cyclic test a penalty ~80 times the default (step 0.32 us) makes the contact cha
 (``benchmarks/calculix/results/<tag>/``, ``run.py loops --spring FILE``), to ``accuracy_loops_<tag>.md``.
 
 ``--scaled``: the sweep's points as ``leafspring sweep`` runs them by default (below 2 Hz every mass x M =
-min((2 Hz / f)^2, 4), see ``fem.cyclic.mass_scale``; up to 5 Hz the horizontal masses x 4 more; the assembled
+min((2 Hz / f)^2, 4), see ``fem.rig.cyclic.mass_scale``; up to 5 Hz the horizontal masses x 4 more; the assembled
 step bound) against the same CalculiX loops, beside the rig command's 2 Hz test, at mu 0.3 (``--mus``) and 0.5,
 1 (``--frequencies``), 2 and 5 Hz, 20 mm elements. The scaled points are otherwise only compared with the
 unscaled FE (``benchmarks/mass_scaling.py``, ``benchmarks/bench_sweep_speed.py --full``); this is their check
@@ -66,7 +66,7 @@ def ccx_folder(spring=None):
 
 def ccx_loops(spring=None):
     """{(mu, A): dict(S, E, D, kst, x, F)} of the stored CalculiX loops (last cycle)."""
-    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.fem.metrics.loops import loop_metrics, stuck_stiffness
     from leafspring.gap.reference import read_loop_csv
 
     out = {}
@@ -88,9 +88,9 @@ def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, 
     """leafspring's cyclic test at ``frequency`` (default 2 Hz; ``mass_scaling_frequency`` and ``options``, more
     keywords, as in ``cyclic_test``) or, ``protocol="quasi-static"``, its quasi-static loop: metrics of the last
     cycle, energy error, wall time, the loop. ``spring``: a spring file (default the reference)."""
-    from leafspring.fem.assemble import SolverSettings, assemble
-    from leafspring.fem.explicit import ExplicitSolver
-    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.fem.assembly.assemble import SolverSettings, assemble
+    from leafspring.fem.solver.explicit import ExplicitSolver
+    from leafspring.fem.metrics.loops import loop_metrics, stuck_stiffness
     from leafspring.fem.rig import cyclic_test, quasi_static_loop
     from leafspring.fem.spring import load_spring
 
@@ -121,8 +121,8 @@ def leafspring_chain(mu, A, settings_kw, frequencies, mass_scaling_frequency, op
     """The sweep's continuation at one amplitude: ``cyclic_test`` at each of ``frequencies`` in turn, each started
     from the top of the stroke of the one before (the first from the preload); per frequency the metrics of
     :func:`leafspring_loop` (without the loop itself)."""
-    from leafspring.fem.assemble import SolverSettings
-    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.fem.assembly.assemble import SolverSettings
+    from leafspring.fem.metrics.loops import loop_metrics, stuck_stiffness
     from leafspring.fem.rig import cyclic_test
     from leafspring.fem.spring import load_spring
 
@@ -292,7 +292,7 @@ BOUNDS = dict(S=0.02, E=0.10, kst=0.05)  # issue 23's accuracy goals against Cal
 
 
 def scaled(a):
-    from leafspring.fem.cyclic import mass_scale
+    from leafspring.fem.rig.cyclic import mass_scale
     from leafspring.fem.sweep_commands import DEFAULT_MASS_SCALING_FREQUENCY as SCALING_FREQUENCY
     from leafspring.fem.sweep_commands import HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from leafspring.fem.assemble import SolverSettings
+from leafspring.fem.assembly.assemble import SolverSettings
 from leafspring.fem.rig import static_summary, static_test
 from leafspring.fem.spring import load_spring
 from _table import emit

@@ -38,9 +38,9 @@ import numpy as np
 from numba import njit
 
 from leafspring.contact.kernels import contact_forces
-from leafspring.fem.assemble import SolverSettings, assemble
-from leafspring.fem.beam import internal_forces
-from leafspring.fem.explicit import ExplicitSolver, State
+from leafspring.fem.assembly.assemble import SolverSettings, assemble
+from leafspring.fem.solver.beam import internal_forces
+from leafspring.fem.solver.explicit import ExplicitSolver, State
 from leafspring.fem.rig import QuasiStatic
 from leafspring.fem.spring import load_spring
 from _table import emit

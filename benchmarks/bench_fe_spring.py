@@ -9,11 +9,11 @@ class 4 rail, seed 0, 20 m/s), axle 1, its first ``--duration`` seconds, ramped 
 spring's FE (default mesh) is driven with it at its clamp in this process, one core, two ways, alternating
 (before, after, before, ...) so that a change of load hits both; median of ``--repeats``:
 
-* as the ride's FE spring runs today (``vehicle.element.fe_history``: the element step bound, physical masses);
+* as the ride's FE spring runs today (``vehicle.fe.history.fe_history``: the element step bound, physical masses);
 * with the fast settings (the assembled step bound and the horizontal (ux) masses x 4 at every frequency:
   ``horizontal_mass_scale``, ``step_bound``).
 
-Also, the FE spring as the ride loop drives it (``vehicle.fe_loop.FESpring.advance``, one call per 1 ms exchange
+Also, the FE spring as the ride loop drives it (``vehicle.fe.loop.FESpring.advance``, one call per 1 ms exchange
 step, with its Python round trip), each way. Accuracy of the fast settings on this drive: the RMS of the force
 difference (supports channel, the rig's 100 Hz filter) against the RMS of the force, over the drive after its
 ramp; and the FE's energy-balance error.
@@ -42,7 +42,7 @@ RAMP = 0.5  # [s]
 def ride_deflection(duration):
     """(t, q): the element ride's axle-1 deflection (compression positive), 1 ms steps."""
     from leafspring.vehicle.element import read_element
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.track import random_track
 
     el = read_element(os.path.join(os.path.dirname(__file__), "..", "leafspring", "data", "reference-element.toml"))
@@ -59,8 +59,8 @@ def main():
     ap.add_argument("--out", default="benchmarks/results/fe_spring.md")
     args = ap.parse_args()
     from leafspring.fem.spring import load_spring
-    from leafspring.vehicle.element import fe_history
-    from leafspring.vehicle.fe_loop import FESpring
+    from leafspring.vehicle.fe.history import fe_history
+    from leafspring.vehicle.fe.loop import FESpring
 
     load0 = os.getloadavg()[0]
     spec = load_spring()

@@ -6,7 +6,7 @@ Run from the repository root (not a test)::
 
 For 100, 300, 1000, 3000 and 10 000 elements (``--quick``: 100, 300, 1000) it times
 
-* ``leafspring.fem.beam.internal_forces`` (numba) and the plain-NumPy twins of ``tests/naive_beam.py``
+* ``leafspring.fem.solver.beam.internal_forces`` (numba) and the plain-NumPy twins of ``tests/naive_beam.py``
   (``naive_internal_forces``, vectorised over elements, and ``naive_internal_forces_loop``, element by
   element) on the same deflected cantilever, and
 * one whole central-difference step: ``ExplicitSolver.run`` with one sample per run (internal forces,
@@ -40,9 +40,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from naive_beam import naive_internal_forces, naive_internal_forces_loop  # noqa: E402
 
-from leafspring.fem.beam import internal_forces  # noqa: E402
-from leafspring.fem.explicit import ExplicitSolver, State  # noqa: E402
-from leafspring.fem.model import Model, lumped_mass  # noqa: E402
+from leafspring.fem.solver.beam import internal_forces  # noqa: E402
+from leafspring.fem.solver.explicit import ExplicitSolver, State  # noqa: E402
+from leafspring.fem.solver.model import Model, lumped_mass  # noqa: E402
 from _table import emit  # noqa: E402
 
 SIZES = (100, 300, 1000, 3000, 10000)
@@ -120,7 +120,7 @@ def kernel_rates(model, st, target):
 
 
 def numpy_step_factory(model, st, dt):
-    """The explicit step of ``fem.explicit._run`` (no load, no contact, no group) in NumPy around the twin."""
+    """The explicit step of ``fem.solver.explicit._run`` (no load, no contact, no group) in NumPy around the twin."""
     m = model
     q, v = st.q.copy(), st.v.copy()
     free = np.ones(m.n_dof, bool)

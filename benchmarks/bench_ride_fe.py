@@ -36,7 +36,7 @@ KEYS = ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz", "bo
 
 def _ride(name, *, speed, duration, length, h, workers, fresh, track_class=4, stored_only=False, **config):
     from leafspring.io import write_json
-    from leafspring.vehicle.fe_loop import FERideConfig, ride_fe
+    from leafspring.vehicle.fe.loop import FERideConfig, ride_fe
     from leafspring.vehicle.track import random_track
 
     path = os.path.join(RUNS, name + ".json")
@@ -117,7 +117,7 @@ def main(argv=None) -> int:
                   "extrapolated linearly with its slope over one step or over 1 ms (the default).", "",
                   "| k_ref | residual | clamp motion | h = 2 ms | 1 ms | 0.5 ms |", "|---|---|---|---:|---:|---:|"]
         from leafspring.fem.spring import load_spring
-        from leafspring.vehicle.fe_loop import FESpring
+        from leafspring.vehicle.fe.loop import FESpring
 
         sec = None
         for kname, resid, base, motion in (("secant", "hold", 1e-3, "linear"), ("reversal", "hold", 1e-3, "hermite"),

@@ -76,7 +76,7 @@ def main():
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             whole.append(time.perf_counter() - t0)
         imports = subprocess.run([sys.executable, "-c", "import time; t = time.perf_counter(); "
-                                  "import leafspring.fem.commands, leafspring.fem.rig, leafspring.fem.plots, "
+                                  "import leafspring.fem.commands, leafspring.fem.rig, leafspring.fem.rig.plots, "
                                   "matplotlib.pyplot; print(time.perf_counter() - t)"],
                                  check=True, capture_output=True, text=True)
         t_imports = float(imports.stdout.strip())

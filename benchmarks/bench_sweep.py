@@ -32,7 +32,7 @@ import numpy as np
 
 from leafspring.fem.rig import cyclic_test
 from leafspring.fem.spring import load_spring
-from leafspring.fem.sweep import run_sweep
+from leafspring.fem.surfaces.sweep import run_sweep
 from leafspring.fem.sweep_commands import DEFAULT_AMPLITUDES, DEFAULT_FREQUENCIES, parse_grid
 from _table import emit
 

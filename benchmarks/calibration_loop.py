@@ -7,7 +7,7 @@ The calibrated spring's FE loops against the same CalculiX loops. Not a test; ru
 A campaign is built from the CalculiX records at ``--mu`` (static path and the loops at ``--amplitudes``, as
 in ``bench_gap_independent.py``, noise 2e-5 m and 50 N), written without label, and diagnosed with
 ``leafspring diagnose --calibrated-spring``; the calibrated spring's cyclic S = F0/x0 and E (2 Hz, the FE,
-``fem.loops.loop_metrics`` of the last cycle) are compared with the CalculiX loops' at the same amplitudes
+``fem.metrics.loops.loop_metrics`` of the last cycle) are compared with the CalculiX loops' at the same amplitudes
 (the same metrics of their last cycle). Target: S within 2 %, E within 10 %.
 """
 from __future__ import annotations
@@ -37,7 +37,7 @@ def main(argv=None) -> int:
 
     import bench_gap_independent as b
     from leafspring.cli import main as cli
-    from leafspring.fem.loops import loop_metrics
+    from leafspring.fem.metrics.loops import loop_metrics
     from leafspring.fem.rig import cyclic_test
     from leafspring.fem.spring import load_spring
     from leafspring.gap.reference import read_loop_csv
@@ -81,7 +81,7 @@ def main(argv=None) -> int:
 
 
 def _last_cycle_metrics(r, frequency):
-    from leafspring.fem.loops import loop_metrics
+    from leafspring.fem.metrics.loops import loop_metrics
 
     t, x, F = np.asarray(r.time), np.asarray(r.displacement), np.asarray(r.force)
     sel = t >= float(np.asarray(r.cycle_start)[-1]) - 1e-12  # the last recorded cycle

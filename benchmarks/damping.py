@@ -6,15 +6,15 @@ Run from the repository root (not a test)::
 
 Measured in one run, reference spring, default mesh, damping off (ratio 0) against the spring's default
 (``fem.spring.DEFAULT_DAMPING_RATIO`` over ``DEFAULT_DAMPING_FREQUENCY``-``DEFAULT_DAMPING_UPPER_FREQUENCY``;
-mass-proportional plus low-passed stiffness-proportional, relative to the rig's imposed motion, ``fem.damping``);
-S and D are those of the surfaces (force low-passed at ``fem.loops.FORCE_CUTOFF``):
+mass-proportional plus low-passed stiffness-proportional, relative to the rig's imposed motion, ``fem.rig.damping``);
+S and D are those of the surfaces (force low-passed at ``fem.metrics.loops.FORCE_CUTOFF``):
 
 * the 2-8 Hz part of the surface: S and D at A = 5, 10 mm and f = 2, 5, 8 Hz (cyclic test as in a sweep,
   at most 6 cycles, stops when steady); goal: S and D move by < 1 %;
 * the 13 Hz spike: S at A = 7.5, 10 mm for 12, 13, 14 Hz, off, default and 2 % over the band, with the cycles run,
   steadiness and the last cycle-to-cycle change of S;
 * steadiness of four sweep points at the large-amplitude / high-frequency corner: off with the former
-  6-cycle limit, on with the damping-dependent limit (``fem.damping.cycle_limit``);
+  6-cycle limit, on with the damping-dependent limit (``fem.rig.damping.cycle_limit``);
 * the impact test at the paper's four preloads (2-5 t): f_n and damping ratio, off and default;
 * wall time of one cyclic point (3 cycles, 5 Hz, 10 mm, one core, median of ``--repeats``, off and on
   interleaved);
@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from leafspring.fem.damping import cycle_limit, ratio_at
+from leafspring.fem.rig.damping import cycle_limit, ratio_at
 from leafspring.fem.rig import cyclic_point, cyclic_test, impact_test
 from leafspring.fem.spring import load_spring
 from _table import command, emit
@@ -79,7 +79,7 @@ def main():
              f"{os.cpu_count()} cores. Reference spring, default mesh; off = ratio 0, on = the default "
              f"[damping] ratio = {on.damping_ratio} over {on.damping_frequency:g}-{on.damping_upper_frequency:g} Hz "
              f"(mass-proportional plus low-passed stiffness-proportional, relative to the rig's imposed motion; "
-             f"`fem.damping`).", "",
+             f"`fem.rig.damping`).", "",
              "## 2-8 Hz surface (goal: moves < 1 %)", "",
              "S = F0/x0 (half peak-to-peak of the force low-passed at 100 Hz, the surfaces' S), Su the same on the "
              "unfiltered force (the former rule), S1 = |F1|/|X1| (first harmonic of the last cycle), "
@@ -113,7 +113,7 @@ def main():
         f"A = {A * 1e3:g} mm: off {_spike(bumps[(A, id(off))]):+.2%}, on {_spike(bumps[(A, id(on))]):+.2%}, "
         f"0.02 {_spike(bumps[(A, id(strong))]):+.2%}" for A in (0.0075, 0.010)) + ".", "",
               "## Steadiness at the large-amplitude / high-frequency corner (sweep points, `cyclic_point`)", "",
-              "off: the former fixed limit of 6 cycles; on: the default damping with `fem.damping.cycle_limit` "
+              "off: the former fixed limit of 6 cycles; on: the default damping with `fem.rig.damping.cycle_limit` "
               "(cycles for the start transient to ring down to 1 %, clipped to 6-24).", "",
               "| A [mm] | f [Hz] | off: cycles, steady, scatter | on: limit | on: cycles, steady, scatter |",
               "|---|---|---|---|---|"]

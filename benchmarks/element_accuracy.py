@@ -9,7 +9,7 @@ Issue 21, item 3. Not a test; run::
    of the reference spring at 2 Hz, 12 amplitudes log-spaced 0.05-20 mm (cached in WORK/identify/fe), against
    the element's own loops (:meth:`SpringElement.loop_metrics`, same loop metrics): S and E per amplitude.
    Goals: S within 2 %, E within 10 %.
-2. Drives it was not identified on, through the FE (:func:`leafspring.vehicle.element.fe_history`: the clamp
+2. Drives it was not identified on, through the FE (:func:`leafspring.vehicle.fe.history.fe_history`: the clamp
    driven from the relaxed preload, the force on the rig's 100 Hz channel) and through the element (driven by
    the FE's own recorded clamp deflection):
    - two tones, 8 mm at 1.5 Hz plus 0.5 mm at 9 Hz (rising over the first 1.5 Hz period, then 2 periods): the
@@ -22,7 +22,7 @@ Issue 21, item 3. Not a test; run::
    loops: every pair of consecutive reversals of the deflection (local extrema) less than 2 mm apart after the
    rise, secant stiffness dF/dx between them, element against FE (goal within 5 %: median and the share within).
 3. The committed CalculiX loops (``benchmarks/calculix/results/loop_mu0.3_A*.csv``, read as
-   ``benchmarks/accuracy_loops.py`` reads them: last cycle, ``fem.loops.loop_metrics``): S and E of the element's
+   ``benchmarks/accuracy_loops.py`` reads them: last cycle, ``fem.metrics.loops.loop_metrics``): S and E of the element's
    loop at the same amplitude against CalculiX's (1-15 mm; the 0.5 mm loop listed too).
 
 The FE records are cached in WORK (npz), so a rerun only evaluates the element.
@@ -51,7 +51,7 @@ MINOR_MIN = 1e-4    # m: ... and at least this far apart (below it the secant is
 
 def fe_record(work: Path, name: str, spec, deflection, duration):
     """The FE record of a drive, cached in WORK/name.npz."""
-    from leafspring.vehicle.element import fe_history
+    from leafspring.vehicle.fe.history import fe_history
 
     path = work / f"{name}.npz"
     if path.exists():
@@ -112,7 +112,7 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", default="benchmarks/results/element.md")
     args = ap.parse_args(argv)
-    from leafspring.fem.loops import loop_metrics
+    from leafspring.fem.metrics.loops import loop_metrics
     from leafspring.fem.spring import load_spring
     from leafspring.gap.reference import read_loop_csv
     from leafspring.vehicle.element import identify_element
@@ -207,7 +207,7 @@ def main(argv=None):
 
 def ride_history(el, work: Path):
     """The element ride's axle-1 extension at every step for the first 6 s (class 4, 20 m/s, seed 0)."""
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.track import random_track
 
     tr = random_track(4, 400.0, 0)

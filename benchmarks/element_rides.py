@@ -9,7 +9,7 @@ Rails: classes 3, 4, 5 (paper Table 1, seed 0) at 10, 20, 30, 40 m/s, ``--durati
 rail 60 V + the wagon's length long), and the paper's Fig. 20 bump (1-cos, H = 20 mm, L = 1 m, 120 m of rail) at
 the same speeds. Per ride: body-centre acceleration RMS and maximum, Sperling Wz, the bogies' acceleration RMS
 (mean of the two), the spring-force RMS (one spring, mean of the four axles, about the preload), over every
-step (``leafspring.vehicle.element_ride.simulate_element``). Also ``element_rides.csv`` beside the table.
+step (``leafspring.vehicle.element.ride.simulate_element``). Also ``element_rides.csv`` beside the table.
 """
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ KEYS = ("body_accel_rms_m_per_s2", "body_accel_max_m_per_s2", "sperling_wz", "bo
 
 
 def rides(element, duration, classes=(3, 4, 5), speeds=(10.0, 20.0, 30.0, 40.0)):
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.model import WagonParams
     from leafspring.vehicle.track import BumpTrack, random_track
 
@@ -73,7 +73,7 @@ def main(argv=None):
                      f"{r['body_accel_rms_m_per_s2']:.4f} | {r['body_accel_max_m_per_s2']:.4f} | {r['sperling_wz']:.3f} | "
                      f"{r['bogie_accel_rms_m_per_s2']:.4f} | {r['spring_force_rms_mean_N']:.0f} |")
     # the step: halving dt (1 ms -> 0.5 ms) on the hardest random case (class 3 at 40 m/s)
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.model import WagonParams
     from leafspring.vehicle.track import random_track
 

@@ -8,7 +8,7 @@ It runs ``leafspring sweep --amplitudes 0.0075 0.010 --frequencies 2 5 8 11 12 1
 into one folder (``--work``; the FE points are computed by the first and reused by the others, as every point
 file records all three channels) and tabulates S, E and D per channel and frequency, then S(15 Hz)/S(2 Hz) - 1
 per channel and amplitude. If inertia is the whole cause of the actuator's stiffness loss, the compensated
-channel is flat: its mass is the clamp-side (kinetic-energy) mass of ``fem.cyclic.clamp_side_mass``, which the
+channel is flat: its mass is the clamp-side (kinetic-energy) mass of ``fem.rig.cyclic.clamp_side_mass``, which the
 table sets beside the mass a least-squares fit S_act(f) = S_0 - m (2 pi f)^2 finds in the actuator channel. The
 supports channel differs from the actuator by the spring's momentum, whose mass (m_clamp + sum m phi_y) exceeds
 the clamp-side mass; the difference predicts the supports' rise, (m_P - m_c) (2 pi f)^2 / S.
@@ -42,9 +42,9 @@ FLAT = 0.02  # |S(15 Hz) / S(2 Hz) - 1| below 2 %: flat (the issue's goal)
 
 def _masses():
     """(clamp-side mass m_c, momentum mass m_P, whole vertical mass) of the default spring [kg] (full spring)."""
-    from leafspring.fem.cyclic import clamp_side_mass
-    from leafspring.fem.damping import rig_reference
-    from leafspring.fem.dynamic_run import preloaded_start
+    from leafspring.fem.rig.cyclic import clamp_side_mass
+    from leafspring.fem.rig.damping import rig_reference
+    from leafspring.fem.rig.dynamic_run import preloaded_start
     from leafspring.fem.spring import load_spring
 
     _, _, asm, qs, _, _, st = preloaded_start(load_spring(), None, None)

@@ -5,7 +5,7 @@ Issue 12. Not a test; run::
     python benchmarks/loop_ringing.py [--amplitude 0.00673] [--frequencies 12 12.25 12.5 13.75 14 14.25]
 
 For each frequency, the steady cycle of ``cyclic_test`` (default spring, default damping): S = F0/x0 (half
-peak-to-peak of the force low-passed at ``fem.loops.FORCE_CUTOFF``, the surfaces' S), S unfiltered (the
+peak-to-peak of the force low-passed at ``fem.metrics.loops.FORCE_CUTOFF``, the surfaces' S), S unfiltered (the
 former rule), S1 = |F1|/|X1| (first harmonics), and what is left of the force after its first 7 harmonics
 (rms and the frequency where its spectrum peaks). A ring of a higher mode excited by the friction force's
 harmonics adds to the unfiltered force's extremes, so the unfiltered F0 (and with it S and D) jumps between
@@ -104,7 +104,7 @@ def ring_shape(amplitude, frequency, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from leafspring.fem.assemble import assemble
+    from leafspring.fem.assembly.assemble import assemble
     from leafspring.fem.rig import cyclic_test
     from leafspring.fem.spring import load_spring
 

@@ -12,7 +12,7 @@ before (``--mass-scaling-frequency 0``), one with the scaling (``leafspring swee
 their points in ``--work`` (default ``benchmarks/results/.mass_scaling_work``, not committed), so an
 interrupted run resumes.
 
-``--max-scale`` is the largest mass scale (default ``fem.cyclic.MASS_SCALE_MAX``); the stream without that cap,
+``--max-scale`` is the largest mass scale (default ``fem.rig.cyclic.MASS_SCALE_MAX``); the stream without that cap,
 ``--frequencies 0.5 --max-scale 16 --out benchmarks/results/mass_scaling_max16.md``, shows why it is there.
 
 The table gives, for every point and for all three force channels, the relative change of S and D that the
@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from leafspring.fem.cyclic import MASS_SCALE_MAX
+from leafspring.fem.rig.cyclic import MASS_SCALE_MAX
 from leafspring.fem.spring import load_spring
-from leafspring.fem.sweep import run_sweep
+from leafspring.fem.surfaces.sweep import run_sweep
 from leafspring.fem.sweep_commands import DEFAULT_AMPLITUDES, DEFAULT_MASS_SCALING_FREQUENCY, parse_grid
 from _table import emit
 
@@ -48,7 +48,7 @@ def _points(out):
 
     rows = {}
     for p in sorted((Path(out) / "points").glob("*.json")):
-        d = json.loads(p.read_text())  # a point file of fem.sweep: row, extra (the other scalars), channels
+        d = json.loads(p.read_text())  # a point file of fem.surfaces.sweep: row, extra (the other scalars), channels
         if "channels" not in d:
             continue
         r = {**d["row"], **d["extra"], "channels": d["channels"]}

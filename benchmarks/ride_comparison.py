@@ -18,7 +18,7 @@ ridden to the end of its 120 m track) is ridden with
   (b) the surfaces and the STFT tracker (the paper's nonlinear case), (b-fp) the same with --fixed-point,
   (c) the hysteretic spring element, if ``--element FILE`` is given (through ``leafspring ride --element FILE``;
       the column stays empty otherwise),
-  (d) the FE spring in the loop (``leafspring.vehicle.fe_loop``, the reference spring at 20 mm elements),
+  (d) the FE spring in the loop (``leafspring.vehicle.fe.loop``, the reference spring at 20 mm elements),
 
 and the table gives body acceleration RMS and maximum, Sperling Wz, bogie acceleration RMS and spring-force
 RMS of each, each against (d) in per cent. ride_comparison.png: body-acceleration PSDs (Welch) per case.
@@ -72,7 +72,7 @@ def _track(case):
 
 
 def _ride_linear_or_surfaces(case, mode, surfaces, fixed_point=False):
-    from leafspring.vehicle.fe_loop import linear_ride_metrics
+    from leafspring.vehicle.fe.loop import linear_ride_metrics
     from leafspring.vehicle.ride import RideConfig, simulate
 
     track = _track(case)
@@ -89,7 +89,7 @@ def _ride_linear_or_surfaces(case, mode, surfaces, fixed_point=False):
 
 
 def _ride_fe(case, workers):
-    from leafspring.vehicle.fe_loop import FERideConfig, ride_fe
+    from leafspring.vehicle.fe.loop import FERideConfig, ride_fe
 
     track = _track(case)
     res = ride_fe(track, FERideConfig(speed=case["speed"], workers=workers, output_rate=None),
@@ -109,7 +109,7 @@ def _ride_element(case, element):
     RMS in quadrature; one spring's force about its preload, the four axles' RMS in quadrature). ``element``:
     an element file or a :class:`~leafspring.vehicle.element.SpringElement`."""
     from leafspring.vehicle.element import SpringElement, read_element
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
 
     el = element if isinstance(element, SpringElement) else read_element(element)
     res = simulate_element(_track(case), ElementRideConfig(speed=case["speed"], output_rate=None), el,

@@ -7,12 +7,12 @@ Run from the repository root (not a test)::
 Two tables, on the reference spring's default mesh at its preload:
 
 * the stable step: the element-eigenvalue bound (the largest element frequency, with its element's length) and
-  the contact springs' bound, combined as ``fem.model.critical_time_step`` does; then the same bound with the
+  the contact springs' bound, combined as ``fem.solver.model.critical_time_step`` does; then the same bound with the
   masses of one DOF kind scaled (what-if rows: ux, the rotary inertia, uy), to show which modes set the step
   and what selective mass scaling could buy before the next limit takes over (no run is made with them);
 * the cost of one central-difference step (``ExplicitSolver.run`` on a 5 Hz, 10 mm drive, one core, median of
   ``--repeats``): the whole step, the step without contact (the beam, damping and update loops), and the
-  beam kernel (``fem.beam.internal_forces_relative``, structural damping on) and the contact kernel
+  beam kernel (``fem.solver.beam.internal_forces_relative``, structural damping on) and the contact kernel
   (``contact.kernels.contact_forces``) each called alone in a compiled loop on the preload state.
 """
 from __future__ import annotations
@@ -30,11 +30,11 @@ from numba import njit
 
 from leafspring.contact.kernels import contact_forces
 from leafspring.contact.model import no_contact
-from leafspring.fem.beam import internal_forces_relative
-from leafspring.fem.damping import solver_damping
-from leafspring.fem.dynamic_run import preloaded_start
-from leafspring.fem.explicit import SAFETY, ExplicitSolver
-from leafspring.fem.model import assembled_time_step, critical_time_step, element_max_frequency
+from leafspring.fem.solver.beam import internal_forces_relative
+from leafspring.fem.rig.damping import solver_damping
+from leafspring.fem.rig.dynamic_run import preloaded_start
+from leafspring.fem.solver.explicit import SAFETY, ExplicitSolver
+from leafspring.fem.solver.model import assembled_time_step, critical_time_step, element_max_frequency
 from leafspring.fem.spring import load_spring
 from _table import emit
 
@@ -97,7 +97,7 @@ def main():
     lines += ["", "The contact bound is k (1/m_slave + 1/m_master) of the stiffest contact spring; it scales with the "
               "translational (uy) masses only in the last row. The element route combines the element bound and the "
               "contact bound, 2 / sqrt(w_el^2 + w_c^2), as if their fastest modes were one. The assembled bound "
-              "(`fem.model.assembled_time_step`, the sweep's `--step-bound assembled`) is the largest frequency of "
+              "(`fem.solver.model.assembled_time_step`, the sweep's `--step-bound assembled`) is the largest frequency of "
               "the assembled mesh with every contact point closed and stuck: the leaves' axial modes (ux) set it, "
               "the contact springs press on the transverse DOFs and hardly raise it, and beyond ux x 4 the "
               "bending and the contact springs take over.", "",

@@ -5,15 +5,15 @@ Not a test; run::
     python benchmarks/surface_smoothness.py [--workers 2] [--out benchmarks/results/surface_smoothness.md]
 
 Two streams on the default sweep grid (``leafspring sweep``'s defaults), each point a ``cyclic_point`` as in a
-sweep (cycle limit ``fem.damping.cycle_limit``, stops when steady):
+sweep (cycle limit ``fem.rig.damping.cycle_limit``, stops when steady):
 
 * before: the former rules, structural damping mass-proportional only (``[damping] upper_frequency = 0``:
   ratio 0.0048 at 50 Hz, falling as 1/f) and S, D on the unfiltered clamp force;
-* after: the defaults, damping 0.0048 over 50-250 Hz (``fem.damping``) and S, D on the force low-passed at
-  ``fem.loops.FORCE_CUTOFF`` (the rig's force channel filter).
+* after: the defaults, damping 0.0048 over 50-250 Hz (``fem.rig.damping``) and S, D on the force low-passed at
+  ``fem.metrics.loops.FORCE_CUTOFF`` (the rig's force channel filter).
 
 For each stream: the share of steady points, and every step between neighbouring frequencies of S or D above
-STEP (3 %); a change of D is judged relative to max(|D|, ``fem.loops.D_FLOOR``), as the steadiness test
+STEP (3 %); a change of D is judged relative to max(|D|, ``fem.metrics.loops.D_FLOOR``), as the steadiness test
 judges it (a stuck loop's D is near 0, and its relative changes mean nothing). Every such step of the after stream is refined on a 4x finer frequency grid (three points between
 the two neighbours): it counts as resolved when no step on the finer grid is above STEP (a real variation,
 e.g. the flank of a resonance, spread over the finer points), as unresolved otherwise. The filter's cut-off
@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _table import emit  # noqa: E402
 
 from leafspring.executor import run_tasks  # noqa: E402
-from leafspring.fem.loops import D_FLOOR  # noqa: E402
+from leafspring.fem.metrics.loops import D_FLOOR  # noqa: E402
 from leafspring.fem.rig import cyclic_point  # noqa: E402
 from leafspring.io import write_json  # noqa: E402
 from leafspring.fem.spring import load_spring  # noqa: E402

@@ -24,7 +24,7 @@ def _check_common(args):
     if args.spring_spec.needs_full_model:  # its geometry (free shapes, liners, supports) is checked by meshing it
         from leafspring.cli import UserError
 
-        from .fullmesh import build_full_mesh
+        from .assembly.fullmesh import build_full_mesh
         from .spring import SpringFileError
 
         try:
@@ -109,14 +109,14 @@ def _load(args):
 
 
 def _settings(args):
-    from .assemble import SolverSettings
+    from .assembly.assemble import SolverSettings
 
     return SolverSettings() if args.element_size is None else SolverSettings(element_size=args.element_size)
 
 
 def _mesh(args):
-    from .assemble import SolverSettings, assemble
-    from .mesh import write_mesh
+    from .assembly.assemble import SolverSettings, assemble
+    from .assembly.mesh import write_mesh
 
     spec = _load(args)
     m = assemble(spec, SolverSettings() if args.element_size is None else
@@ -132,10 +132,10 @@ def _static(args):
     from leafspring.cli import RunError
     from leafspring.io import write_csv, write_json
 
-    from .explicit import SimulationError
+    from .solver.explicit import SimulationError
     from leafspring.progress import LazyProgress
 
-    from .plots import plot_assembly, plot_static
+    from .rig.plots import plot_assembly, plot_static
     from .rig import static_test
 
     spec = _load(args)
@@ -173,7 +173,7 @@ class _Frames:
         import meshio
         import numpy as np
 
-        from .mesh import full_geometry, write_xdmf_atomic
+        from .assembly.mesh import full_geometry, write_xdmf_atomic
 
         pts, cells, thick, leaf = full_geometry(mesh)
         pts3 = np.column_stack([pts, np.zeros(len(pts))])
@@ -194,13 +194,13 @@ def _cyclic(args):
     from leafspring.io import write_csv, write_json
     from leafspring.progress import LazyProgress
 
-    from .assemble import assemble
-    from .plots import plot_assembly, plot_loop
+    from .assembly.assemble import assemble
+    from .rig.plots import plot_assembly, plot_loop
     from .rig import CyclicRunError, cyclic_test
 
     from leafspring.cli import RunError, UserError
 
-    from .explicit import SimulationError
+    from .solver.explicit import SimulationError
 
     spec = _load(args)
     out = Path(args.out)
@@ -252,13 +252,13 @@ def _impact(args):
     from leafspring.io import write_csv, write_json
     from leafspring.progress import LazyProgress
 
-    from .assemble import assemble
-    from .plots import plot_assembly, plot_impact
+    from .assembly.assemble import assemble
+    from .rig.plots import plot_assembly, plot_impact
     from .rig import impact_test
 
     from leafspring.cli import RunError
 
-    from .explicit import SimulationError
+    from .solver.explicit import SimulationError
 
     spec = _load(args)
     out = Path(args.out)
@@ -314,9 +314,9 @@ def _impact_identify(args, spec, out):
     impact test of the written spring identifies that much more than the record.
     """
     from leafspring.cli import UserError
+    from leafspring.gap.campaign import identify_record
     from leafspring.io import atomic_write, write_json
 
-    from .damping import identify_record
     from .spring import DAMPING_FREQUENCY_MAX, DAMPING_RATIO_MAX, loads_spring
 
     r = identify_record(args.identify)

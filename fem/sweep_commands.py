@@ -1,7 +1,7 @@
 """CLI subcommand ``leafspring sweep``: the amplitude x frequency grid of cyclic rig tests.
 
 Only parses arguments, builds the configuration and calls
-:func:`leafspring.fem.sweep.run_sweep` (with its plots unless ``--no-plots``); prints a progress
+:func:`leafspring.fem.surfaces.sweep.run_sweep` (with its plots unless ``--no-plots``); prints a progress
 bar (stderr) and where the results went (stdout).
 """
 from __future__ import annotations
@@ -16,10 +16,10 @@ from pathlib import Path
 # f = 0.5, 1, 1.5 Hz, then 2 .. 15 Hz in 1 Hz steps.
 DEFAULT_AMPLITUDES = ["log:0.00005:0.02:12"]  # [m]
 DEFAULT_FREQUENCIES = ["0.5:1.5:0.5", "2:15:1"]  # [Hz]
-# [Hz] points below it run mass-scaled to its inertia (fem.cyclic.cyclic_test): at 2 Hz the spring's inertia
+# [Hz] points below it run mass-scaled to its inertia (fem.rig.cyclic.cyclic_test): at 2 Hz the spring's inertia
 # changes S by about 0.3 % at gross slip (benchmarks/results/mass_scaling.md measures what it changes)
 DEFAULT_MASS_SCALING_FREQUENCY = 2.0
-# The horizontal (ux) masses of the points up to 5 Hz times 4 (fem.cyclic.cyclic_test), with the assembled
+# The horizontal (ux) masses of the points up to 5 Hz times 4 (fem.rig.cyclic.cyclic_test), with the assembled
 # step bound: the leaves' axial modes set the explicit step, and with their masses x 4 the assembled step is
 # 5.65 us against 3.75 us (the element bound: 3.17 us); beyond x 4 it saturates (the leaves' bending and the
 # contact springs then set it; benchmarks/results/step_limits.md). Above 5 Hz the scaled inertia moves the
@@ -29,7 +29,7 @@ DEFAULT_MASS_SCALING_FREQUENCY = 2.0
 HORIZONTAL_MASS_SCALE = 4.0
 HORIZONTAL_SCALING_FREQUENCY = 5.0  # [Hz]
 # The largest mass scale of the slow points when they are continued (the default): 16, so 0.5 Hz runs with the
-# inertia of 2 Hz. The cap of 4 (fem.cyclic.MASS_SCALE_MAX) is for points started from the preload, whose run-in
+# inertia of 2 Hz. The cap of 4 (fem.rig.cyclic.MASS_SCALE_MAX) is for points started from the preload, whose run-in
 # rings the spring's modes, which a large scale slows and damps less; a continued point has no run-in, and its
 # 0.5 Hz loop at M = 16 is within 0.13 % in S and 0.3 % in D of a settled M = 4 run (0.05-20 mm;
 # benchmarks/results/sweep_speed.md compares the whole grid).
@@ -142,7 +142,7 @@ def register(sub) -> None:
                         "which needs no run-in and about half the cycles; the FE rig's point function only)")
     p.add_argument("--point-function", metavar="MODULE:NAME", default=None,
                    help="the point function (default leafspring.fem.rig:cyclic_point, the FE rig; "
-                        "leafspring.fem.synthetic:synthetic_point is an analytic stand-in for dry runs)")
+                        "leafspring.fem.surfaces.synthetic:synthetic_point is an analytic stand-in for dry runs)")
     p.add_argument("--force-channel", choices=["actuator", "supports", "compensated"], default="actuator",
                    help="the force the surfaces hold: actuator (default; the clamp force, with the inertia the "
                         "clamp moves), supports (the force into the frame through the tips) or compensated (the "
@@ -175,16 +175,16 @@ def check(args) -> None:
                  minimum=0.0, unit="Hz", example=HORIZONTAL_SCALING_FREQUENCY)
     if args.point_function is not None:
         from leafspring.fem.surfaces import SweepError
-        from leafspring.fem.sweep import resolve_point_function
+        from .surfaces.sweep import resolve_point_function
 
         if args.point_function.count(":") != 1 or not all(args.point_function.split(":")):
             raise UserError(f"--point-function {args.point_function!r}: write MODULE:NAME, e.g. "
-                            f"leafspring.fem.synthetic:synthetic_point")
+                            f"leafspring.fem.surfaces.synthetic:synthetic_point")
         try:
             _, fn_name = resolve_point_function(args.point_function)
         except (SweepError, TypeError, ValueError) as exc:
             raise UserError(f"--point-function: {exc}") from None
-        from leafspring.fem.sweep import DEFAULT_POINT_FUNCTION
+        from .surfaces.sweep import DEFAULT_POINT_FUNCTION
 
         if getattr(args, "force_channel", "actuator") != "actuator" and fn_name != DEFAULT_POINT_FUNCTION:
             raise UserError(f"--force-channel {args.force_channel}: the point function {fn_name} reports the "
@@ -199,7 +199,7 @@ def check(args) -> None:
 
 def run(args) -> int:
     from leafspring.cli import UserError
-    from leafspring.fem.sweep import run_sweep
+    from .surfaces.sweep import run_sweep
     from leafspring.progress import Progress
 
     if getattr(args, "spring_spec", None) is None:
@@ -210,7 +210,7 @@ def run(args) -> int:
         point_kwargs["element_size"] = args.element_size
     if args.cycles is not None:
         point_kwargs["max_cycles"] = args.cycles
-    from leafspring.fem.sweep import DEFAULT_POINT_FUNCTION, resolve_point_function
+    from .surfaces.sweep import DEFAULT_POINT_FUNCTION, resolve_point_function
 
     fms = getattr(args, "mass_scaling_frequency", 0.0) or 0.0
     if resolve_point_function(args.point_function)[1] == DEFAULT_POINT_FUNCTION:

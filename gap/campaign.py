@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CampaignError", "RigTest", "Campaign", "read_campaign", "write_campaign", "COLUMNS", "KINDS"]
+__all__ = ["CampaignError", "RigTest", "Campaign", "read_campaign", "write_campaign", "identify_record", "COLUMNS",
+           "KINDS", "IMPACT_COLUMNS"]
 
 KINDS = ("static", "cyclic", "impact")
 # Required leading columns per kind (more may follow); impact may add hammer_force_N.
@@ -286,3 +287,45 @@ def write_campaign(out, spring, tests, description: str = "") -> Path:
     with atomic_write(out / "campaign.toml") as fh:
         fh.write("\n".join(lines) + "\n")
     return out
+
+
+IMPACT_COLUMNS = ("time_s", "acceleration_m_per_s2")  # the campaign format's impact record (and `leafspring impact`'s)
+
+
+def identify_record(path) -> dict:
+    """Natural frequency [Hz] and damping ratio [-] of a measured (or simulated) impact record.
+
+    The record is a CSV in the campaign's impact format (``time_s,acceleration_m_per_s2`` first, optional
+    ``hammer_force_N``; read by :func:`read_csv_columns`, which names file, row and column
+    of any bad cell). The free decay starts one pulse length after the blow ends (from ``hammer_force_N``:
+    the last sample above 1 % of its peak), or, without a force column, at the largest acceleration;
+    f_n and xi come from :func:`leafspring.fem.metrics.decay.identify_decay` on the decay.
+
+    Returns
+    -------
+    dict with ``natural_frequency_Hz``, ``damping_ratio``, ``decay_start_s``, ``record``.
+
+    Raises
+    ------
+    CampaignError
+        for an unreadable record or one whose decay cannot be identified.
+    """
+    from leafspring.fem.metrics.decay import identify_decay
+
+    p = Path(path)
+    cols = read_csv_columns(p, IMPACT_COLUMNS, ("hammer_force_N",))
+    t, a = cols["time_s"], cols["acceleration_m_per_s2"]
+    h = cols.get("hammer_force_N")
+    if h is not None and np.max(np.abs(h)) > 0:
+        on = np.nonzero(np.abs(h) > 0.01 * np.max(np.abs(h)))[0]
+        t_end = float(t[on[-1]])
+        t_start = t_end + (t_end - float(t[on[0]]))
+    else:
+        t_start = float(t[int(np.argmax(np.abs(a)))])
+    fn, xi = identify_decay(t, a, t_start=t_start)
+    if not (np.isfinite(fn) and np.isfinite(xi)):
+        raise CampaignError(f"{p}: no free decay identified after t = {t_start:.6g} s (f_n = {fn:.4g} Hz, "
+                            f"damping ratio {xi:.4g}); the record needs at least 3 periods of the decay above "
+                            f"10 Hz after the blow")
+    return {"record": str(p), "natural_frequency_Hz": float(fn), "damping_ratio": float(xi),
+            "decay_start_s": t_start}

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from leafspring.fem.decay import first_mode_frequency
+from leafspring.fem.metrics.decay import first_mode_frequency
 
 __all__ = ["static_features", "cyclic_features", "impact_features", "fold_loop", "noise_sigma",
            "features_of", "record_features", "feature_scales", "monotone_branches", "FEATURES"]

@@ -6,6 +6,9 @@ under this namespace: :mod:`leafspring.fem`, :mod:`leafspring.contact`,
 """
 import logging
 
+from . import _aliases
+
 __version__ = "0.1.0"
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
+_aliases.install()  # the module names of the flat fem/ and vehicle/ layouts, for one release

@@ -20,8 +20,8 @@ COMMAND_MODULES = (
     "leafspring.fem.commands",
     "leafspring.fem.sweep_commands",
     "leafspring.vehicle.commands",
-    "leafspring.vehicle.element_commands",
-    "leafspring.vehicle.fmu",
+    "leafspring.vehicle.element.commands",
+    "leafspring.vehicle.element.fmu",
     "leafspring.gap.commands",
 )
 
@@ -272,7 +272,7 @@ def _error_types():
     bad, failed = [UserError], [RunError]
     for mod, cls, into in (("leafspring.fem.spring", "SpringFileError", bad),
                            ("leafspring.gap.campaign", "CampaignError", bad),
-                           ("leafspring.fem.explicit", "SimulationError", failed),
+                           ("leafspring.fem.solver.explicit", "SimulationError", failed),
                            ("leafspring.fem.surfaces", "SweepError", failed),
                            ("leafspring.parallel", "WorkerError", failed)):
         try:

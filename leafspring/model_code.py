@@ -19,7 +19,7 @@ would throw all of it away on a comment. The test makes a silent reuse impossibl
 cannot change without a decision recorded next to the version.
 
 The digest is the same on every machine and install (editable, wheel): SHA-256 over the files in sorted
-order of their package-relative names (``fem/beam.py``), each name and its bytes with line endings
+order of their package-relative names (``fem/solver/beam.py``), each name and its bytes with line endings
 normalised to ``\\n`` (a checkout with CRLF endings gives the same digest); no floats, no absolute paths,
 no ``__pycache__``.
 """
@@ -36,12 +36,12 @@ MODEL_VERSION = 1
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
-    1: "5c27e109ddb5c534af7729bb1d71fea1e4d2deda1b495557ce07d6c56d3beab8",
+    1: "38fc1662ce038bd176c2f865cf3e1f5b594762bc0d93aaa535099afadc7dcc1c",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line
 #: front ends (argument parsing, output folders; they call the rig and sweep functions, which are hashed).
-EXCLUDED = frozenset({"fem/plots.py", "fem/surface_plots.py", "fem/commands.py", "fem/sweep_commands.py"})
+EXCLUDED = frozenset({"fem/rig/plots.py", "fem/surfaces/plots.py", "fem/commands.py", "fem/sweep_commands.py"})
 
 
 def model_key() -> int:
@@ -50,12 +50,11 @@ def model_key() -> int:
 
 
 def _package_dirs() -> dict[str, Path]:
-    import leafspring
-    import leafspring.contact
-    import leafspring.fem
+    """The installed folders of the model packages, found without importing them (this module sits below them)."""
+    from importlib.util import find_spec
 
-    return {"fem": Path(leafspring.fem.__file__).parent, "contact": Path(leafspring.contact.__file__).parent,
-            "leafspring": Path(leafspring.__file__).parent}
+    return {name: Path(find_spec(pkg).submodule_search_locations[0])
+            for name, pkg in (("fem", "leafspring.fem"), ("contact", "leafspring.contact"), ("leafspring", "leafspring"))}
 
 
 def source_files(dirs: dict[str, Path] | None = None) -> list[tuple[str, Path]]:
@@ -65,8 +64,8 @@ def source_files(dirs: dict[str, Path] | None = None) -> list[tuple[str, Path]]:
     dirs = dirs or _package_dirs()
     out = []
     for pkg in ("fem", "contact"):
-        for p in sorted(Path(dirs[pkg]).glob("*.py")):
-            name = f"{pkg}/{p.name}"
+        for p in sorted(Path(dirs[pkg]).rglob("*.py")):
+            name = f"{pkg}/{p.relative_to(dirs[pkg]).as_posix()}"
             if name not in EXCLUDED:
                 out.append((name, p))
     out.append(("leafspring/constants.py", Path(dirs["leafspring"]) / "constants.py"))

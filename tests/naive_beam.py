@@ -1,4 +1,4 @@
-"""Plain-NumPy twin of :func:`leafspring.fem.beam.internal_forces`: slow and obviously right.
+"""Plain-NumPy twin of :func:`leafspring.fem.solver.beam.internal_forces`: slow and obviously right.
 
 Every element is written out the textbook way (Crisfield 1991, vol. 1, sec. 7.3; Battini & Pacoste 2002):
 
@@ -62,7 +62,7 @@ def element_Kl(l0, EA, EI, GAs):
 
 
 def naive_internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f, out):
-    """Same contract as ``leafspring.fem.beam.internal_forces`` (fills ``f`` (3n,) and ``out`` = [U, P])."""
+    """Same contract as ``leafspring.fem.solver.beam.internal_forces`` (fills ``f`` (3n,) and ``out`` = [U, P])."""
     B, dl, _ = element_B(X0, q, conn, c0, s0)
     dl = dl - np.column_stack([l0, np.zeros_like(l0), np.zeros_like(l0)])  # u_l = l - l0
     Kl = element_Kl(l0, EA, EI, GAs)
@@ -85,7 +85,7 @@ def naive_internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f, out)
 
 
 def naive_internal_forces_loop(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, f, out):
-    """Same contract as ``leafspring.fem.beam.internal_forces``, one element at a time."""
+    """Same contract as ``leafspring.fem.solver.beam.internal_forces``, one element at a time."""
     f[:] = 0.0
     U = P = 0.0
     for e, (i, j) in enumerate(conn):
@@ -130,7 +130,7 @@ def assembled_linear_stiffness(X0, conn, EA, EI, GAs, l0=None):
 
 
 def naive_internal_forces_relative(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, beta, beta_a, phi, v_ref, d_f, f, out):
-    """Same contract as ``leafspring.fem.beam.internal_forces_relative``: the damping acts on B (v - phi v_ref),
+    """Same contract as ``leafspring.fem.solver.beam.internal_forces_relative``: the damping acts on B (v - phi v_ref),
     low-passed (d_f <- d_f + beta_a (d - d_f)) when beta_a < 1; its power is reported with the absolute B v."""
     naive_internal_forces(X0, q, v, conn, l0, c0, s0, EA, EI, GAs, 0.0, f, out)  # the elastic part
     if beta <= 0.0:

@@ -235,8 +235,8 @@ def test_help_pages_describe_the_outputs(command, outputs):
 
 
 def test_a_cyclic_run_failing_mid_way_keeps_its_finished_cycles(work, capsys, monkeypatch):
-    from leafspring.fem import cyclic as rig
-    from leafspring.fem.explicit import SimulationError
+    from leafspring.fem.rig import cyclic as rig
+    from leafspring.fem.solver.explicit import SimulationError
 
     real, calls = rig.run_in_pieces, []
 

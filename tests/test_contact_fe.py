@@ -22,12 +22,12 @@ import pytest
 
 from leafspring.contact.kernels import SLIP, STICK, contact_forces
 from leafspring.contact.model import ContactSet, FrictionLaw, penalty_stiffness
-from leafspring.fem.assemble import CONTACT_DT_SHRINK, SolverSettings, assemble, contact_dr_stiffness
-from leafspring.fem.beam import internal_forces
-from leafspring.fem.explicit import E_FRICTION, ExplicitSolver, State
-from leafspring.fem.model import Model, element_max_frequency, lumped_mass
-from leafspring.fem.relaxation import dr_masses, relax
-from leafspring.fem.quasistatic import penetration_fraction as _penetration_fraction
+from leafspring.fem.assembly.assemble import CONTACT_DT_SHRINK, SolverSettings, assemble, contact_dr_stiffness
+from leafspring.fem.solver.beam import internal_forces
+from leafspring.fem.solver.explicit import E_FRICTION, ExplicitSolver, State
+from leafspring.fem.solver.model import Model, element_max_frequency, lumped_mass
+from leafspring.fem.solver.relaxation import dr_masses, relax
+from leafspring.fem.rig.quasistatic import penetration_fraction as _penetration_fraction
 from leafspring.fem.rig import QuasiStatic, static_summary, static_test
 from leafspring.fem.spring import load_spring
 
@@ -183,7 +183,7 @@ def strips_model(n, mu=0.0, kt_factor=1.0):
         sp_node += list(range((k + 1) * (ne + 1) + 1, (k + 2) * (ne + 1)))
         sp_chain += [k] * ne
     m_t = mass[0::3]
-    kn = 0.5 * penalty_stiffness(m_t[sp_node], m_t.min(), w_max, CONTACT_DT_SHRINK)  # as fem.assemble sizes it
+    kn = 0.5 * penalty_stiffness(m_t[sp_node], m_t.min(), w_max, CONTACT_DT_SHRINK)  # as fem.assembly.assemble sizes it
     cs = ContactSet(sp_node=sp_node, sp_off=[[0.0, -h / 2]] * len(sp_node), sp_chain=sp_chain, sp_kn=kn,
                     sp_kt=kt_factor * kn, sp_cn=np.zeros(len(sp_node)), mp_node=mp_node, mp_off=mp_off,
                     chain_ptr=chain_ptr)
@@ -507,7 +507,7 @@ def test_liner_pad_is_part_of_the_section_of_its_leaf():
     in bending. Under leaf 3's liner leaf 2 thickens from its 10 mm tip clip (62.5 mm from its tip) on, so the
     pad is 18 mm at the tip and thinner inward. The contact point on the pad's bottom face at the tip (found
     on the lower leaf's discretised surface) sits h/2 + t below the node."""
-    from leafspring.fem.mesh import build_mesh, liner_thickness
+    from leafspring.fem.assembly.mesh import build_mesh, liner_thickness
 
     spec = load_spring()
     bonded, bare = build_mesh(spec), build_mesh(spec, bonded_liners=False)
@@ -552,7 +552,7 @@ def test_cyclic_loop_matches_calculix_in_stick_micro_slip_and_sliding(A):
     """Issue 10: the rig's cyclic test at 2 Hz (inertia < 0.1 % of S and E there) against the stored CalculiX
     plane-stress continuum loop about the preload (benchmarks/calculix), mu = 0.3: S within 2 %, loop energy
     within 10 %, stuck stiffness after the top reversal within 5 %; energy balance closed to 1 %."""
-    from leafspring.fem.loops import loop_metrics, stuck_stiffness
+    from leafspring.fem.metrics.loops import loop_metrics, stuck_stiffness
     from leafspring.fem.rig import cyclic_test
 
     x_c, F_c = _ccx_loop(0.3, A)

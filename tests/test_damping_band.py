@@ -1,4 +1,4 @@
-"""Frequency-range structural damping (``leafspring.fem.damping.band``): kernel against its NumPy twin, and the
+"""Frequency-range structural damping (``leafspring.fem.rig.damping.band``): kernel against its NumPy twin, and the
 damping ratio of free decays at two frequencies against the closed form xi(f) of the band."""
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from leafspring.fem.beam import internal_forces_relative
-from leafspring.fem.damping import band, ratio_at
-from leafspring.fem.explicit import E_STRAIN, ExplicitSolver, State
+from leafspring.fem.solver.beam import internal_forces_relative
+from leafspring.fem.rig.damping import band, ratio_at
+from leafspring.fem.solver.explicit import E_STRAIN, ExplicitSolver, State
 from leafspring.fem.spring import SpringFileError, load_spring, loads_spring
 
 from naive_beam import naive_internal_forces_relative

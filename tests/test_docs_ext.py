@@ -30,7 +30,7 @@ def ext():
 
 def test_every_loader_key_is_in_the_table(ext):
     from leafspring.fem import spring as sp
-    from leafspring.fem import spring_schema as ss
+    from leafspring.fem.spring import schema as ss
 
     text = ext.spring_keys_rst()
     keys = [(s, k) for s, ks in {**sp._SCHEMA, **sp._OPTIONAL_SECTIONS}.items() for k in ks]

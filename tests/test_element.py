@@ -158,7 +158,7 @@ def test_element_ride_without_slip_is_the_linear_ride():
     """Sliders that never slip (d huge) and k_inf + sum k_j = k1, c_s = c1: the element ride integrates the
     linear ride's system through another kernel (force columns instead of an assembled A). Both are RK4 of the
     same linear ODE, so they agree to round-off: 1e-9 relative on body RMS and Wz is ~1e6 ulps."""
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.ride import RideConfig, simulate
     from leafspring.vehicle.track import random_track
 
@@ -176,7 +176,7 @@ def test_element_ride_without_slip_is_the_linear_ride():
 
 def test_element_ride_dissipates_in_its_sliders():
     """With slip, the sliders' work is positive and the force RMS is that of a spring softer than stuck."""
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.track import random_track
 
     tr = random_track(4, 400.0, 1)
@@ -257,7 +257,7 @@ def test_cli_element_bad_input_is_one_line_exit_2(tmp_path, capsys):
 def test_element_ride_converges_in_the_step():
     """The slip kinks cost RK4 its order, not its convergence: halving dt moves body RMS, Wz and the spring-force
     RMS of a rough fast ride by < 1e-3 (measured ~5e-5 on 60 s at 40 m/s, benchmarks/results/element_rides.md)."""
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.track import random_track
     from pathlib import Path
 
@@ -298,9 +298,9 @@ def test_fe_history_supports_channel_is_the_force_without_the_springs_inertia():
     inertia: the same sign and size (the sign or offset of F_supports wrong would fail the first two by orders of
     magnitude), differing by the momentum mass times the clamp acceleration, which at 15 Hz, 2 mm is a few %
     of the force range (test_force_channels checks the channel itself against the momentum law)."""
-    from leafspring.fem.assemble import SolverSettings
+    from leafspring.fem.assembly.assemble import SolverSettings
     from leafspring.fem.spring import load_spring
-    from leafspring.vehicle.element import fe_history
+    from leafspring.vehicle.fe.history import fe_history
 
     w = 2 * np.pi * 15.0
     rec = fe_history(load_spring(), lambda t: 0.002 * (1 - np.cos(w * t)) / 2, 0.2,

@@ -1,4 +1,4 @@
-"""The FE spring in the loop (leafspring.vehicle.fe_loop): the support reaction against the roller's own
+"""The FE spring in the loop (leafspring.vehicle.fe.loop): the support reaction against the roller's own
 force, the zero-friction FE ride against the linear ride, exchange-step convergence, resume, bad input.
 
 Small: coarse meshes (50 mm elements, 30 elements for the half spring) and rides of a fraction of a second
@@ -10,7 +10,7 @@ import pytest
 
 from leafspring.cli import main
 from leafspring.fem.spring import default_spring_path, load_spring
-from leafspring.vehicle.fe_loop import CHECKPOINT_NAME, FERideConfig, FESpring, ride_fe
+from leafspring.vehicle.fe.loop import CHECKPOINT_NAME, FERideConfig, FESpring, ride_fe
 from leafspring.vehicle.ride import RideConfig, simulate
 from leafspring.vehicle.track import random_track
 
@@ -72,8 +72,8 @@ def test_supports_equal_the_actuator_force_quasi_statically():
 @pytest.fixture(scope="module")
 def mu0_rides(mu0_spring):
     """A 1 s FE-in-the-loop ride (zero friction) and the linear ride with that spring's static stiffness."""
-    from leafspring.fem.assemble import SolverSettings
-    from leafspring.fem.dynamic_run import preloaded_start
+    from leafspring.fem.assembly.assemble import SolverSettings
+    from leafspring.fem.rig.dynamic_run import preloaded_start
 
     spec = load_spring(mu0_spring)
     # the spring's stiffness about the preload from a static FE test (central difference, +-0.5 mm)
@@ -84,7 +84,7 @@ def mu0_rides(mu0_spring):
     fe = ride_fe(track, FERideConfig(speed=20.0, spring=str(mu0_spring), element_size=COARSE, workers=1,
                                      output_rate=None), duration=1.0)
     # the structural damping acts on the motion relative to the quasi-static deflection shape
-    # (leafspring.fem.damping), so at ride frequencies it adds no viscous force: c1 = 0
+    # (leafspring.fem.rig.damping), so at ride frequencies it adds no viscous force: c1 = 0
     lin = simulate(track, RideConfig(speed=20.0, k1=k_static, c1=0.0), duration=1.0)
     return fe, lin, k_static
 

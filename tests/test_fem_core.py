@@ -16,12 +16,12 @@ import scipy.linalg
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
-from leafspring.fem.assemble import SolverSettings
-from leafspring.fem.beam import element_frames, internal_forces, local_stiffness
-from leafspring.fem.explicit import E_EXTERNAL, E_MAX, E_STRAIN, ExplicitSolver, SimulationError, State
-from leafspring.fem.model import Model, critical_time_step, lumped_mass
-from leafspring.fem.relaxation import dr_masses, relax
-from leafspring.fem.mesh import build_mesh, write_mesh
+from leafspring.fem.assembly.assemble import SolverSettings
+from leafspring.fem.solver.beam import element_frames, internal_forces, local_stiffness
+from leafspring.fem.solver.explicit import E_EXTERNAL, E_MAX, E_STRAIN, ExplicitSolver, SimulationError, State
+from leafspring.fem.solver.model import Model, critical_time_step, lumped_mass
+from leafspring.fem.solver.relaxation import dr_masses, relax
+from leafspring.fem.assembly.mesh import build_mesh, write_mesh
 from leafspring.fem.rig import static_test
 from leafspring.fem.spring import default_spring_path, load_spring
 
@@ -227,7 +227,7 @@ def sol_parabolic_cantilever_tip(P, l, b, h0):
 
 def parabolic_cantilever(n, l=0.54, b=0.12, h0=0.028, graded=True, gauss=5):
     """Root (s = l) at x = 0, tip (s = 0, h = 0) at x = l. Per element: compliance averages of EI, EA, kGA
-    and mean mass over ``gauss`` Gauss points (as fem.mesh). ``graded``: nodes at s = l (i/n)^2."""
+    and mean mass over ``gauss`` Gauss points (as fem.assembly.mesh). ``graded``: nodes at s = l (i/n)^2."""
     s_nodes = l * (np.arange(n + 1) / n) ** (2 if graded else 1)
     x = l - s_nodes[::-1]
     X0 = np.column_stack([x, np.zeros(n + 1)])
@@ -382,7 +382,7 @@ def test_first_mode_by_free_vibration_fft():
     w_fe, _ = bending_frequencies(model, 1)
     w_ex = sol_clamped_free_omega(E * b * h**3 / 12, RHO * b * h, L)[0]
     # the static deflection comes from the plain cantilever: ``relax`` does not check the force balance of
-    # a force-driven group (mode 1), it would stop at iteration 0 (see the report on fem/explicit.py)
+    # a force-driven group (mode 1), it would stop at iteration 0 (see the report on fem/solver/explicit.py)
     plain = uniform_cantilever(L, b, h, n)
     st = State.zero(plain)
     P = 1.0
@@ -482,7 +482,7 @@ def test_rotary_scaling_gives_the_axial_time_step():
 def test_assembled_step_is_the_mesh_s_largest_frequency(rotary_scaling, h):
     """The assembled bound is the linearised mesh's largest frequency itself (an eigen solve of the same K and
     M by another route, scipy's generalised eigh), and never above the element bound."""
-    from leafspring.fem.model import assembled_max_frequency, assembled_time_step
+    from leafspring.fem.solver.model import assembled_max_frequency, assembled_time_step
 
     model = uniform_cantilever(0.5, 0.02, h, 20, rotary_scaling)
     _, w_max = bending_frequencies(model)
@@ -515,8 +515,8 @@ def test_assembled_stiffness_of_the_spring_with_contact():
     bound (what the element route does)."""
     import dataclasses
 
-    from leafspring.fem.dynamic_run import preloaded_start
-    from leafspring.fem.model import assembled_max_frequency, assembled_stiffness
+    from leafspring.fem.rig.dynamic_run import preloaded_start
+    from leafspring.fem.solver.model import assembled_max_frequency, assembled_stiffness
 
     _, _, asm, _, _, _, _ = preloaded_start(load_spring(default_spring_path()), None, None)
     m = asm.model

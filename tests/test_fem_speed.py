@@ -1,13 +1,13 @@
 """Speed measures that must not change a result: each is checked bit for bit against the path without it
 (same code, same machine, so bit-identity is the right test here).
 
-* the per-process preload cache of ``fem.dynamic_run.preloaded_start``: a point started from a cached preload
+* the per-process preload cache of ``fem.rig.dynamic_run.preloaded_start``: a point started from a cached preload
   is the point started from a fresh one, and a run cannot alter what the cache hands to the next.
 """
 import numpy as np
 
-import leafspring.fem.dynamic_run as dynamic_run
-from leafspring.fem.assemble import SolverSettings
+import leafspring.fem.rig.dynamic_run as dynamic_run
+from leafspring.fem.assembly.assemble import SolverSettings
 from leafspring.fem.rig import cyclic_test
 from leafspring.fem.spring import load_spring
 
@@ -53,11 +53,11 @@ def test_preload_cache_keys_on_spring_preload_and_settings():
 
 
 # ---------------------------------------------------------------------------------------------
-# mass scaling of slow points (fem.cyclic.cyclic_test's mass_scaling_frequency; the sweep's default)
+# mass scaling of slow points (fem.rig.cyclic.cyclic_test's mass_scaling_frequency; the sweep's default)
 # ---------------------------------------------------------------------------------------------
 
 def test_mass_scale_is_off_at_and_above_its_frequency():
-    from leafspring.fem.cyclic import mass_scale
+    from leafspring.fem.rig.cyclic import mass_scale
 
     assert mass_scale(1.0, 2.0) == 4.0 and mass_scale(1.5, 2.0) == (2.0 / 1.5) ** 2
     assert mass_scale(0.5, 2.0) == 4.0  # at most MASS_SCALE_MAX
@@ -120,7 +120,7 @@ def test_preload_cache_can_be_turned_off(monkeypatch):
 def test_sweep_help_states_the_largest_mass_scale():
     # the parser is built without importing the FE (fast --help), so its help text writes the cap out
     from leafspring.cli import build_parser
-    from leafspring.fem.cyclic import MASS_SCALE_MAX
+    from leafspring.fem.rig.cyclic import MASS_SCALE_MAX
 
     sweep = build_parser()._subparsers._group_actions[0].choices["sweep"]
     text = next(a.help for a in sweep._actions if "--mass-scaling-frequency" in a.option_strings)
@@ -181,7 +181,7 @@ def test_a_continued_point_is_the_point_in_half_the_cycles():
     (the issue's bounds), every channel. The state survives its JSON form exactly."""
     import json
 
-    from leafspring.fem.cyclic import Continuation
+    from leafspring.fem.rig.cyclic import Continuation
 
     spec = load_spring()
     kw = dict(settings=COARSE, max_cycles=6)

@@ -1,8 +1,8 @@
-"""The hysteretic spring element as an FMI 2.0 co-simulation FMU (leafspring.vehicle.fmu), driven by fmpy.
+"""The hysteretic spring element as an FMI 2.0 co-simulation FMU (leafspring.vehicle.element.fmu), driven by fmpy.
 
 The FMU is built in tmp_path by `leafspring export-fmu` and driven through fmpy's FMU2Slave in a child process
 (tests/fmu_drive.py, see there why); the force histories are compared with the numba kernels of
-leafspring.vehicle._element_kernels and with the Masing closed forms of the element.
+leafspring.vehicle.element._kernels and with the Masing closed forms of the element.
 """
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ def rel_rms(a, b):
 
 def kernel_force(el, q, qd, direction):
     """The element force kernel (element_history) from the preloaded state of ``direction``."""
-    from leafspring.vehicle._element_kernels import element_history
+    from leafspring.vehicle.element._kernels import element_history
 
     s, offset = el.preloaded(direction)
     f, w = np.empty_like(q), np.empty_like(q)
@@ -104,7 +104,7 @@ def test_fmu_reproduces_the_ride_kernel_force(fmu, tmp_path):
     """A full-rate element ride (ride_element_rk4): its deflection history of axle 1 into the FMU (the ride's
     sense, load_direction -1) gives the ride's spring force within 1e-9 relative RMS. The ride keeps no rates,
     so c_s is set to 0 in both (an FMU parameter; c_s is checked with rates in the kernel test above)."""
-    from leafspring.vehicle.element_ride import ElementRideConfig, simulate_element
+    from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.track import random_track
 
     ref = read_element(REFERENCE)
@@ -124,7 +124,7 @@ def test_cyclic_drive_gives_the_element_s_and_e(fmu, tmp_path):
     element's (loop_metrics of the kernel's loop) to 1e-9; with g = 0 (FMU parameter) E meets the Masing
     closed form sum 4 k_j d_j (A - d_j)_+ + pi c_s omega A^2 within 5e-3 (2000 samples per cycle, as in
     tests/test_element.py)."""
-    from leafspring.fem.loops import loop_metrics
+    from leafspring.fem.metrics.loops import loop_metrics
 
     el = read_element(REFERENCE)
     A, fr, n = 0.004, 2.0, 2000

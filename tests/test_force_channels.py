@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from leafspring.cli import main
-from leafspring.fem.assemble import SolverSettings
-from leafspring.fem.cyclic import FORCE_CHANNELS, clamp_side_mass, cyclic_test
-from leafspring.fem.damping import rig_reference
-from leafspring.fem.dynamic_run import preloaded_start
-from leafspring.fem.explicit import ExplicitSolver
+from leafspring.fem.assembly.assemble import SolverSettings
+from leafspring.fem.rig.cyclic import FORCE_CHANNELS, clamp_side_mass, cyclic_test
+from leafspring.fem.rig.damping import rig_reference
+from leafspring.fem.rig.dynamic_run import preloaded_start
+from leafspring.fem.solver.explicit import ExplicitSolver
 from leafspring.fem.spring import load_spring
-from leafspring.fem.sweep import run_sweep
+from leafspring.fem.surfaces.sweep import run_sweep
 
 COARSE = SolverSettings(element_size=0.04)
 DATA = Path(__file__).resolve().parents[1] / "leafspring" / "data"
@@ -174,7 +174,7 @@ def test_sweep_records_the_channel_and_one_fe_run_serves_all(tmp_path):
 
 def test_sweep_channel_needs_a_point_function_that_reports_channels(tmp_path, capsys):
     code = main(["sweep", "--amplitudes", "0.005", "--frequencies", "2", "--workers", "1", "--no-plots",
-                 "--point-function", "leafspring.fem.synthetic:synthetic_point", "--force-channel", "supports",
+                 "--point-function", "leafspring.fem.surfaces.synthetic:synthetic_point", "--force-channel", "supports",
                  "--out", str(tmp_path / "syn")])
     assert code == 2
     err = capsys.readouterr().err

@@ -59,7 +59,7 @@ class _FakeFE(SurrogateRig):
     def __init__(self, spring, cache_dir):
         super().__init__(spring)
         self.cache_dir = Path(cache_dir)
-        from leafspring.fem.assemble import SolverSettings
+        from leafspring.fem.assembly.assemble import SolverSettings
 
         self.settings = SolverSettings()
 
@@ -198,7 +198,7 @@ def test_budget_parts_add_as_root_sum_of_squares(tmp_path, rig):
 def test_penalty_and_mesh_settings_of_the_sensitivity():
     from dataclasses import asdict
 
-    from leafspring.fem.assemble import SolverSettings
+    from leafspring.fem.assembly.assemble import SolverSettings
     from leafspring.gap.budget import penalty_shrink, sensitivity_settings
 
     s0 = SolverSettings()

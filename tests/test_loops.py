@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from leafspring.fem.loops import (D_FLOOR, LoopMetrics, cycle_metrics, is_steady, loop_energy, loop_metrics,
+from leafspring.fem.metrics.loops import (D_FLOOR, LoopMetrics, cycle_metrics, is_steady, loop_energy, loop_metrics,
                                   split_cycles, stuck_stiffness)
 
 SUMMARY_KEYS = ["amplitude_m", "force_amplitude_N", "loop_energy_J", "stiffness_N_per_m", "damping_D",
@@ -203,7 +203,7 @@ def test_is_steady():
 
 
 def test_cycle_scatter_is_what_is_steady_compares():
-    from leafspring.fem.loops import STEADY_TOL, cycle_scatter
+    from leafspring.fem.metrics.loops import STEADY_TOL, cycle_scatter
 
     def m(S, D):
         return LoopMetrics(0.01, S * 0.01, D * S * 1e-4, S, D, D / math.pi, 0.0, math.nan, 1.0)

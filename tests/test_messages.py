@@ -80,7 +80,7 @@ def test_interrupted_static_run_says_nothing_was_written(tmp_path, capsys, monke
 
 def test_interrupted_run_names_the_files_it_kept(tmp_path, capsys, monkeypatch):
     """An interrupt after some results were written names exactly those files."""
-    import leafspring.fem.plots as plots
+    import leafspring.fem.rig.plots as plots
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt

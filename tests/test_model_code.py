@@ -12,8 +12,8 @@ import shutil
 import numpy as np
 
 from leafspring import model_code
-from leafspring.fem.sweep import run_sweep
-from leafspring.fem.synthetic import synthetic_point
+from leafspring.fem.surfaces.sweep import run_sweep
+from leafspring.fem.surfaces.synthetic import synthetic_point
 
 
 def _copy_sources(tmp_path):
@@ -22,8 +22,10 @@ def _copy_sources(tmp_path):
     for pkg, src in dirs.items():
         dst = tmp_path / pkg
         dst.mkdir()
-        names = ["constants.py"] if pkg == "leafspring" else [p.name for p in src.glob("*.py")]
+        names = (["constants.py"] if pkg == "leafspring"
+                 else [p.relative_to(src) for p in src.rglob("*.py") if "__pycache__" not in p.parts])
         for n in names:
+            (dst / n).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src / n, dst / n)
         out[pkg] = dst
     return out
@@ -42,9 +44,9 @@ def test_digest_sees_one_byte_and_nothing_else(tmp_path):
     k = dirs["contact"] / "kernels.py"
     original = k.read_bytes()
     k.write_bytes(original.replace(b"\n", b"\r\n"))
-    (dirs["fem"] / "__pycache__").mkdir()
-    (dirs["fem"] / "__pycache__" / "beam.cpython-311.pyc").write_bytes(b"\0junk")
-    (dirs["fem"] / "plots.py").write_bytes(b"# another plot\n")
+    (dirs["fem"] / "solver" / "__pycache__").mkdir()
+    (dirs["fem"] / "solver" / "__pycache__" / "beam.cpython-311.pyc").write_bytes(b"\0junk")
+    (dirs["fem"] / "rig" / "plots.py").write_bytes(b"# another plot\n")
     assert model_code.source_digest(dirs) == model_code.source_digest()
     assert model_code.check_sources(dirs) is None
     # one byte of a kernel changed: another digest, and the check says what to do
@@ -55,6 +57,9 @@ def test_digest_sees_one_byte_and_nothing_else(tmp_path):
     # a new module of the model counts too
     k.write_bytes(original)
     (dirs["fem"] / "new_part.py").write_text("X = 1\n")
+    assert model_code.source_digest(dirs) != model_code.source_digest()
+    (dirs["fem"] / "new_part.py").unlink()  # and one in a sub-package
+    (dirs["fem"] / "solver" / "new_part.py").write_text("X = 1\n")
     assert model_code.source_digest(dirs) != model_code.source_digest()
 
 

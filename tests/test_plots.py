@@ -34,7 +34,7 @@ def _surfaces(amps, freqs):
 
 
 def test_amplitude_axis_is_log_for_log_spaced_amplitudes_and_the_legend_serves_both_panels():
-    from leafspring.fem.surface_plots import surface_figures
+    from leafspring.fem.surfaces.plots import surface_figures
 
     figs = surface_figures(_surfaces(np.geomspace(5e-5, 0.02, 6), [2.0, 8.0, 14.0]))
     amp = figs["S_D_vs_amplitude.png"]
@@ -82,8 +82,8 @@ def test_assembly_draws_no_line_from_the_front_eye_to_the_rear_shackle_pin(tmp_p
     """The nip-and-shackle spring's mesh has a frame tie between the front pin (in the front eye) and the
     rear shackle's frame pin: an element of the model, not a part of the spring; the plot used to draw it
     as a straight line across the whole spring."""
-    from leafspring.fem.fullmesh import build_full_mesh
-    from leafspring.fem.plots import assembly_parts, plot_assembly
+    from leafspring.fem.assembly.fullmesh import build_full_mesh
+    from leafspring.fem.rig.plots import assembly_parts, plot_assembly
     from leafspring.fem.spring import load_spring
 
     spec = load_spring(DATA / "wagon-spring-nip-shackle.toml")
@@ -105,8 +105,8 @@ def test_assembly_draws_no_line_from_the_front_eye_to_the_rear_shackle_pin(tmp_p
 
 
 def test_assembly_labels_name_the_interface_and_keep_off_the_dots(tmp_path):
-    from leafspring.fem.fullmesh import build_full_mesh
-    from leafspring.fem.plots import plot_assembly
+    from leafspring.fem.assembly.fullmesh import build_full_mesh
+    from leafspring.fem.rig.plots import plot_assembly
     from leafspring.fem.spring import load_spring
 
     spec = load_spring(DATA / "wagon-spring-nip-shackle.toml")
@@ -138,8 +138,8 @@ def test_assembly_labels_name_the_interface_and_keep_off_the_dots(tmp_path):
 
 def test_loop_plot_draws_the_force_filtered_as_s_is_taken():
     """A loop with a 220 Hz ring on it: the thick line is the 100 Hz low-pass, whose gain at 220 Hz is
-    1 / (1 + (220 / f_d)^4) = 0.094 (f_d = 100 Hz / (sqrt(2) - 1)^(1/4), fem.loops), and says so."""
-    from leafspring.fem.plots import plot_loop
+    1 / (1 + (220 / f_d)^4) = 0.094 (f_d = 100 Hz / (sqrt(2) - 1)^(1/4), fem.metrics.loops), and says so."""
+    from leafspring.fem.rig.plots import plot_loop
 
     f, n, cycles = 5.0, 400, 2
     t = np.arange(cycles * n) / (n * f)

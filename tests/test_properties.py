@@ -311,8 +311,8 @@ def places(tmp_path_factory):
                                         'file = "s.csv"\n')
     surf = d / "surf"
     surf.mkdir()
-    from leafspring.fem.sweep import run_sweep
-    from leafspring.fem.synthetic import synthetic_point
+    from leafspring.fem.surfaces.sweep import run_sweep
+    from leafspring.fem.surfaces.synthetic import synthetic_point
 
     run_sweep(None, [0.005, 0.01], [2.0, 4.0], surf, point_fn=synthetic_point, workers=1)
     snapshot = sorted(str(p) for p in d.rglob("*"))

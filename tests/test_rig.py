@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from leafspring.cli import main
-from leafspring.fem.assemble import SolverSettings
+from leafspring.fem.assembly.assemble import SolverSettings
 from leafspring.fem.rig import cyclic_test, impact_test, quasi_static_loop
 from leafspring.fem.spring import load_spring
-from leafspring.fem.sweep import run_sweep
+from leafspring.fem.surfaces.sweep import run_sweep
 from sweep_kill import kill_sweep_after, run_sweep_script
 
 COARSE = SolverSettings(element_size=0.04)
@@ -51,17 +51,17 @@ def test_two_hertz_is_quasi_static(cyclic_runs):
 
 
 def test_cyclic_summary_agrees_with_its_own_record(cyclic_runs):
-    # recompute the last loop's metrics from the raw record, independently of fem.loops
+    # recompute the last loop's metrics from the raw record, independently of fem.metrics.loops
     r = cyclic_runs[(0.3, 8.0)]
     s = r.summary
     last = r.time >= r.cycle_start[-1] - 1e-12
     x, F = r.displacement[last], r.force[last]
     x0 = 0.5 * (x.max() - x.min())
-    # the rig's force channel filter (fem.loops docstring: -3 dB at FORCE_CUTOFF, a 2-pole Butterworth run
+    # the rig's force channel filter (fem.metrics.loops docstring: -3 dB at FORCE_CUTOFF, a 2-pole Butterworth run
     # forwards and backwards), here with scipy on three copies of the periodic cycle, keeping the middle one
     from scipy.signal import butter, sosfiltfilt
 
-    from leafspring.fem.loops import FORCE_CUTOFF
+    from leafspring.fem.metrics.loops import FORCE_CUTOFF
 
     fs = 1.0 / np.median(np.diff(r.time[last]))
     sos = butter(2, FORCE_CUTOFF / (np.sqrt(2.0) - 1.0) ** 0.25, fs=fs, output="sos")
@@ -98,8 +98,8 @@ def _rayleigh_frequency(spec, P, settings, delta):
     """Independent estimate of the clamp-on-spring frequency at preload P: Rayleigh's quotient
     sqrt(k / m_eff) with k the quasi-static stiffness of a small step ``delta`` from the preload and
     m_eff the model's masses weighted by that step's deflection shape (clamp mass included)."""
-    from leafspring.fem.assemble import assemble
-    from leafspring.fem.quasistatic import QuasiStatic, preload_to as _preload
+    from leafspring.fem.assembly.assemble import assemble
+    from leafspring.fem.rig.quasistatic import QuasiStatic, preload_to as _preload
 
     asm = assemble(spec, settings)
     qs = QuasiStatic(asm)
@@ -228,7 +228,7 @@ def test_impact_on_a_record_too_short_reports_no_frequency():
 
 def test_identify_cli_recovers_the_fe_damping_of_a_synthetic_record(tmp_path):
     # an FE impact record with a known structural damping: ratio 0.02 over the band 60-250 Hz, so the
-    # spring-on-clamp mode at f_n has the closed-form xi = fem.damping.ratio_at(f_n) (the liners stay stuck:
+    # spring-on-clamp mode at f_n has the closed-form xi = fem.rig.damping.ratio_at(f_n) (the liners stay stuck:
     # friction adds ~0.0006); `impact --identify` reads the record and writes a spring file with the
     # identified damping
     spring = tmp_path / "damped.toml"
@@ -243,7 +243,7 @@ def test_identify_cli_recovers_the_fe_damping_of_a_synthetic_record(tmp_path):
     ident = json.loads((tmp_path / "id" / "identify.json").read_text())
     s = load_spring(written)
     assert s.damping_frequency == pytest.approx(fn, rel=1e-4) and s.damping_frequency == ident["natural_frequency_Hz"]
-    from leafspring.fem.damping import ratio_at
+    from leafspring.fem.rig.damping import ratio_at
 
     assert s.damping_ratio == pytest.approx(float(ratio_at(SPEC.with_damping(0.02, 60.0), fn)), rel=0.05)  # the brief: 10 %
     assert s.leaves == SPEC.leaves and s.preload == SPEC.preload  # the rest of the spring is kept
@@ -273,7 +273,7 @@ def test_structural_damping_leaves_the_quasi_static_loop_alone(monkeypatch):
     # times the clamp velocity): at 2 Hz even a 5 % ratio at 50 Hz moves the loop energy by < 0.3 % (0.07 %
     # measured); referenced to the ground instead, the same damping would add ~7 % (viscous work on the
     # imposed motion), which is what the reference field is for
-    from leafspring.fem import damping
+    from leafspring.fem.rig import damping
 
     def E(spec):
         return cyclic_test(spec, 0.010, 2.0, max_cycles=3, min_cycles=3, settings=COARSE).summary["loop_energy_J"]

@@ -14,7 +14,7 @@ from dataclasses import fields
 import pytest
 
 from leafspring import model_code
-from leafspring.fem.assemble import SolverSettings
+from leafspring.fem.assembly.assemble import SolverSettings
 from leafspring.fem.spring import load_spring
 from leafspring.gap import budget
 from leafspring.gap.model import CACHE_VERSION, FERig, _cond_key

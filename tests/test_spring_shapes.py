@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from leafspring.fem.assemble import SolverSettings, assemble
+from leafspring.fem.assembly.assemble import SolverSettings, assemble
 from leafspring.fem.rig import QuasiStatic
-from leafspring.fem.shapes import arc_curvature, free_arcs, stack_arcs
+from leafspring.fem.spring.shapes import arc_curvature, free_arcs, stack_arcs
 from leafspring.fem.spring import SpringFileError, default_spring_path, load_spring, loads_spring
 
 E, WIDTH, CLAMP = 206e9, 0.08, 0.10
@@ -97,7 +97,7 @@ def test_camber_mismatch_bolted_at_the_centre_gives_the_cantilever_tip_force():
 
 
 def test_free_arc_rise_and_tips():
-    """Eq. (1) of fem.shapes: the arc of halves a, b and rise f has its tips on y = 0 at arc lengths a, b."""
+    """Eq. (1) of fem.spring.shapes: the arc of halves a, b and rise f has its tips on y = 0 at arc lengths a, b."""
     a, b, f = 0.56, 0.64, 0.03
     spec = _spring([{"front_length": a, "rear_length": b, "center_thickness": 0.02, "tip_thickness": 0.01}],
                    camber=f)

@@ -11,8 +11,8 @@ import pytest
 from leafspring.fem import surfaces
 from leafspring.fem.spring import load_spring
 from leafspring.fem.surfaces import CSV_COLUMNS, SweepError
-from leafspring.fem.sweep import point_filename, point_key, run_sweep
-from leafspring.fem.synthetic import synthetic_point
+from leafspring.fem.surfaces.sweep import point_filename, point_key, run_sweep
+from leafspring.fem.surfaces.synthetic import synthetic_point
 from leafspring.fem.sweep_commands import parse_grid
 from sweep_kill import kill_sweep_after
 
@@ -331,7 +331,7 @@ def test_cycle_limit_rings_the_slowest_mode_down():
     # 1 % after t = 2 ln(100) / alpha
     import math
 
-    from leafspring.fem.damping import MAX_CYCLE_LIMIT, MIN_CYCLE_LIMIT, cycle_limit
+    from leafspring.fem.rig.damping import MAX_CYCLE_LIMIT, MIN_CYCLE_LIMIT, cycle_limit
     from leafspring.fem.spring import load_spring
 
     s = load_spring().with_damping(0.02, 50.0)

@@ -1,4 +1,4 @@
-"""Cache keys of sweep points stay what they were when the sweep engine left fem/surfaces.py (issue 15).
+"""Cache keys of sweep points stay what they were when the sweep engine left fem/surfaces/__init__.py (issue 15).
 
 The keys hold the model version since issue 22 (``leafspring.model_code``): they changed once then, on
 purpose (a point made by other model code is recomputed); the digests below are those of MODEL_VERSION 1.
@@ -9,8 +9,8 @@ import pytest
 
 from leafspring import model_code
 from leafspring.fem.rig import cyclic_point
-from leafspring.fem.sweep import point_key, resolve_point_function
-from leafspring.fem.synthetic import synthetic_point
+from leafspring.fem.surfaces.sweep import point_key, resolve_point_function
+from leafspring.fem.surfaces.synthetic import synthetic_point
 
 SPRING = '[spring]\nname = "x"\n'
 OLD_NAME = "leafspring.fem.surfaces:synthetic_point"  # where synthetic_point lived; its keys carry this name
@@ -26,7 +26,9 @@ def test_point_key_unchanged():
 
 
 def test_moved_point_function_keeps_its_name():
-    for given in (OLD_NAME, "leafspring.fem.synthetic:synthetic_point", synthetic_point):
+    # its first name, where it lives now, the flat layout's name (an alias for one release), the function itself
+    for given in (OLD_NAME, "leafspring.fem.surfaces.synthetic:synthetic_point", "leafspring.fem.synthetic:synthetic_point",
+                  synthetic_point):
         fn, name = resolve_point_function(given)
         assert fn is synthetic_point and name == OLD_NAME
     assert resolve_point_function(None) == (cyclic_point, "leafspring.fem.rig:cyclic_point")

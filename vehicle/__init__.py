@@ -14,4 +14,14 @@ plots      the figures of the track, ride and ride-study commands
 study      speeds x classes x modes on worker processes
 commands   the ``track``, ``ride`` and ``ride-study`` CLI subcommands
 examples   hand-made surfaces.csv files for tests and demonstrations (not FE results)
+
+Sub-packages
+------------
+element    the hysteretic spring element (Iwan model): identification from FE cyclic tests, element.toml, its
+           ride, its FMU and ``leafspring element`` / ``export-fmu``
+fe         the FE spring coupled to the ride: the FE-in-the-loop ride, the FE driven by a deflection history,
+           the ``ride --fe-spring`` options
+
+The wagon modules import no FE; the two sub-packages are where the ride meets the spring model. Nothing here
+imports the diagnosis (``leafspring.gap``), nor the diagnosis anything here.
 """

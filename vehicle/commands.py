@@ -121,7 +121,7 @@ def register(sub) -> None:
     rate.add_argument("--full-rate", action="store_true",
                       help="write every integration step (ride.csv grows by ~170 bytes a step)")
     ride.set_defaults(func=_ride, check=_check_ride)
-    from .fe_commands import add_fe_arguments
+    from .fe.commands import add_fe_arguments
 
     add_fe_arguments(ride)
     study.add_argument("--speeds", type=float, nargs="+", default=None, metavar="V",
@@ -169,7 +169,7 @@ def _check_ride_common(args):
 def _check_ride(args):
     from leafspring.cli import check_number
 
-    from .fe_commands import check_fe, check_not_fe, spring_options_given
+    from .fe.commands import check_fe, check_not_fe, spring_options_given
 
     if getattr(args, "fe_spring", None) is not None:
         return check_fe(args)
@@ -343,7 +343,7 @@ def _track(args) -> int:
 
 def _ride(args) -> int:
     if getattr(args, "fe_spring", None) is not None:
-        from .fe_commands import run_fe
+        from .fe.commands import run_fe
 
         return run_fe(args)
     from .outputs import write_ride
@@ -387,7 +387,7 @@ def _ride(args) -> int:
 
 def _ride_element(args, track, rate) -> int:
     from .element import read_element
-    from .element_ride import ElementRideConfig, simulate_element, write_element_ride
+    from .element.ride import ElementRideConfig, simulate_element, write_element_ride
 
     el = getattr(args, "element_loaded", None) or read_element(args.element)
     cfg = ElementRideConfig(speed=args.speed, dt=args.dt, output_rate=rate, element=str(args.element))

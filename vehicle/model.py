@@ -23,7 +23,7 @@ Which force of the rig k1, c1 stand for (:data:`SPRING_FORCE_CHANNEL`): the whee
 the rail, so whatever moves with an axle (axle box, the spring's clamp and the share of its leaves that follows
 the clamp) has its inertia supplied by the rail and none of it reaches the bogie; the bogie (Table 2's mass)
 receives the force the spring puts into its frame through the tips. That is the rig's ``supports`` force
-(``leafspring.fem.cyclic``), not the actuator's, which also carries the clamp-side inertia (about 49 kg for
+(``leafspring.fem.rig.cyclic``), not the actuator's, which also carries the clamp-side inertia (about 49 kg for
 the reference spring: -16 % of S at 15 Hz, -4 % at 7.4 Hz, the top of a
 ride's deflection band). The tips' own share of the spring's mass
 (whole spring less its momentum mass, about 11 kg a spring) moves with the bogie and is left in Table 2's

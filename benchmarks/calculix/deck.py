@@ -3,7 +3,7 @@
 Model (all SI units, the spring file's frame: x along the spring, y up, x >= 0 half):
 
 * each leaf is meshed along its circular-arc mid-line (radii and centre from
-  ``leafspring.fem.mesh.arc_geometry``) from the clamp edge to the tip, with the spring file's
+  ``leafspring.fem.assembly.mesh.arc_geometry``) from the clamp edge to the tip, with the spring file's
   thickness law ``spec.thickness(k, s_from_tip)`` (h0 at the clamp edge, h0*sqrt(s/l) clipped at the
   tip thickness), symmetric about the mid-line;
 * leaf k+1 (k >= 1) carries under its tip a steel liner pad of ``liner_length`` that fills, radially,
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from leafspring.fem.mesh import arc_geometry
+from leafspring.fem.assembly.mesh import arc_geometry
 from leafspring.fem.spring import SpringSpec, load_spring
 
 THICKNESS = 1.0e-3  # [m] out-of-plane element thickness in *SOLID SECTION (forces scale by width / THICKNESS)

@@ -12,7 +12,7 @@ import re
 
 import numpy as np
 
-from leafspring.fem.loops import stuck_stiffness  # noqa: F401 (run.py and users call parse.stuck_stiffness)
+from leafspring.fem.metrics.loops import stuck_stiffness  # noqa: F401 (run.py and users call parse.stuck_stiffness)
 
 _HEAD = re.compile(r"^\s*(displacements \(vx,vy,vz\)|total force \(fx,fy,fz\)) for set (\S+) and time\s+(\S+)")
 

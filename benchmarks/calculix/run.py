@@ -39,7 +39,7 @@ sys.path.insert(0, str(HERE))
 
 import deck  # noqa: E402
 import parse  # noqa: E402
-from leafspring.fem.loops import loop_metrics  # noqa: E402
+from leafspring.fem.metrics.loops import loop_metrics  # noqa: E402
 from leafspring.fem.rig import static_summary  # noqa: E402
 from leafspring.fem.spring import load_spring  # noqa: E402
 

@@ -3,7 +3,7 @@
 On ``builder-inited`` this extension writes, under ``docs/generated/`` (not in git):
 
 * ``spring_keys.rst.inc`` -- every section and key a spring file may hold, taken from the loader's own schema
-  (``leafspring.fem.spring._SCHEMA``, ``_OPTIONAL_SECTIONS``, ``leafspring.fem.spring_schema.LEAF_KEYS``)
+  (``leafspring.fem.spring._SCHEMA``, ``_OPTIONAL_SECTIONS``, ``leafspring.fem.spring.schema.LEAF_KEYS``)
   with the reference spring's value and the default of each optional key. A key's meaning comes from
   :data:`MEANINGS` below; a key of the schema without a meaning, or a meaning of a key the schema does not
   know, stops the build, so the table follows the loader and never lists a key it ignores.
@@ -80,7 +80,7 @@ MEANINGS = {
     ("leaf", "free_camber"): "rise of the leaf's free mid-line at the centre above the chord through its own "
                              "tips, at right angles to that chord [m]. The free shape is the circular arc with "
                              "that rise and the leaf's two half lengths a, b: f = (2/kappa) sin(a kappa/2) "
-                             "sin(b kappa/2) (``fem/shapes.py``). Default: concentric with the leaf it lies on, "
+                             "sin(b kappa/2) (``fem/spring/shapes.py``). Default: concentric with the leaf it lies on, "
                              "radius larger by (h0_k + h0_k+1)/2 (the reference geometry); leaf 1: "
                              "``[geometry] camber``",
     ("leaf", "eye_diameter"): "main leaf: an eye at each tip [m]; the support acts at the eye centre, "
@@ -135,7 +135,7 @@ def _rst_table(header, rows, widths):
 def spring_keys_rst() -> str:
     """The spring-file key table (see the module docstring)."""
     from leafspring.fem import spring as sp
-    from leafspring.fem import spring_schema as ss
+    from leafspring.fem.spring import schema as ss
 
     schema = [(s, k, "required") for s, keys in sp._SCHEMA.items() for k in sorted(keys)]
     schema += [(s, k, "optional") for s, keys in sp._OPTIONAL_SECTIONS.items() for k in sorted(keys)]
@@ -154,7 +154,7 @@ def spring_keys_rst() -> str:
                 ("damping", "upper_frequency"): sp.DEFAULT_DAMPING_UPPER_FREQUENCY,
                 ("supports", "front"): "roller", ("supports", "rear"): "roller", ("supports", "clamp_x"): "held",
                 ("leaf", "kind"): "main / graduated"}
-    from leafspring.fem import fullmesh
+    from leafspring.fem.assembly import fullmesh
 
     # numbers the meanings quote from the code ({NAME} in MEANINGS)
     consts = {"FRAME_STIFFNESS": fullmesh.FRAME_STIFFNESS, "POLYMER_POISSON": fullmesh.POLYMER_POISSON}

@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from _run import ROOT
 
-from leafspring.fem.loops import loop_metrics
+from leafspring.fem.metrics.loops import loop_metrics
 from leafspring.fem.rig import SolverSettings, quasi_static_loop, static_summary, static_test
 from leafspring.fem.spring import load_spring
 
@@ -51,7 +51,7 @@ for key, label in (("secant_stiffness_N_per_m", "secant stiffness [N/m]"),
 # A loop about the preload against CalculiX
 # -----------------------------------------
 # CalculiX runs the loop quasi-statically, so the FE's counterpart is its quasi-static loop (dynamic
-# relaxation at every increment); both loops' S, E and D come from :func:`leafspring.fem.loops.loop_metrics`.
+# relaxation at every increment); both loops' S, E and D come from :func:`leafspring.fem.metrics.loops.loop_metrics`.
 A = 0.005
 x, F, m_fe = quasi_static_loop(spec, A, settings=settings, steps_per_cycle=48)
 loop = np.genfromtxt(CCX / "loop_mu0.3_A5mm.csv", delimiter=",", names=True)

@@ -77,7 +77,7 @@ print(text[text.index("\n[damping]") + 1:].split("\n\n")[0])
 # omega^2), the leaves' own bending mode (the acceleration spectrum's second peak). The identification
 # therefore finds f_n where the *displacement* spectrum ``|A(f)| / (2 pi f)^2`` peaks, and fits the decay on
 # the record low-passed at 2 f_n
-# (``leafspring.fem.decay.identify_decay``). Left: that low-passed record with the envelope
+# (``leafspring.fem.metrics.decay.identify_decay``). Left: that low-passed record with the envelope
 # exp(-zeta 2 pi f_n t) of the identified figures; right: the two spectra.
 from scipy.signal import butter, find_peaks, sosfiltfilt  # noqa: E402
 
