@@ -6,6 +6,7 @@ Issue 10. Not a test; run::
     python benchmarks/accuracy_loops.py --causes [--out benchmarks/results/accuracy_loops_causes.md]
     python benchmarks/accuracy_loops.py --scaled [--out benchmarks/results/accuracy_loops_scaled.md]
     python benchmarks/accuracy_loops.py --spring leafspring/data/asymmetric-spring.toml --sizes 0.02
+    python benchmarks/accuracy_loops.py --sizes 0.03 0.04 --out benchmarks/results/accuracy_loops_coarse.md
 
 For every (mu, A) that ``benchmarks/calculix/results/loops_summary.csv`` holds (mu 0.2, 0.3, 0.4; A 0.5, 1, 2.5,
 5, 10, 15 mm), leafspring's ``cyclic_test`` at 2 Hz (its inertia effect on S and E is below 0.1 % there:
@@ -47,7 +48,8 @@ import numpy as np
 #: what this script keeps under benchmarks/results/ (file names, * for a run's tag; the user guide's benchmark
 #: list is written from this)
 RESULTS = ("accuracy_loops.md", "accuracy_loops.png", "accuracy_loops_causes.md", "accuracy_loops_scaled.md",
-           "accuracy_loops_asymmetric.md", "accuracy_loops_asymmetric.png")
+           "accuracy_loops_asymmetric.md", "accuracy_loops_asymmetric.png", "accuracy_loops_coarse.md",
+           "accuracy_loops_coarse.png")
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))

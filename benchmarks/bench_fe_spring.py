@@ -11,7 +11,10 @@ spring's FE (default mesh) is driven with it at its clamp in this process, one c
 
 * as the ride's FE spring runs today (``vehicle.fe.history.fe_history``: the element step bound, physical masses);
 * with the fast settings (the assembled step bound and the horizontal (ux) masses x 4 at every frequency:
-  ``horizontal_mass_scale``, ``step_bound``).
+  ``horizontal_mass_scale``, ``step_bound``);
+* with the fast settings on a mesh of ``--coarse`` elements (default 30 mm; the rig tests' default is 20 mm),
+  whose loops against CalculiX are in ``benchmarks/results/accuracy_loops_coarse.md``
+  (``python benchmarks/accuracy_loops.py --sizes 0.03 0.04 --out benchmarks/results/accuracy_loops_coarse.md``).
 
 Also, the FE spring as the ride loop drives it (``vehicle.fe.loop.FESpring.advance``, one call per 1 ms exchange
 step, with its Python round trip), each way. Accuracy of the fast settings on this drive: the RMS of the force
@@ -35,7 +38,7 @@ from _table import emit
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("fe_spring.md",)
-FAST = {"horizontal_mass_scale": 4.0, "step_bound": "assembled"}
+from leafspring.vehicle.fe.loop import FE_FAST as FAST  # the fast settings of ride --fe-spring --fe-fast
 RAMP = 0.5  # [s]
 
 
@@ -56,8 +59,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=6.0, help="seconds of ride drive (default 6)")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--coarse", type=float, default=0.030, help="element size [m] of the coarse mesh (default 0.030)")
     ap.add_argument("--out", default="benchmarks/results/fe_spring.md")
     args = ap.parse_args()
+    from leafspring.fem.assembly.settings import SolverSettings
     from leafspring.fem.spring import load_spring
     from leafspring.vehicle.fe.history import fe_history
     from leafspring.vehicle.fe.loop import FESpring
@@ -69,7 +74,9 @@ def main():
     def drive(t):
         return np.clip(t / RAMP, 0.0, 1.0) ** 2 * np.interp(t, tq, q)
 
-    ways = {"before": {}, "after": FAST}
+    coarse = f"after, {args.coarse * 1e3:g} mm mesh"
+    ways = {"before": {}, "after": FAST, coarse: {**FAST, "settings": SolverSettings(element_size=args.coarse)}}
+    spring_kw = {"before": {}, "after": FAST, coarse: {**FAST, "element_size": args.coarse}}
     runs = {k: [] for k in ways}
     recs = {}
     for k, kw in ways.items():  # compile / load the caches, and the records compared below
@@ -83,7 +90,7 @@ def main():
     loop = {}
     h = 1e-3
     n_ex = int(round(args.duration / h))
-    for k, kw in ways.items():
+    for k, kw in spring_kw.items():
         print(f"exchange loop {k} ...", flush=True)
         sp = FESpring(spec, **kw)
         sp.set_exchange_step(h)
@@ -93,36 +100,45 @@ def main():
             sp.advance(d[i], d[i + 1])
         loop[k] = (time.perf_counter() - t0, sp.dt, sp.n_sub, sp.energy()["energy_balance_error"])
     med = statistics.median
-    b, a = recs["before"], recs["after"]
+    b, a, c = recs["before"], recs["after"], recs[coarse]
     sel = b["t"] >= RAMP
     Fb, Fa = b["F_supports_filtered"][sel], a["F_supports_filtered"][sel]
     rms = float(np.sqrt(np.mean((Fb - Fb.mean()) ** 2)))
     drms = float(np.sqrt(np.mean((Fa - Fb) ** 2)))
+    crms = float(np.sqrt(np.mean((c["F_supports_filtered"][sel] - Fb) ** 2)))
     lines = ["# The FE spring on a ride-like drive (issue 23)", "",
              f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh, one core", "",
              f"Drive: the shipped element's ride (class 4, seed 0, 20 m/s), axle-1 deflection, {args.duration:g} s "
              f"(ramped in over {RAMP:g} s); stroke range {1e3 * (q.max() - q.min()):.2f} mm. Before: the element "
              "step bound, physical masses (the ride's FE spring today). After: the assembled step bound, horizontal "
-             "masses x 4.", "",
-             "| measurement | before | after | speed-up |", "|---|---:|---:|---:|"]
+             f"masses x 4. {coarse}: the same on {args.coarse * 1e3:g} mm elements.", "",
+             f"| measurement | before | after | speed-up | {coarse} | speed-up (coarse) |", "|---|---:|---:|---:|---:|---:|"]
     for label, i in (("`fe_history`, wall [s]", 0), ("`fe_history`, CPU [s]", 1)):
-        vb, va = med(x[i] for x in runs["before"]), med(x[i] for x in runs["after"])
-        lines.append(f"| {label} (median of {args.repeats}) | {vb:.2f} | {va:.2f} | {vb / va:.2f}x |")
-    wb, wa = med(x[0] for x in runs["before"]), med(x[0] for x in runs["after"])
+        vb, va, vc = (med(x[i] for x in runs[k]) for k in ways)
+        lines.append(f"| {label} (median of {args.repeats}) | {vb:.2f} | {va:.2f} | {vb / va:.2f}x | {vc:.2f} | "
+                     f"{vb / vc:.2f}x |")
+    wb, wa, wc = (med(x[0] for x in runs[k]) for k in ways)
     lines.append(f"| real-time factor, `fe_history` (simulated / wall) | {args.duration / wb:.2f}x | "
-                 f"{args.duration / wa:.2f}x | |")
-    lb, la = loop["before"], loop["after"]
+                 f"{args.duration / wa:.2f}x | | {args.duration / wc:.2f}x | |")
+    lb, la, lc = (loop[k] for k in ways)
     lines += [f"| the ride loop's `FESpring.advance`, 1 ms exchange steps, wall [s] | {lb[0]:.2f} | {la[0]:.2f} | "
-              f"{lb[0] / la[0]:.2f}x |",
-              f"| real-time factor, `FESpring.advance` | {args.duration / lb[0]:.2f}x | {args.duration / la[0]:.2f}x | |",
-              f"| FE step [us] (sub-steps per 1 ms) | {lb[1] * 1e6:.3f} ({lb[2]}) | {la[1] * 1e6:.3f} ({la[2]}) | |",
+              f"{lb[0] / la[0]:.2f}x | {lc[0]:.2f} | {lb[0] / lc[0]:.2f}x |",
+              f"| real-time factor, `FESpring.advance` | {args.duration / lb[0]:.2f}x | {args.duration / la[0]:.2f}x | | "
+              f"{args.duration / lc[0]:.2f}x | |",
+              f"| FE step [us] (sub-steps per 1 ms) | {lb[1] * 1e6:.3f} ({lb[2]}) | {la[1] * 1e6:.3f} ({la[2]}) | | "
+              f"{lc[1] * 1e6:.3f} ({lc[2]}) | |",
               f"| energy-balance error (`fe_history`; `advance`) | {b['energy_balance_error']:.1e}; {lb[3]:.1e} | "
-              f"{a['energy_balance_error']:.1e}; {la[3]:.1e} | |",
+              f"{a['energy_balance_error']:.1e}; {la[3]:.1e} | | {c['energy_balance_error']:.1e}; {lc[3]:.1e} | |",
               "", f"Force (supports channel, 100 Hz filter) after the ramp: RMS {rms:.0f} N about its mean; RMS of the "
-              f"difference after - before {drms:.1f} N, {drms / rms:.2%} of it.", "",
-              f"Goal: >= 2x real time on one core ({'met' if args.duration / wa >= 2.0 else 'not met'}: "
-              f"{args.duration / wa:.2f}x with `fe_history`, {args.duration / la[0]:.2f}x through `FESpring.advance`)."]
+              f"difference after - before {drms:.1f} N, {drms / rms:.2%} of it; {coarse} - before {crms:.1f} N, "
+              f"{crms / rms:.2%} of it. These are FE against FE: what the settings and the mesh change. Against CalculiX "
+              f"the {args.coarse * 1e3:g} mm mesh's loops are in `accuracy_loops_coarse.md`.", "",
+              f"Goal: >= 2x real time on one core: {args.duration / wa:.2f}x with `fe_history` and "
+              f"{args.duration / la[0]:.2f}x through `FESpring.advance` on the default mesh "
+              f"({'met' if args.duration / wa >= 2.0 else 'not met'}); {args.duration / wc:.2f}x and "
+              f"{args.duration / lc[0]:.2f}x on the {args.coarse * 1e3:g} mm mesh "
+              f"({'met' if args.duration / lc[0] >= 2.0 else 'not met'})."]
     emit(lines, args.out)
 
 

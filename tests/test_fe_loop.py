@@ -201,3 +201,66 @@ def test_cli_refuses_fe_options_without_fe_spring(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "--duration" in err and "--fe-spring" in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_the_fast_settings_raise_the_step_and_keep_the_force():
+    """``FE_FAST`` (``ride --fe-spring --fe-fast``): the assembled step with the horizontal masses x 4 is more than
+    1.5 times the default one, and a 1 mm stroke at 5 Hz gives the same force within 0.5 % of its range (the
+    horizontal inertia it adds is what the fast settings neglect)."""
+    from leafspring.vehicle.fe.loop import FE_FAST
+
+    spec = load_spring()
+    springs = [FESpring(spec, COARSE), FESpring(spec, COARSE, **FE_FAST)]
+    for s in springs:
+        s.set_exchange_step(1e-3)
+    assert springs[1].dt > 1.5 * springs[0].dt, (springs[1].dt, springs[0].dt)
+    forces = []
+    for s in springs:
+        d, f = 0.0, []
+        for k in range(200):
+            d1 = 1e-3 * 0.5 * (1.0 - np.cos(2 * np.pi * 5.0 * (k + 1) * 1e-3))
+            f.append(s.advance(d, d1)[0])
+            d = d1
+        forces.append(np.array(f))
+    rng = np.ptp(forces[0])
+    assert rng > 1000.0
+    assert np.max(np.abs(forces[1][20:] - forces[0][20:])) < 0.005 * rng, np.max(np.abs(forces[1] - forces[0]))
+
+
+def test_the_ride_keys_of_the_default_settings_are_those_before_the_fast_option():
+    """A ride without ``fast`` keys its checkpoint as before the option existed (no ``fast`` field), so a
+    stopped ride of an earlier version resumes; with it, another key."""
+    import hashlib
+    import json
+    from dataclasses import asdict
+
+    from leafspring.vehicle.fe.loop import _key
+    from leafspring.vehicle.outputs import describe_track
+
+    track = random_track(4, 100.0, 0)
+    d = asdict(FERideConfig())
+    d.pop("workers")
+    d.pop("fast")
+    d.update(track=describe_track(track), duration=1.0, spring_hash=load_spring().content_hash())
+    before = hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()
+    assert _key(FERideConfig(), track, 1.0) == before
+    assert _key(FERideConfig(fast=True), track, 1.0) != before
+
+
+def test_cli_refuses_fe_fast_without_fe_spring(tmp_path, capsys):
+    out = tmp_path / "never"
+    code = main(["ride", "--fe-fast", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "--fe-fast" in err and "--fe-spring" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_a_fast_fe_ride_runs_its_springs_with_the_fast_settings():
+    """``FERideConfig(fast=True)`` reaches the springs: the ride's FE step is the fast one."""
+    track = random_track(4, 100.0, 0)
+    steps = []
+    for fast in (False, True):
+        res = ride_fe(track, FERideConfig(speed=20.0, element_size=COARSE, workers=1, output_rate=None, fast=fast),
+                      duration=0.02)
+        steps.append(res["summary"]["fe_time_step_s"])
+    assert steps[1] > 1.5 * steps[0], steps

@@ -22,6 +22,10 @@ def add_fe_arguments(ride) -> None:
                         "the preload, the tips sit on the bogie frame; slow: ~5-10 s per ride second on 2 cores")
     g.add_argument("--fe-element-size", type=float, default=None, metavar="M",
                    help="FE element size [m], default 0.020 (the rig tests' default)")
+    g.add_argument("--fe-fast", action="store_true", default=None,
+                   help="the FE springs with the assembled mesh's stable step and the leaves' horizontal masses x 4 "
+                        "(about 1.8x faster; the force within 0.1 %% RMS of the default on a class-4 ride, "
+                        "benchmarks/results/fe_spring.md)")
     g.add_argument("--fe-force", choices=("supports", "actuator"), default=None,
                    help="force returned to the wagon: supports (default: the reaction at the spring's tips, the "
                         "force it puts into the bogie frame) or actuator (the clamp force, clamp-side inertia in it)")
@@ -33,7 +37,7 @@ def add_fe_arguments(ride) -> None:
     ride.epilog = (ride.epilog or "") + "\n" + FE_EPILOG
 
 
-FE_ONLY = ("--fe-element-size", "--fe-force", "--fe-workers", "--duration")
+FE_ONLY = ("--fe-element-size", "--fe-fast", "--fe-force", "--fe-workers", "--duration")
 
 
 def spring_options_given(args) -> list[str]:
@@ -124,8 +128,7 @@ def run_fe(args) -> int:
             track = random_track(args.track_class, args.length or 1000.0, args.seed, constants=args.class_constants)
         cfg = FERideConfig(speed=args.speed, dt=args.dt, spring=args.fe_spring or None,
                            element_size=args.fe_element_size or 0.020, channel=args.fe_force or "supports",
-                           workers=workers,
-                           output_rate=rate)
+                           workers=workers, output_rate=rate, fast=bool(args.fe_fast))
         Path(args.out).mkdir(parents=True, exist_ok=True)
         res = ride_fe(track, cfg, duration=args.duration, out_dir=args.out, progress=progress)
         s = write_fe_ride(res, track, args.out)

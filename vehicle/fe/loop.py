@@ -103,7 +103,9 @@ class FERideConfig:
     the kept histories (None: every step); k_ref [N/m]: the coupling's reference stiffness (None: the spring's
     reversal stiffness, :func:`reversal_stiffness`); extrapolation: of the residual force over the wagon's step,
     ``linear`` (default) or ``hold``, extrapolation_base [s] the baseline of its slope; clamp_motion: ``hermite``
-    (default) or ``linear`` (module docstring);
+    (default) or ``linear`` (module docstring); fast: the FE springs with :data:`FE_FAST` (the assembled stable
+    step and the leaves' horizontal masses x 4: about 1.8 times faster, the force within 0.1 % RMS of the default
+    on a class-4 ride's drive, ``benchmarks/results/fe_spring.md``);
     params: the wagon.
     """
 
@@ -119,6 +121,7 @@ class FERideConfig:
     extrapolation_base: float = EXTRAPOLATION_BASE
     clamp_motion: str = "hermite"
     params: WagonParams = WagonParams()
+    fast: bool = False
 
     def __post_init__(self):
         if not (self.speed > 0 and math.isfinite(self.speed)):
@@ -138,6 +141,10 @@ class FERideConfig:
 # ---------------------------------------------------------------------------------------------
 # one FE spring in the rig frame
 # ---------------------------------------------------------------------------------------------
+
+#: the FE spring's fast settings (:class:`FESpring` keywords): the stable step of the assembled mesh and the leaves'
+#: horizontal masses x 4 (their axial modes set the step), at every frequency
+FE_FAST = {"horizontal_mass_scale": 4.0, "step_bound": "assembled"}
 
 REVERSAL_STROKE = 1.0e-4  # [m] the small unloading from the preload that measures the reversal stiffness
 
@@ -274,11 +281,11 @@ class FESpring:
 _SPRINGS: dict = {}   # a worker's springs: axle index -> FESpring
 
 
-def _w_build(axles, spring, element_size, channel, h):
+def _w_build(axles, spring, element_size, channel, h, fast=False):
     from leafspring.fem.spring import load_spring
 
     spec = load_spring(spring)
-    first = FESpring(spec, element_size, channel)
+    first = FESpring(spec, element_size, channel, **(FE_FAST if fast else {}))
     first.set_exchange_step(h)
     blob = first.get_state()
     _SPRINGS.clear()
@@ -329,7 +336,7 @@ class SpringPool:
     ends them.
     """
 
-    def __init__(self, spring, element_size, channel, h, workers):
+    def __init__(self, spring, element_size, channel, h, workers, fast=False):
         self.workers = max(1, min(int(workers), N_AXLES))
         self.groups = [list(range(N_AXLES))[i::self.workers] for i in range(self.workers)]
         self._procs = []
@@ -337,7 +344,7 @@ class SpringPool:
             from leafspring.parallel import WorkerProcess
 
             self._procs = [WorkerProcess() for _ in range(self.workers - 1)]
-        infos = self._all(_w_build, [(g, spring, element_size, channel, h) for g in self.groups])
+        infos = self._all(_w_build, [(g, spring, element_size, channel, h, fast) for g in self.groups])
         self.info = infos[0]
 
     def _all(self, fn, args_per_group):
@@ -408,6 +415,8 @@ def _key(config: FERideConfig, track, duration) -> str:
 
     d = asdict(config)
     d.pop("workers")
+    if not d["fast"]:
+        d.pop("fast")  # the keys of rides made before the option stay valid
     d["track"] = describe_track(track)
     d["duration"] = duration
     from leafspring.fem.spring import load_spring
@@ -460,7 +469,7 @@ def ride_fe(track, config: FERideConfig, *, duration: float | None = None, out_d
             raise ValueError(f"{ckpt}: a checkpoint of a different ride (spring, track, speed or settings); "
                              f"delete it or give another --out folder")
     t_wall = time.perf_counter()
-    pool = SpringPool(config.spring, config.element_size, config.channel, h, config.workers)
+    pool = SpringPool(config.spring, config.element_size, config.channel, h, config.workers, config.fast)
     try:
         cpu0 = pool.cpu_times()   # this process may have run other work before: the ride's own CPU is the difference
         info = pool.info
