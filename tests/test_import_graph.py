@@ -204,6 +204,49 @@ def test_no_module_imports_from_a_layer_above_it():
         f"{m} ({LAYERS[layer_of(m)][0]}) -> {n} ({LAYERS[layer_of(n)][0]})" for m, n in bad)
 
 
+#: what the package docstrings promise beyond the layer rule: (modules under these prefixes, but not under these,
+#: may import of ours only modules under these prefixes, and never under these). Shortened names; "core" stands for
+#: the core layer's modules.
+PROMISES = [
+    (["fem.spring"], [], ["core", "fem.spring"], []),           # the spring description imports nothing of the FE
+    (["fem.metrics"], [], ["core", "fem.metrics"], []),         # the metrics run on measured data without the solver
+    (["fem.solver"], [], ["core", "fem.solver", "contact"], []),  # arrays in, arrays out: no springs, no meshes
+    (["fem.surfaces"], ["fem.surfaces.sweep", "fem.surfaces.plots", "fem.surfaces.synthetic"], ["core"], []),
+    (["vehicle"], ["vehicle.element", "vehicle.fe", "vehicle.commands"], ["core", "vehicle", "fem.surfaces"],
+     ["fem.surfaces.sweep"]),                                   # the wagon reads surfaces, runs no FE
+    (["vehicle.element"], [], ["core", "vehicle", "fem", "contact"], ["vehicle.fe"]),
+    (["vehicle.fe"], [], ["core", "vehicle", "fem", "contact"], ["vehicle.element"]),
+    (["gap"], [], ["core", "gap", "fem.spring", "fem.metrics", "fem.rig"], []),
+]
+
+
+def _under(name, prefixes):
+    return any(name == p or name.startswith(p + ".") for p in prefixes)
+
+
+def promise_breaches(graph, promises=PROMISES):
+    """(module, imported module) pairs that break one of ``promises``."""
+    core = LAYERS[0][1]
+    out = []
+    for who, but, allowed, never in promises:
+        allowed = [a for x in allowed for a in (core if x == "core" else [x])]
+        for m in sorted(graph):
+            s = _short(m)
+            if _under(s, who) and not _under(s, but):
+                out += [(s, _short(n)) for n in sorted(graph[m])
+                        if not _under(_short(n), allowed) or _under(_short(n), never)]
+    return out
+
+
+def test_the_packages_import_only_what_their_docstrings_say():
+    bad = promise_breaches(import_graph())
+    assert not bad, f"imports beyond what the package docstrings allow: {bad}"
+    # and the check can fail: the diagnosis reaching into the ride, the element into the FE coupling
+    made_up = {"leafspring.gap.x": {"leafspring.vehicle.ride", "leafspring.fem.rig"},
+               "leafspring.vehicle.element.y": {"leafspring.vehicle.fe.loop", "leafspring.vehicle.ride"}}
+    assert sorted(promise_breaches(made_up)) == [("gap.x", "vehicle.ride"), ("vehicle.element.y", "vehicle.fe.loop")]
+
+
 def test_the_layer_rule_finds_an_upward_import(tmp_path):
     """A solver module that reaches up into the rig (inside a function) is found, and only it; so is a module
     in no layer."""

@@ -22,6 +22,7 @@ element    the hysteretic spring element (Iwan model): identification from FE cy
 fe         the FE spring coupled to the ride: the FE-in-the-loop ride, the FE driven by a deflection history,
            the ``ride --fe-spring`` options
 
-The wagon modules import no FE; the two sub-packages are where the ride meets the spring model. Nothing here
-imports the diagnosis (``leafspring.gap``), nor the diagnosis anything here.
+Of the FE, the wagon modules read only the surfaces (``leafspring.fem.surfaces``); the two sub-packages are
+where the ride meets the spring model. Nothing here imports the diagnosis (``leafspring.gap``), nor the diagnosis
+anything here (``tests/test_import_graph.py``, PROMISES).
 """
