@@ -9,10 +9,9 @@ only the names in :data:`MOVED`; it is installed by ``leafspring/__init__.py``.
 from __future__ import annotations
 
 import importlib
-import importlib.abc
-import importlib.util
 import sys
 import warnings
+from importlib.machinery import ModuleSpec  # loaded with the interpreter; importlib.abc would add ~20 ms to every start
 
 #: old module name -> its module today
 MOVED = {
@@ -49,7 +48,9 @@ MOVED = {
 }
 
 
-class _Alias(importlib.abc.Loader):
+class _Alias:
+    """Loader of an old name (the import system's loader protocol: create_module, exec_module)."""
+
     def __init__(self, target: str):
         self.target = target
 
@@ -64,7 +65,7 @@ class _Alias(importlib.abc.Loader):
         module.__spec__ = self.spec
 
 
-class AliasFinder(importlib.abc.MetaPathFinder):
+class AliasFinder:
     """Finds the old name of a moved module (:data:`MOVED`) and loads the module at its new place."""
 
     def find_spec(self, fullname, path=None, target=None):
@@ -73,7 +74,7 @@ class AliasFinder(importlib.abc.MetaPathFinder):
             return None
         warnings.warn(f"{fullname} moved to {new}; the old name goes in the next release", DeprecationWarning,
                       stacklevel=2)
-        return importlib.util.spec_from_loader(fullname, _Alias(new))
+        return ModuleSpec(fullname, _Alias(new))
 
 
 def install() -> None:
