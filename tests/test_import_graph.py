@@ -55,21 +55,24 @@ def _resolve(name, known):
     return None
 
 
+def _from_module(node, module, is_package):
+    """The absolute module name a ``from ... import`` in ``module`` names (its relative dots resolved)."""
+    if not node.level:
+        return node.module or ""
+    base = (module if is_package else module.rpartition(".")[0]).split(".")
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
 def imports_of(module, path, is_package, known):
     """The known modules that ``module`` (its source file ``path``) imports, anywhere in the file."""
     tree = ast.parse(Path(path).read_text(encoding="utf-8"), filename=str(path))
-    here = module if is_package else module.rpartition(".")[0]
     found = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = here.split(".")
-                base = base[: len(base) - (node.level - 1)]
-                prefix = ".".join(base + ([node.module] if node.module else []))
-            else:
-                prefix = node.module or ""
+            prefix = _from_module(node, module, is_package)
             # ``from pkg import mod`` imports the module pkg.mod; ``from mod import name`` the module mod
             names = [f"{prefix}.{a.name}" if f"{prefix}.{a.name}" in known else prefix for a in node.names]
         else:
@@ -86,21 +89,14 @@ def unresolved_imports(packages=PACKAGES):
     ``packages``, that names no module of theirs: an import the graph would miss (a relative import that broke
     when its module moved into a sub-package, or an old module name that only an alias still answers)."""
     files = module_files(packages)
-    roots = tuple(packages)
+    tops = {r.split(".")[0] for r in packages}
     out = []
     for module, (path, is_package) in files.items():
-        here = module if is_package else module.rpartition(".")[0]
         for node in ast.walk(ast.parse(Path(path).read_text(encoding="utf-8"))):
             if isinstance(node, ast.Import):
-                names = [a.name for a in node.names if a.name.split(".")[0] in {r.split(".")[0] for r in roots}]
-            elif isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").split(".")[0] in
-                                                       {r.split(".")[0] for r in roots}):
-                if node.level:
-                    base = here.split(".")
-                    base = base[: len(base) - (node.level - 1)]
-                    names = [".".join(base + ([node.module] if node.module else []))]
-                else:
-                    names = [node.module]
+                names = [a.name for a in node.names if a.name.split(".")[0] in tops]
+            elif isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").split(".")[0] in tops):
+                names = [_from_module(node, module, is_package)]
             else:
                 continue
             out += [(module, n) for n in names if n not in files]
@@ -149,12 +145,17 @@ def _short(m):
     return m[len("leafspring."):] if m.startswith("leafspring.") else m
 
 
+def _under(name, prefixes):
+    """Whether ``name`` is one of ``prefixes`` or lies in one."""
+    return any(name == p or name.startswith(p + ".") for p in prefixes)
+
+
 def layer_of(module, layers=LAYERS):
     """Index of the layer of ``module`` (shortened name) in ``layers``; None if no prefix matches."""
     best = None
     for i, (_, prefixes) in enumerate(layers):
         for p in prefixes:
-            if (module == p or module.startswith(p + ".")) and (best is None or len(p) > best[1]):
+            if _under(module, [p]) and (best is None or len(p) > best[1]):
                 best = (i, len(p))
     return None if best is None else best[0]
 
@@ -218,10 +219,6 @@ PROMISES = [
     (["vehicle.fe"], [], ["core", "vehicle", "fem", "contact"], ["vehicle.element"]),
     (["gap"], [], ["core", "gap", "fem.spring", "fem.metrics", "fem.rig"], []),
 ]
-
-
-def _under(name, prefixes):
-    return any(name == p or name.startswith(p + ".") for p in prefixes)
 
 
 def promise_breaches(graph, promises=PROMISES):
