@@ -55,6 +55,55 @@ def ride_deflection(duration):
     return np.arange(q.size) * 1e-3, q
 
 
+def table(args, coarse, runs, loop, recs, q, load0) -> list[str]:
+    """The markdown table: per measurement one cell per way (before, after, coarse), each but the first followed
+    by its speed-up over before where the row has one."""
+    med = statistics.median
+    ways = list(runs)
+
+    def row(label, cells, speedups=None):
+        out = [cells[0]]
+        for k in range(1, len(ways)):
+            out += [cells[k], "" if speedups is None else f"{speedups[k]:.2f}x"]
+        return "|" + "".join(f" {c} |" if c else " |" for c in [label, *out])
+
+    b = recs["before"]
+    sel = b["t"] >= RAMP
+    Fb = b["F_supports_filtered"][sel]
+    rms = float(np.sqrt(np.mean((Fb - Fb.mean()) ** 2)))
+    drms, crms = (float(np.sqrt(np.mean((recs[k]["F_supports_filtered"][sel] - Fb) ** 2))) for k in ways[1:])
+    lines = ["# The FE spring on a ride-like drive (issue 23)", "",
+             f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
+             f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh, one core", "",
+             f"Drive: the shipped element's ride (class 4, seed 0, 20 m/s), axle-1 deflection, {args.duration:g} s "
+             f"(ramped in over {RAMP:g} s); stroke range {1e3 * (q.max() - q.min()):.2f} mm. Before: the element "
+             "step bound, physical masses (the ride's FE spring today). After: the assembled step bound, horizontal "
+             f"masses x 4. {coarse}: the same on {args.coarse * 1e3:g} mm elements.", "",
+             f"| measurement | before | after | speed-up | {coarse} | speed-up (coarse) |", "|---|---:|---:|---:|---:|---:|"]
+    for label, i in (("`fe_history`, wall [s]", 0), ("`fe_history`, CPU [s]", 1)):
+        v = [med(x[i] for x in runs[k]) for k in ways]
+        lines.append(row(f"{label} (median of {args.repeats})", [f"{x:.2f}" for x in v], [v[0] / x for x in v]))
+    wall = [med(x[0] for x in runs[k]) for k in ways]
+    lines.append(row("real-time factor, `fe_history` (simulated / wall)", [f"{args.duration / x:.2f}x" for x in wall]))
+    ex = [loop[k] for k in ways]
+    lines += [row("the ride loop's `FESpring.advance`, 1 ms exchange steps, wall [s]", [f"{x[0]:.2f}" for x in ex],
+                  [ex[0][0] / x[0] for x in ex]),
+              row("real-time factor, `FESpring.advance`", [f"{args.duration / x[0]:.2f}x" for x in ex]),
+              row("FE step [us] (sub-steps per 1 ms)", [f"{x[1] * 1e6:.3f} ({x[2]})" for x in ex]),
+              row("energy-balance error (`fe_history`; `advance`)",
+                  [f"{recs[k]['energy_balance_error']:.1e}; {x[3]:.1e}" for k, x in zip(ways, ex)]),
+              "", f"Force (supports channel, 100 Hz filter) after the ramp: RMS {rms:.0f} N about its mean; RMS of the "
+              f"difference after - before {drms:.1f} N, {drms / rms:.2%} of it; {coarse} - before {crms:.1f} N, "
+              f"{crms / rms:.2%} of it. These are FE against FE: what the settings and the mesh change. Against CalculiX "
+              f"the {args.coarse * 1e3:g} mm mesh's loops are in `accuracy_loops_coarse.md`.", "",
+              f"Goal: >= 2x real time on one core: {args.duration / wall[1]:.2f}x with `fe_history` and "
+              f"{args.duration / ex[1][0]:.2f}x through `FESpring.advance` on the default mesh "
+              f"({'met' if args.duration / wall[1] >= 2.0 else 'not met'}); {args.duration / wall[2]:.2f}x and "
+              f"{args.duration / ex[2][0]:.2f}x on the {args.coarse * 1e3:g} mm mesh "
+              f"({'met' if args.duration / ex[2][0] >= 2.0 else 'not met'})."]
+    return lines
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=6.0, help="seconds of ride drive (default 6)")
@@ -75,70 +124,35 @@ def main():
         return np.clip(t / RAMP, 0.0, 1.0) ** 2 * np.interp(t, tq, q)
 
     coarse = f"after, {args.coarse * 1e3:g} mm mesh"
-    ways = {"before": {}, "after": FAST, coarse: {**FAST, "settings": SolverSettings(element_size=args.coarse)}}
-    spring_kw = {"before": {}, "after": FAST, coarse: {**FAST, "element_size": args.coarse}}
+    ways = {"before": ({}, None), "after": (FAST, None), coarse: (FAST, args.coarse)}  # settings, element size
+
+    def history(kw, size):
+        return fe_history(spec, drive, args.duration, **kw,
+                          **({} if size is None else {"settings": SolverSettings(element_size=size)}))
+
     runs = {k: [] for k in ways}
     recs = {}
-    for k, kw in ways.items():  # compile / load the caches, and the records compared below
-        recs[k] = fe_history(spec, drive, args.duration, **kw)
+    for k, w in ways.items():  # compile / load the caches, and the records compared below
+        recs[k] = history(*w)
     for r in range(args.repeats):
-        for k, kw in ways.items():
+        for k, w in ways.items():
             print(f"history {k}, repeat {r + 1}/{args.repeats} ...", flush=True)
             c0, t0 = time.process_time(), time.perf_counter()
-            fe_history(spec, drive, args.duration, **kw)
+            history(*w)
             runs[k].append((time.perf_counter() - t0, time.process_time() - c0))
     loop = {}
     h = 1e-3
     n_ex = int(round(args.duration / h))
-    for k, kw in spring_kw.items():
+    for k, (kw, size) in ways.items():
         print(f"exchange loop {k} ...", flush=True)
-        sp = FESpring(spec, **kw)
+        sp = FESpring(spec, **kw, **({} if size is None else {"element_size": size}))
         sp.set_exchange_step(h)
         d = drive(np.arange(n_ex + 1) * h)
         t0 = time.perf_counter()
         for i in range(n_ex):
             sp.advance(d[i], d[i + 1])
         loop[k] = (time.perf_counter() - t0, sp.dt, sp.n_sub, sp.energy()["energy_balance_error"])
-    med = statistics.median
-    b, a, c = recs["before"], recs["after"], recs[coarse]
-    sel = b["t"] >= RAMP
-    Fb, Fa = b["F_supports_filtered"][sel], a["F_supports_filtered"][sel]
-    rms = float(np.sqrt(np.mean((Fb - Fb.mean()) ** 2)))
-    drms = float(np.sqrt(np.mean((Fa - Fb) ** 2)))
-    crms = float(np.sqrt(np.mean((c["F_supports_filtered"][sel] - Fb) ** 2)))
-    lines = ["# The FE spring on a ride-like drive (issue 23)", "",
-             f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
-             f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh, one core", "",
-             f"Drive: the shipped element's ride (class 4, seed 0, 20 m/s), axle-1 deflection, {args.duration:g} s "
-             f"(ramped in over {RAMP:g} s); stroke range {1e3 * (q.max() - q.min()):.2f} mm. Before: the element "
-             "step bound, physical masses (the ride's FE spring today). After: the assembled step bound, horizontal "
-             f"masses x 4. {coarse}: the same on {args.coarse * 1e3:g} mm elements.", "",
-             f"| measurement | before | after | speed-up | {coarse} | speed-up (coarse) |", "|---|---:|---:|---:|---:|---:|"]
-    for label, i in (("`fe_history`, wall [s]", 0), ("`fe_history`, CPU [s]", 1)):
-        vb, va, vc = (med(x[i] for x in runs[k]) for k in ways)
-        lines.append(f"| {label} (median of {args.repeats}) | {vb:.2f} | {va:.2f} | {vb / va:.2f}x | {vc:.2f} | "
-                     f"{vb / vc:.2f}x |")
-    wb, wa, wc = (med(x[0] for x in runs[k]) for k in ways)
-    lines.append(f"| real-time factor, `fe_history` (simulated / wall) | {args.duration / wb:.2f}x | "
-                 f"{args.duration / wa:.2f}x | | {args.duration / wc:.2f}x | |")
-    lb, la, lc = (loop[k] for k in ways)
-    lines += [f"| the ride loop's `FESpring.advance`, 1 ms exchange steps, wall [s] | {lb[0]:.2f} | {la[0]:.2f} | "
-              f"{lb[0] / la[0]:.2f}x | {lc[0]:.2f} | {lb[0] / lc[0]:.2f}x |",
-              f"| real-time factor, `FESpring.advance` | {args.duration / lb[0]:.2f}x | {args.duration / la[0]:.2f}x | | "
-              f"{args.duration / lc[0]:.2f}x | |",
-              f"| FE step [us] (sub-steps per 1 ms) | {lb[1] * 1e6:.3f} ({lb[2]}) | {la[1] * 1e6:.3f} ({la[2]}) | | "
-              f"{lc[1] * 1e6:.3f} ({lc[2]}) | |",
-              f"| energy-balance error (`fe_history`; `advance`) | {b['energy_balance_error']:.1e}; {lb[3]:.1e} | "
-              f"{a['energy_balance_error']:.1e}; {la[3]:.1e} | | {c['energy_balance_error']:.1e}; {lc[3]:.1e} | |",
-              "", f"Force (supports channel, 100 Hz filter) after the ramp: RMS {rms:.0f} N about its mean; RMS of the "
-              f"difference after - before {drms:.1f} N, {drms / rms:.2%} of it; {coarse} - before {crms:.1f} N, "
-              f"{crms / rms:.2%} of it. These are FE against FE: what the settings and the mesh change. Against CalculiX "
-              f"the {args.coarse * 1e3:g} mm mesh's loops are in `accuracy_loops_coarse.md`.", "",
-              f"Goal: >= 2x real time on one core: {args.duration / wa:.2f}x with `fe_history` and "
-              f"{args.duration / la[0]:.2f}x through `FESpring.advance` on the default mesh "
-              f"({'met' if args.duration / wa >= 2.0 else 'not met'}); {args.duration / wc:.2f}x and "
-              f"{args.duration / lc[0]:.2f}x on the {args.coarse * 1e3:g} mm mesh "
-              f"({'met' if args.duration / lc[0] >= 2.0 else 'not met'})."]
+    lines = table(args, coarse, runs, loop, recs, q, load0)
     emit(lines, args.out)
 
 
