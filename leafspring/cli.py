@@ -216,24 +216,24 @@ def _run(args) -> int:
     from leafspring.io import record_writes
 
     name = f"leafspring {args.command}"
-    bad_input, failed = _error_types()
     with record_writes() as written:
         try:
             return _call(args)
         except KeyboardInterrupt:
             print(f"\n{name}: interrupted; {kept_text(written)}", file=sys.stderr)
             return EXIT_INTERRUPTED
-        except bad_input as exc:
-            _report(args, name, exc)
-            return EXIT_BAD_INPUT
-        except failed as exc:
-            _report(args, name, exc)
-            return EXIT_FAILED
-        except OSError as exc:  # e.g. the disk filled up while writing results
-            where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-            _report(args, name, f"{where}{exc.strerror or exc}; {kept_text(written)}", exc)
-            return EXIT_FAILED
         except Exception as exc:  # noqa: BLE001 - never a bare traceback for a user
+            bad_input, failed = _error_types()
+            if isinstance(exc, bad_input):
+                _report(args, name, exc)
+                return EXIT_BAD_INPUT
+            if isinstance(exc, failed):
+                _report(args, name, exc)
+                return EXIT_FAILED
+            if isinstance(exc, OSError):  # e.g. the disk filled up while writing results
+                where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+                _report(args, name, f"{where}{exc.strerror or exc}; {kept_text(written)}", exc)
+                return EXIT_FAILED
             _report(args, name, f"internal error ({type(exc).__name__}: {exc}); please report it with the "
                                 f"output of 'leafspring --debug {args.command} ...'", exc)
             return EXIT_FAILED
@@ -268,17 +268,20 @@ def _report(args, name, msg, exc=None):
 
 
 def _error_types():
-    """(bad input, failed run): library error types whose message is complete and user-facing."""
+    """(bad input, failed run): library error types whose message is complete and user-facing.
+
+    Looked up among the modules already imported, after an error: a class whose module the command never
+    imported cannot have been raised, and a command's start does not pay for importing them all.
+    """
     bad, failed = [UserError], [RunError]
     for mod, cls, into in (("leafspring.fem.spring", "SpringFileError", bad),
                            ("leafspring.gap.campaign", "CampaignError", bad),
                            ("leafspring.fem.solver.explicit", "SimulationError", failed),
                            ("leafspring.fem.surfaces", "SweepError", failed),
                            ("leafspring.parallel", "WorkerError", failed)):
-        try:
-            into.append(getattr(importlib.import_module(mod), cls))
-        except (ImportError, AttributeError):
-            pass
+        found = getattr(sys.modules.get(mod), cls, None)
+        if found is not None:
+            into.append(found)
     return tuple(bad), tuple(failed)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -139,9 +140,9 @@ def save_figure(fig, path, tight: bool = True, dpi: int = 120) -> None:
     ``tight``: crop to the drawn area (costs a second layout pass); figures laid out by
     ``fig.subplots_adjust`` can skip it.
     """
-    import matplotlib.pyplot as plt
-
     path = Path(path)
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight" if tight else None)
-    plt.close(fig)
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:  # a pyplot figure is released; one made without pyplot has nothing to release
+        plt.close(fig)

@@ -32,11 +32,14 @@ __all__ = ["MODEL_VERSION", "SOURCE_DIGESTS", "EXCLUDED", "model_key", "source_f
            "check_sources"]
 
 #: Bump when a change to the model sources can change a stored result (and record the new digest below).
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 
 #: The digest of :func:`source_files` for each model version (the latest entry is the current sources).
 SOURCE_DIGESTS = {
     1: "38fc1662ce038bd176c2f865cf3e1f5b594762bc0d93aaa535099afadc7dcc1c",
+    # the quasi-static path's secant predictor and one converged state per relaxation: static results and
+    # every preload move within the relaxation's residual (issue 23)
+    2: "ed5bb9e6c23f331c17b812d8d2c2ad6a1f8e550e761f9fd4a0b847b08fa9d7ec",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

@@ -682,3 +682,35 @@ def test_write_mesh_roundtrips_through_meshio(tmp_path):
 def test_bad_element_size_raises(size):
     with pytest.raises(ValueError, match="element_size"):
         build_mesh(load_spring(default_spring_path()), size)
+
+
+def test_the_arc_root_finder_is_scipys_brentq_bit_for_bit():
+    # fem.assembly.mesh carries scipy's Brent step for step (so that a rig command need not import
+    # scipy.optimize); the arc of every cambered spring, and the CalculiX deck's half mesh built on it, rest on
+    # the same root to the last bit (a last-bit change once moved the deck's element count from 406 to 410)
+    import math
+    import random
+
+    from leafspring.fem.assembly.mesh import _brentq
+
+    rng = random.Random(7)
+    checked = 0
+    for _ in range(400):
+        half = rng.uniform(0.2, 1.0)
+        c = rng.uniform(0.001, 0.3) * half
+
+        def arc(a, half=half, c=c):
+            return half * (1.0 - math.cos(a)) / a - c
+
+        p, q = rng.uniform(-3, 3), rng.uniform(0.1, 5)
+
+        def cubic(x, p=p, q=q):
+            return x**3 - p * x - q
+
+        for fn, lo, hi in ((arc, 1e-9, math.pi / 2), (cubic, -10.0, 10.0)):
+            if fn(lo) * fn(hi) < 0:
+                assert _brentq(fn, lo, hi) == brentq(fn, lo, hi)
+                checked += 1
+    assert checked > 500
+    with pytest.raises(ValueError, match="same sign"):
+        _brentq(lambda x: x * x + 1.0, -1.0, 1.0)

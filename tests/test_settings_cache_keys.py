@@ -5,7 +5,9 @@ default, and the keys hashed ``dataclasses.asdict(settings)``); ``SolverSettings
 Since the keys also hold the model version (``leafspring.model_code``, issue 22) a stored result of that
 time is no longer reused (it was made by other code): the keys changed once, on purpose. So the migration is
 checked on the payload the keys hashed then (``_old_*_key``, built from ``cache_fields``), and the current
-keys are pinned at MODEL_VERSION 1 (recorded when the version entered them).
+keys are pinned at every MODEL_VERSION (version 1's recorded when the version entered them, 2's when the
+quasi-static predictor made it): each version's keys must stay what they were, and a new version's are pinned
+here when it is made.
 """
 import hashlib
 import json
@@ -58,11 +60,26 @@ def test_fe_record_keys_of_the_settings_are_the_old_ones(tmp_path):
     assert rig.describe()["settings"]["safety"] == 0.9  # the surrogate fit's key hashes describe()
 
 
-@pytest.mark.skipif(model_code.MODEL_VERSION != 1, reason="keys pinned at model version 1")
-def test_current_keys_hold_the_model_version(tmp_path):
-    assert budget._key(SolverSettings(), 2) == "16ee64e6cde11c25"
-    assert budget._key(SolverSettings(), 1) == "59f9ddceced93d00"
-    assert budget._key(SolverSettings(element_size=0.01), 2) == "9d7a1c0b0f2799fd"
+#: the current keys at each model version: (budget v2, budget v1, budget v2 at 0.01 m), (cyclic record, impact record)
+KEYS = {
+    1: (("16ee64e6cde11c25", "59f9ddceced93d00", "9d7a1c0b0f2799fd"),
+        ("d822d4d55c820319e63c727b", "0080ab1bd15745b0b343092f")),
+    2: (("7204e92699672147", "d8fff9c1f97ada95", "7eee74819387fb08"),
+        ("c176cba336189989522111ec", "8ae7dd9806cf269d2b38608e")),
+}
+
+
+def test_every_model_version_has_its_keys_pinned():
+    assert sorted(KEYS) == sorted(model_code.SOURCE_DIGESTS), "pin the keys of a new MODEL_VERSION here"
+
+
+@pytest.mark.parametrize("version", sorted(KEYS))
+def test_current_keys_hold_the_model_version(tmp_path, monkeypatch, version):
+    monkeypatch.setattr(model_code, "MODEL_VERSION", version)  # model_key() reads it at every call
+    (b2, b1, b2_fine), (cyc, imp) = KEYS[version]
+    assert budget._key(SolverSettings(), 2) == b2
+    assert budget._key(SolverSettings(), 1) == b1
+    assert budget._key(SolverSettings(element_size=0.01), 2) == b2_fine
     rig = FERig(load_spring(), cache_dir=tmp_path)
-    assert rig._key(CYCLIC, None) == "d822d4d55c820319e63c727b"
-    assert rig._key(IMPACT, {"mu": 0.2}, 3.0) == "0080ab1bd15745b0b343092f"
+    assert rig._key(CYCLIC, None) == cyc
+    assert rig._key(IMPACT, {"mu": 0.2}, 3.0) == imp

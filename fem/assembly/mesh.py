@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import brentq
 
 from leafspring.fem.spring import SpringSpec
 
@@ -90,6 +89,52 @@ class LeafMesh:
         return np.hypot(d[:, 0], d[:, 1])
 
 
+def _brentq(f, xa, xb, xtol=2e-12, rtol=4 * 2.220446049250313e-16, maxiter=100):
+    """Brent's root of ``f`` bracketed by [xa, xb]: scipy.optimize.brentq's algorithm and defaults, step for step
+    (its C code, scipy/optimize/Zeros/brentq.c, in Python), so the same root to the last bit.
+
+    Here rather than imported: this module is imported by every rig command, and importing scipy.optimize alone
+    is about 0.4 s of a static test's start. ``tests/test_fem_core.py`` checks it against scipy's, bit for bit.
+    """
+    xpre, xcur = float(xa), float(xb)
+    xblk = fblk = spre = scur = 0.0
+    fpre, fcur = float(f(xpre)), float(f(xcur))
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    if math.copysign(1.0, fpre) == math.copysign(1.0, fcur):
+        raise ValueError(f"f({xa}) and f({xb}) have the same sign: no root bracketed")
+    for _ in range(maxiter):
+        if fpre != 0.0 and fcur != 0.0 and math.copysign(1.0, fpre) != math.copysign(1.0, fcur):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # extrapolate
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):  # good short step
+                spre, scur = scur, stry
+            else:  # bisect
+                spre = scur = sbis
+        else:  # bisect
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        xcur += scur if abs(scur) > delta else (delta if sbis > 0 else -delta)
+        fcur = float(f(xcur))
+    raise RuntimeError(f"no convergence in {maxiter} iterations")
+
+
 def arc_geometry(spec: SpringSpec):
     """Radii of the leaves' mid-line arcs and the y of their common centre.
 
@@ -100,7 +145,7 @@ def arc_geometry(spec: SpringSpec):
         return None, 0.0
     half = 0.5 * spec.leaves[0].length
     c = spec.camber
-    alpha = brentq(lambda a: half * (1.0 - math.cos(a)) / a - c, 1e-9, math.pi / 2)  # f rises monotonically up to pi/2 (half circle)
+    alpha = _brentq(lambda a: half * (1.0 - math.cos(a)) / a - c, 1e-9, math.pi / 2)  # f rises monotonically up to pi/2 (half circle)
     R1 = half / alpha
     radii = [R1]
     for k in range(1, spec.n_leaves):

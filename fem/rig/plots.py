@@ -1,18 +1,22 @@
 """Plots of the rig tests (the kinds of figure the source paper shows: Figs 5, 7, 9)."""
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from leafspring.io import save_figure
 
-from leafspring.io import save_figure  # noqa: E402
+
+def _subplots(*grid, figsize, layout=None):
+    """A figure and its axes without pyplot (whose import is about 0.2 s of a rig command's start); saved by
+    ``leafspring.io.save_figure`` through matplotlib's Agg canvas like a pyplot figure, to the same PNG."""
+    fig = Figure(figsize=figsize, layout=layout)
+    return fig, fig.subplots(*grid)
 
 
 def plot_static(r, path):
     """Force against displacement, load / unload / reload branches (like the paper's Fig. 5)."""
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = _subplots(figsize=(7, 5))
     for name, style in (("load", "-o"), ("unload", "-s"), ("reload", "-^")):
         idx = np.flatnonzero(r.branch == name)
         if len(idx) and idx[0] > 0:
@@ -38,7 +42,7 @@ def plot_loop(r, path):
     """
     from leafspring.fem.metrics.loops import low_pass_periodic
 
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.8), layout="constrained")
+    fig, (a1, a2) = _subplots(1, 2, figsize=(12, 4.8), layout="constrained")
     t0 = r.cycle_start[-1]
     last = r.time >= t0
     s = r.summary
@@ -84,7 +88,7 @@ def plot_impact(results, path):
     from scipy.signal import butter, sosfiltfilt
 
     RAW_WINDOW = 0.03  # [s] of the as-computed record shown
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7))
+    fig, (a1, a2) = _subplots(2, 1, figsize=(8, 7))
     for r in results:
         s = r.summary
         label = (f"{s['preload_N'] / 9806.65:.1f} t: f_n {s['natural_frequency_Hz']:.1f} Hz, "
@@ -221,7 +225,7 @@ def plot_assembly(view, path):
     pairs = (mesh.full.interfaces if mesh.full is not None
              else tuple((k - 1, k) for k in range(1, len(forces) + 1)))
     names = [f"leaf {min(a, b) + 1}/{max(a, b) + 1}" for a, b in pairs]
-    fig, ax = plt.subplots(figsize=(12, 5.2), layout="constrained")
+    fig, ax = _subplots(figsize=(12, 5.2), layout="constrained")
     has_pad = False
     for lid, bands in sorted(parts["leaves"].items()):
         col = f"C{(lid - 1) % 10}"

@@ -29,7 +29,15 @@ class QuasiStatic:
 
     Each increment is relaxed until the largest out-of-balance force at the free DOFs is below
     ``settings.dr_tol x preload`` (the stated residual). Friction is path dependent: the contact
-    history carries over from increment to increment.
+    history carries over from increment to increment, and each increment's friction is measured from the
+    last converged state.
+
+    An increment that continues the direction of the one before starts from the secant predictor (the last two
+    converged states extrapolated linearly in the clamp displacement) rather than from the last converged state:
+    the relaxation then only removes the predictor's error, not the whole increment's deflection shape, in
+    about a third of the iterations (``benchmarks/results/static_speed.md``). The converged state is the same
+    within the stated residual; a reversal, the first increment and a state changed from outside start from the
+    last converged state.
     """
 
     def __init__(self, asm: Assembly):
@@ -53,6 +61,7 @@ class QuasiStatic:
             self.iterations += self.bolted.iterations
             self.u_ref = self.bolted.u_ref
             self._e0, self._f0 = self.bolted.stored_energy, self.bolted.friction_dissipation
+        self._path = [(0.0, self.state.q.copy())]  # the last two converged increments (d, q): the secant
 
     @property
     def interleaf_preload(self) -> list:
@@ -77,12 +86,26 @@ class QuasiStatic:
     def displacement(self) -> float:
         return float(self.rig_displacement(self.state.q[self.asm.model.group[0]]))
 
+    def _predict(self, d: float) -> None:
+        """Move ``state.q`` to the secant predictor of the increment to ``d`` where the class docstring says so."""
+        if len(self._path) < 2 or not np.array_equal(self._path[-1][1], self.state.q):
+            return  # the first increment, or the state was changed since the last one
+        (d1, q1), (d2, q2) = self._path
+        if d2 == d1 or (d - d2) * (d2 - d1) <= 0.0:
+            return  # a reversal (or no step): the secant of the other direction is no guide
+        dq = (q2 - q1) * ((d - d2) / (d2 - d1))
+        dq[self.asm.model.fixed] = 0.0
+        self.state.q += dq
+
     def move_to(self, d: float) -> float:
         """Relax at clamp displacement ``d`` (down positive) [m]; returns the rig force [N]."""
+        q_conv = self.state.q.copy()
+        self._predict(d)
         # masses refreshed from the current geometry at every increment (the leaves turn as they bend)
         mass = dr_masses(self.asm.model, self._contact_k, q=self.state.q)
         self.iterations += relax(self.solver, self.state, mode=0, drive_value=self.clamp_uy(d), tol=self.tol,
-                                 mass=mass)
+                                 mass=mass, q_conv=q_conv)
+        self._path = [self._path[-1], (d, self.state.q.copy())]
         if self.asm.model.contact is not None:
             self.max_penetration = max(self.max_penetration, penetration_fraction(self.asm, self.state))
         return self.force()

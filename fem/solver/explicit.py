@@ -440,13 +440,15 @@ class ExplicitSolver:
         """Net nodal force (external + contact - internal - damping) of the last step computed, (3n,)."""
         return self._f_net
 
-    def _qs_friction(self, state, on):
-        """The quasi-static friction bundle (converged state = the state at entry)."""
+    def quasi_static_friction(self, state, on=True, q_conv=None):
+        """The quasi-static friction bundle: the converged state an increment's friction is measured from (the
+        state's contact history at entry, and its displacements or ``q_conv`` when a predictor has moved them)."""
         if self.model.contact is None or not on:
             z = np.zeros(0)
             return QuasiStaticFriction(False, z, z, z, z, z)
         cs = state.contact
-        return QuasiStaticFriction(True, state.q.copy(), cs.T.copy(), cs.energy.copy(), np.zeros(self.model.n_dof),
+        q = state.q if q_conv is None else np.asarray(q_conv, dtype=float)
+        return QuasiStaticFriction(True, q.copy(), cs.T.copy(), cs.energy.copy(), np.zeros(self.model.n_dof),
                                    np.zeros(self.model.contact.n_slaves))
 
     def _contact(self, state):
@@ -455,13 +457,14 @@ class ExplicitSolver:
         return self.model.contact.kernel_bundle(self.model.friction, state.contact)
 
     def run(self, state: State, n_steps: int, *, mode=0, drive=None, f_ext=None, load=None, sample_every=1,
-            dr_tol=0.0, kinetic_damping=False, dt=None, mass=None, check_energy=True):
+            dr_tol=0.0, kinetic_damping=False, dt=None, mass=None, check_energy=True, qs_friction=None):
         """Advance ``state`` in place by ``n_steps`` steps and return a :class:`Record`.
 
         drive : callable t -> clamp uy (mode 0) or applied clamp force (mode 1), vectorised over t.
         f_ext : (3n,) force pattern scaled by load(t) (callable, vectorised), default none.
         For dynamic relaxation pass ``dt=1``, fictitious ``mass``, ``dr_tol`` and ``kinetic_damping``;
-        the run then stops early once converged (``Record.n_steps`` tells).
+        the run then stops early once converged (``Record.n_steps`` tells). ``qs_friction``: the relaxation's
+        converged state (:meth:`quasi_static_friction`; default: the state at entry of each kernel call).
         """
         m = self.model
         dt = self.dt if dt is None else dt
@@ -492,7 +495,8 @@ class ExplicitSolver:
                                              self.damping_reference, self._d_f, damp_mass),
                                      Rig(m.fixed, m.group, m.group_mass, mode, dv, f_pat, lv), fields,
                                      Samples(*(o[n_out:] for o in out)), contact,
-                                     self._qs_friction(state, dr_tol > 0.0))
+                                     qs_friction if qs_friction is not None
+                                     else self.quasi_static_friction(state, dr_tol > 0.0))
             n_out += ns
             done += steps
             state.t += steps * dt

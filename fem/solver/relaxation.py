@@ -51,7 +51,7 @@ def dr_masses(model: Model, extra_translational=None, q=None, isotropic=False) -
 
 
 def relax(solver: ExplicitSolver, state: State, *, mode=0, drive_value=0.0, f_ext=None, load_value=0.0,
-          tol=1e-3, max_iter=200000, mass=None):
+          tol=1e-3, max_iter=200000, mass=None, q_conv=None):
     """Dynamic relaxation to static equilibrium with the same kernels (kinetic damping, dt = 1).
 
     Converged when the largest out-of-balance force at the free DOFs is below ``tol`` [N or N m].
@@ -59,6 +59,11 @@ def relax(solver: ExplicitSolver, state: State, *, mode=0, drive_value=0.0, f_ex
     The pseudo-dynamics carry no physical energy: the state's accumulators are restored, the strain and
     stored contact energy are those of the relaxed state, and the external work is credited with the
     change of stored energy plus friction loss (a quasi-static path: work in = energy stored + dissipated).
+
+    Friction is incremental from the converged state at entry, over the whole relaxation (as an implicit code
+    would): its contact history and its displacements, or ``q_conv`` when the caller has moved ``state.q`` to
+    a predicted start (:meth:`leafspring.fem.rig.quasistatic.QuasiStatic.move_to`); the state's energies are
+    still those of the converged state then.
     """
     mass = dr_masses(solver.model, q=state.q) if mass is None else mass
     saved = state.energy.copy()
@@ -67,13 +72,14 @@ def relax(solver: ExplicitSolver, state: State, *, mode=0, drive_value=0.0, f_ex
     state.v[:] = 0.0
     done = 0
     status = STATUS_OK
+    qsf = solver.quasi_static_friction(state, True, q_conv)  # one increment: from the same converged state
     try:
         while done < max_iter:
             n = min(ExplicitSolver.CHUNK, max_iter - done)
             rec, status = solver.run(state, n, mode=mode, drive=lambda t: np.full(len(t), drive_value),
                                      f_ext=f_ext, load=(lambda t: np.full(len(t), load_value)),
                                      sample_every=n, dr_tol=tol, kinetic_damping=True, dt=1.0, mass=mass,
-                                     check_energy=False)
+                                     check_energy=False, qs_friction=qsf)
             done += rec.n_steps
             if status == STATUS_CONVERGED:
                 break
