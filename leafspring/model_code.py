@@ -38,8 +38,9 @@ MODEL_VERSION = 2
 SOURCE_DIGESTS = {
     1: "38fc1662ce038bd176c2f865cf3e1f5b594762bc0d93aaa535099afadc7dcc1c",
     # the quasi-static path's secant predictor and one converged state per relaxation: static results and
-    # every preload move within the relaxation's residual (issue 23)
-    2: "ed5bb9e6c23f331c17b812d8d2c2ad6a1f8e550e761f9fd4a0b847b08fa9d7ec",
+    # every preload move within the relaxation's residual; the beam element's chord angle from the chord vector
+    # and the velocity update by dt/m: results move in the last bits (issue 23)
+    2: "d91f72761fdbaf924fac77123dc4466141cf41e13d1e3a20577a211f6287e364",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

@@ -143,6 +143,11 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         is_free[group[k]] = False
         is_group[group[k]] = True
         mg += mass[group[k]]
+    # dt / m of the free DOFs, once per call: the velocity update multiplies instead of dividing per DOF and step
+    dt_m = np.zeros(ndof)
+    for i in range(ndof):
+        if is_free[i]:
+            dt_m[i] = dt / mass[i]
     acc_t = 0.0
     acc_u = 0.0
     acc_f = 0.0
@@ -235,7 +240,7 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         for i in range(ndof):
             if is_free[i]:
                 vold = v[i]
-                v[i] = vold + dt * f_net[i] / mass[i]
+                v[i] = vold + f_net[i] * dt_m[i]
                 dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
             elif is_group[i]:
                 v[i] = vg
