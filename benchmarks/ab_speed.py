@@ -10,7 +10,8 @@ the change moved runs as that code's users run it). Each round runs ``bench_kern
 the script reports (each itself a median of its repetitions). The table gives, per script, the figures of
 leafspring's own code (not its baselines): before, after and their ratio.
 
-Writes ``benchmarks/results/layout_speed.md`` (``--out`` to change it).
+Writes ``benchmarks/results/layout_speed.md`` (``--out`` to change it; ``kernel_speed.md`` holds the run for the
+beam element's chord angle).
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from pathlib import Path
 
 from _table import emit
 
-RESULTS = ("layout_speed.md",)
+RESULTS = ("layout_speed.md", "kernel_speed.md")
 # script, its arguments, how many leading columns name a row, the columns reported (header text), their unit,
 # higher is faster
 SCRIPTS = (

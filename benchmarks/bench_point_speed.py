@@ -16,7 +16,9 @@ folder (so each interpreter imports its own install), which warms numba's cache 
   seconds) with the fast settings (``vehicle.fe.loop.FE_FAST``; ``vehicle.fe.history.fe_history``), on the
   default mesh and on 30 mm elements, median of ``--repeats``.
 
-A figure per install is the median over the rounds. What the change does to the results is shown beside: the
+A figure per install is the median over the rounds; the speed-up is given both as the ratio of those medians and
+as the median of each round's own ratio (its before and after ran next to each other), which a drift between
+rounds does not move. What the change does to the results is shown beside: the
 point's S and D (actuator channel) and the FE spring's force (100 Hz filter, after the ramp) of each install,
 and the RMS of their difference.
 
@@ -128,17 +130,20 @@ def main():
              f"before: the code before the change (`--before`); after: this checkout. {args.rounds} rounds, the two "
              "alternating (before, after, after, before, ...); each figure the median over the rounds of a process's "
              f"median of {args.repeats}.", "",
-             "| measurement | before | after | speed-up |", "|---|---:|---:|---:|"]
+             "| measurement | before | after | speed-up | speed-up within a round: median (range) |",
+             "|---|---:|---:|---:|---:|"]
     rows = (("one cyclic point: 3 cycles at 5 Hz, A = 10 mm, default mesh, sweep settings, wall [s]", "point"),
             (f"the FE spring, fast settings, default mesh, {args.duration:g} s of ride drive, wall [s]", "fe"),
             (f"the same on {COARSE * 1e3:g} mm elements, wall [s]", "fe_coarse"))
     for label, n in rows:
         b, a = med["before"][n], med["after"][n]
-        lines.append(f"| {label} | {b:.3f} | {a:.3f} | {b / a:.2f}x |")
+        pairs = sorted(gb[n]["wall"] / ga[n]["wall"] for gb, ga in zip(got["before"], got["after"]))
+        lines.append(f"| {label} | {b:.3f} | {a:.3f} | {b / a:.2f}x | {statistics.median(pairs):.2f}x "
+                     f"({pairs[0]:.2f}-{pairs[-1]:.2f}) |")
     for label, n in rows[1:]:
         b, a = med["before"][n], med["after"][n]
         lines.append(f"| real-time factor: {label.split(', wall')[0]} | {args.duration / b:.2f}x | "
-                     f"{args.duration / a:.2f}x | |")
+                     f"{args.duration / a:.2f}x | | |")
     pb, pa = last["before"]["point"], last["after"]["point"]
     lines += ["", "What the change does to the results (FE against FE):", "",
               "| result | before | after | relative difference |", "|---|---:|---:|---:|",

@@ -1,0 +1,100 @@
+"""The default grid with this install against another, whole commands alternating, and their surfaces point by point.
+
+Issue 23. Run from the repository root (not a test)::
+
+    python benchmarks/bench_grid_ab.py --before OLD_PYTHON [--rounds 2]
+
+``--before PYTHON``: an interpreter with another checkout of leafspring installed (the code before a change). Each
+round runs ``leafspring sweep --force-channel supports --out DIR`` (the default 12 x 17 grid, 2 workers, plots
+included) once with each install, its own defaults, the order reversed every other round (before, after, after,
+before, ...) so that a drift of this shared machine's speed hits both alike; each in a scratch folder, so each
+interpreter imports its own install, and after one warm-up run of each (numba's on-disk cache). The wall times are
+medians over the rounds. The surfaces of the two installs (supports channel) are compared point by point: the
+largest relative changes of S and D, by point.
+
+Goals (issue 23): the default grid < 60 s on 2 cores, with S within 0.5 % and D within 2 % of the code before.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _table import emit
+from bench_sweep_speed import compare_surfaces
+
+#: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
+RESULTS = ("grid_speed.md",)
+CLI = "import sys; from leafspring.cli import main; sys.exit(main())"
+GRID = ["sweep", "--force-channel", "supports", "--workers", "2"]
+WARM = ["sweep", "--amplitudes", "0.0004", "--frequencies", "6", "--force-channel", "supports", "--workers", "2",
+        "--no-plots"]
+
+
+def run(python, args, out, cwd):
+    """Wall time [s] of one whole ``leafspring`` command of ``python`` writing to ``out``."""
+    t0 = time.perf_counter()
+    subprocess.run([python, "-c", CLI, *args, "--out", str(out)], check=True, cwd=cwd,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", required=True, metavar="PYTHON",
+                    help="an interpreter with the code before a change installed, timed alongside this one")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--out", default="benchmarks/results/grid_speed.md")
+    args = ap.parse_args()
+    load0 = os.getloadavg()[0]
+    sides = {"before": args.before, "after": sys.executable}
+    walls = {k: [] for k in sides}
+    with tempfile.TemporaryDirectory() as d:
+        for k, py in sides.items():
+            run(py, WARM, Path(d) / f"warm_{k}", d)
+        order = list(sides)
+        for r in range(args.rounds):
+            for k in (order if r % 2 == 0 else order[::-1]):
+                print(f"round {r + 1}/{args.rounds}: the default grid, {k} ...", flush=True)
+                walls[k].append(run(sides[k], GRID, Path(d) / f"{k}{r}", d))
+        rows = compare_surfaces(str(Path(d) / "before0"), str(Path(d) / "after0"))
+    med = {k: statistics.median(v) for k, v in walls.items()}
+    worst_s = max(rows, key=lambda r: abs(r["dS"]))
+    worst_d = max(rows, key=lambda r: abs(r["dD"]))
+    ok = abs(worst_s["dS"]) <= 0.005 and abs(worst_d["dD"]) <= 0.02
+    lines = ["# The default grid, before and after in one run (issue 23)", "",
+             f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
+             f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh", "",
+             "before: the code before the change (`--before`), its defaults; after: this checkout, its defaults. "
+             f"{args.rounds} rounds, the two alternating (before, after, after, before, ...).", "",
+             "| measurement | before | after | speed-up |", "|---|---:|---:|---:|",
+             f"| the default grid, `leafspring sweep --force-channel supports --out DIR`, whole command, 2 workers "
+             f"(median of {args.rounds}) [s] | {med['before']:.1f} | {med['after']:.1f} | "
+             f"{med['before'] / med['after']:.2f}x |", "",
+             "## The surfaces after against before, point by point (supports channel)", "",
+             f"Points: {len(rows)}. Largest |S change| {abs(worst_s['dS']):.3%} at (A {worst_s['A'] * 1e3:.3g} mm, "
+             f"f {worst_s['f']:g} Hz); largest |D change| {abs(worst_d['dD']):.2%} at (A {worst_d['A'] * 1e3:.3g} mm, "
+             f"f {worst_d['f']:g} Hz); largest energy-balance error {max(r['eb'] for r in rows):.2e}.", "",
+             "The 8 largest differences by |D change|, then the 4 largest by |S change| not among them:", "",
+             "| A [mm] | f [Hz] | S change | D change | D before | cycles (before / after) |",
+             "|---:|---:|---:|---:|---:|---|"]
+    by_d = sorted(rows, key=lambda r: -abs(r["dD"]))[:8]
+    by_s = [r for r in sorted(rows, key=lambda r: -abs(r["dS"])) if r not in by_d][:4]
+    for r in by_d + by_s:
+        lines.append(f"| {r['A'] * 1e3:.3g} | {r['f']:g} | {r['dS']:+.3%} | {r['dD']:+.2%} | {r['D']:.3g} | "
+                     f"{r['cycles']} |")
+    lines += ["", f"Goals: the default grid < 60 s on 2 cores ({'met' if med['after'] < 60 else 'not met'}: "
+              f"{med['after']:.1f} s); S within 0.5 % and D within 2 % of before at every point "
+              f"({'met' if ok else 'not met'})."]
+    emit(lines, args.out)
+
+
+if __name__ == "__main__":
+    main()
