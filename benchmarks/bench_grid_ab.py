@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from _table import emit
-from bench_sweep_speed import compare_surfaces
+from bench_sweep_speed import compare_surfaces, difference_lines
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("grid_speed.md",)
@@ -66,9 +66,7 @@ def main():
                 walls[k].append(run(sides[k], GRID, Path(d) / f"{k}{r}", d))
         rows = compare_surfaces(str(Path(d) / "before0"), str(Path(d) / "after0"))
     med = {k: statistics.median(v) for k, v in walls.items()}
-    worst_s = max(rows, key=lambda r: abs(r["dS"]))
-    worst_d = max(rows, key=lambda r: abs(r["dD"]))
-    ok = abs(worst_s["dS"]) <= 0.005 and abs(worst_d["dD"]) <= 0.02
+    ok = max(abs(r["dS"]) for r in rows) <= 0.005 and max(abs(r["dD"]) for r in rows) <= 0.02
     lines = ["# The default grid, before and after in one run (issue 23)", "",
              f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh", "",
@@ -79,17 +77,7 @@ def main():
              f"(median of {args.rounds}) [s] | {med['before']:.1f} | {med['after']:.1f} | "
              f"{med['before'] / med['after']:.2f}x |", "",
              "## The surfaces after against before, point by point (supports channel)", "",
-             f"Points: {len(rows)}. Largest |S change| {abs(worst_s['dS']):.3%} at (A {worst_s['A'] * 1e3:.3g} mm, "
-             f"f {worst_s['f']:g} Hz); largest |D change| {abs(worst_d['dD']):.2%} at (A {worst_d['A'] * 1e3:.3g} mm, "
-             f"f {worst_d['f']:g} Hz); largest energy-balance error {max(r['eb'] for r in rows):.2e}.", "",
-             "The 8 largest differences by |D change|, then the 4 largest by |S change| not among them:", "",
-             "| A [mm] | f [Hz] | S change | D change | D before | cycles (before / after) |",
-             "|---:|---:|---:|---:|---:|---|"]
-    by_d = sorted(rows, key=lambda r: -abs(r["dD"]))[:8]
-    by_s = [r for r in sorted(rows, key=lambda r: -abs(r["dS"])) if r not in by_d][:4]
-    for r in by_d + by_s:
-        lines.append(f"| {r['A'] * 1e3:.3g} | {r['f']:g} | {r['dS']:+.3%} | {r['dD']:+.2%} | {r['D']:.3g} | "
-                     f"{r['cycles']} |")
+             *difference_lines(rows, 8)]
     lines += ["", f"Goals: the default grid < 60 s on 2 cores ({'met' if med['after'] < 60 else 'not met'}: "
               f"{med['after']:.1f} s); S within 0.5 % and D within 2 % of before at every point "
               f"({'met' if ok else 'not met'})."]

@@ -92,6 +92,27 @@ def compare_surfaces(before_dir, after_dir):
     return rows
 
 
+def difference_lines(rows, n_d, goal=""):
+    """Markdown lines of a point-by-point comparison (:func:`compare_surfaces`): the largest changes and energy-balance
+    error in one sentence (then ``goal``), and a table of the ``n_d`` largest |D changes| and the 4 largest |S
+    changes| not among them."""
+    worst_s = max(rows, key=lambda r: abs(r["dS"]))
+    worst_d = max(rows, key=lambda r: abs(r["dD"]))
+    lines = [f"Points: {len(rows)}. Largest |S change| {abs(worst_s['dS']):.3%} at (A {worst_s['A'] * 1e3:.3g} mm, "
+             f"f {worst_s['f']:g} Hz); largest |D change| {abs(worst_d['dD']):.2%} at (A "
+             f"{worst_d['A'] * 1e3:.3g} mm, f {worst_d['f']:g} Hz); largest energy-balance error "
+             f"{max(r['eb'] for r in rows):.2e}.{goal}", "",
+             f"The {n_d} largest differences (by |D change|, then the 4 largest by |S change| not among them):", "",
+             "| A [mm] | f [Hz] | S change | D change | D before | cycles (before / after) |",
+             "|---:|---:|---:|---:|---:|---|"]
+    by_d = sorted(rows, key=lambda r: -abs(r["dD"]))[:n_d]
+    by_s = [r for r in sorted(rows, key=lambda r: -abs(r["dS"])) if r not in by_d][:4]
+    for r in by_d + by_s:
+        lines.append(f"| {r['A'] * 1e3:.3g} | {r['f']:g} | {r['dS']:+.3%} | {r['dD']:+.2%} | {r['D']:.3g} | "
+                     f"{r['cycles']} |")
+    return lines
+
+
 def time_command(args, out=None):
     """Wall time of one whole ``leafspring`` command (2 workers) writing to ``out`` (None: a temporary folder)."""
     with tempfile.TemporaryDirectory() as d:
@@ -167,19 +188,8 @@ def main():
             r["ref_S"], r["ref_D"] = ref["stiffness_N_per_m"], ref["damping_D"]
             r["ref_scatter"] = ref["cycle_scatter"]
         lines += ["", "## The default grid after against before, point by point (supports channel)", "",
-                  f"Points: {len(rows)}. Largest |S change| {abs(worst_s['dS']):.3%} at (A {worst_s['A'] * 1e3:.3g} mm, "
-                  f"f {worst_s['f']:g} Hz); largest |D change| {abs(worst_d['dD']):.2%} at (A "
-                  f"{worst_d['A'] * 1e3:.3g} mm, f {worst_d['f']:g} Hz); largest energy-balance error "
-                  f"{max(r['eb'] for r in rows):.2e}. Goal: |S| <= 0.5 %, |D| <= 2 % at every point: "
-                  f"{'met' if abs(worst_s['dS']) <= 0.005 and abs(worst_d['dD']) <= 0.02 else 'not met'}.", "",
-                  "The 12 largest differences (by |D change|, then the 4 largest by |S change| not among them):", "",
-                  "| A [mm] | f [Hz] | S change | D change | D before | cycles (before / after) |",
-                  "|---:|---:|---:|---:|---:|---|"]
-        by_d = sorted(rows, key=lambda r: -abs(r["dD"]))[:12]
-        by_s = [r for r in sorted(rows, key=lambda r: -abs(r["dS"])) if r not in by_d][:4]
-        for r in by_d + by_s:
-            lines.append(f"| {r['A'] * 1e3:.3g} | {r['f']:g} | {r['dS']:+.3%} | {r['dD']:+.2%} | {r['D']:.3g} | "
-                         f"{r['cycles']} |")
+                  *difference_lines(rows, 12, " Goal: |S| <= 0.5 %, |D| <= 2 % at every point: " + (
+                      "met." if abs(worst_s["dS"]) <= 0.005 and abs(worst_d["dD"]) <= 0.02 else "not met."))]
         if apart:
             lines += ["", f"Points where before and after differ by more than 0.5 % in S or 2 % in D: {len(apart)}, "
                       f"each against a settled reference (the after settings from the preload, "
