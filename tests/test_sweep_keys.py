@@ -1,7 +1,8 @@
 """Cache keys of sweep points stay what they were when the sweep engine left fem/surfaces/__init__.py (issue 15).
 
 The keys hold the model version since issue 22 (``leafspring.model_code``): they changed once then, on
-purpose (a point made by other model code is recomputed); the digests below are those of MODEL_VERSION 1.
+purpose (a point made by other model code is recomputed), and with every new MODEL_VERSION; the digests below are
+those of each version.
 """
 from __future__ import annotations
 
