@@ -24,7 +24,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from _table import emit
+from _table import alternate, emit
 
 RESULTS = ("layout_speed.md", "kernel_speed.md")
 # script, its arguments, how many leading columns name a row, the columns reported (header text), their unit,
@@ -95,8 +95,8 @@ def main():
     k = 0
     for r in range(args.rounds):
         for script, sargs, n_label, cols, _, _ in SCRIPTS:
-            order = list(sides.items()) if r % 2 == 0 else list(sides.items())[::-1]  # ABBA: a drift cancels
-            for side, (py, repo) in order:
+            for side in alternate(sides, r):
+                py, repo = sides[side]
                 k += 1
                 print(f"[{k}/{total}] round {r + 1}: {script} ({side}) ...", flush=True)
                 got[(script, side)].append(figures(run_script(py, repo, script, sargs), n_label, cols))

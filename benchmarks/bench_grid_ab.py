@@ -21,29 +21,18 @@ import datetime
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-from _table import emit
+from _table import alternate, emit, time_cli
 from bench_sweep_speed import compare_surfaces, difference_lines
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("grid_speed.md",)
-CLI = "import sys; from leafspring.cli import main; sys.exit(main())"
 GRID = ["sweep", "--force-channel", "supports", "--workers", "2"]
 WARM = ["sweep", "--amplitudes", "0.0004", "--frequencies", "6", "--force-channel", "supports", "--workers", "2",
         "--no-plots"]
-
-
-def run(python, args, out, cwd):
-    """Wall time [s] of one whole ``leafspring`` command of ``python`` writing to ``out``."""
-    t0 = time.perf_counter()
-    subprocess.run([python, "-c", CLI, *args, "--out", str(out)], check=True, cwd=cwd,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
 
 
 def main():
@@ -58,12 +47,11 @@ def main():
     walls = {k: [] for k in sides}
     with tempfile.TemporaryDirectory() as d:
         for k, py in sides.items():
-            run(py, WARM, Path(d) / f"warm_{k}", d)
-        order = list(sides)
+            time_cli(py, WARM, Path(d) / f"warm_{k}", d)
         for r in range(args.rounds):
-            for k in (order if r % 2 == 0 else order[::-1]):
+            for k in alternate(sides, r):
                 print(f"round {r + 1}/{args.rounds}: the default grid, {k} ...", flush=True)
-                walls[k].append(run(sides[k], GRID, Path(d) / f"{k}{r}", d))
+                walls[k].append(time_cli(sides[k], GRID, Path(d) / f"{k}{r}", d))
         rows = compare_surfaces(str(Path(d) / "before0"), str(Path(d) / "after0"))
     med = {k: statistics.median(v) for k, v in walls.items()}
     ok = max(abs(r["dS"]) for r in rows) <= 0.005 and max(abs(r["dD"]) for r in rows) <= 0.02

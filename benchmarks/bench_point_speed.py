@@ -39,13 +39,15 @@ from pathlib import Path
 
 import numpy as np
 
-from _table import emit
+from _table import alternate, emit
 from bench_fe_spring import RAMP, ride_deflection
+from bench_sweep_speed import AFTER_POINT
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("point_speed.md",)
 COARSE = 0.030  # [m] the coarse mesh of bench_fe_spring.py
-# run in each install: argv = repeats, drive file, duration, trace prefix; prints one JSON line
+# run in each install: argv = repeats, drive file, duration, trace prefix, coarse element size, the point's
+# cyclic_test options (JSON); prints one JSON line
 CHILD = """
 import json, statistics, sys, time
 import numpy as np
@@ -57,7 +59,7 @@ from leafspring.vehicle.fe.loop import FE_FAST
 
 repeats, drive_file, duration, prefix = int(sys.argv[1]), sys.argv[2], float(sys.argv[3]), sys.argv[4]
 spec = load_spring()
-point_kw = {"horizontal_mass_scale": 4.0, "horizontal_scaling_frequency": 5.0, "step_bound": "assembled"}
+point_kw = json.loads(sys.argv[6])
 d = np.load(drive_file)
 tq, q, ramp = d["t"], d["q"], float(d["ramp"])
 
@@ -87,8 +89,8 @@ print(json.dumps(out))
 
 
 def child(python, repeats, drive_file, duration, prefix, cwd):
-    res = subprocess.run([python, "-c", CHILD, str(repeats), str(drive_file), str(duration), str(prefix), str(COARSE)],
-                         check=True, cwd=cwd, capture_output=True, text=True)
+    res = subprocess.run([python, "-c", CHILD, str(repeats), str(drive_file), str(duration), str(prefix), str(COARSE),
+                          json.dumps(AFTER_POINT)], check=True, cwd=cwd, capture_output=True, text=True)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
@@ -108,9 +110,8 @@ def main():
         tq, q = ride_deflection(args.duration)
         drive_file = Path(d) / "drive.npz"
         np.savez(drive_file, t=tq, q=q, ramp=RAMP)
-        order = list(sides)
         for r in range(args.rounds):
-            for k in (order if r % 2 == 0 else order[::-1]):
+            for k in alternate(sides, r):
                 print(f"round {r + 1}/{args.rounds}: {k} ...", flush=True)
                 got[k].append(child(sides[k], args.repeats, drive_file, args.duration, Path(d) / k, d))
         traces = {k: {n: np.load(Path(d) / f"{k}_{n}.npy") for n in ("fe", "fe_coarse")} for k in sides}

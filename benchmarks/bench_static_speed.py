@@ -36,12 +36,11 @@ from pathlib import Path
 
 import numpy as np
 
-from _table import emit
+from _table import alternate, emit, time_cli
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("static_speed.md",)
 HERE = Path(__file__).resolve().parent
-CLI = "import sys; from leafspring.cli import main; sys.exit(main())"
 # the static test alone in a warm process of one install: its median wall time, DR iterations and figures
 ALONE = """
 import json, statistics, sys, time
@@ -56,14 +55,6 @@ for _ in range(int(sys.argv[1])):
     walls.append(time.perf_counter() - t0)
 print(json.dumps({"wall": statistics.median(walls), "summary": r.summary}))
 """
-
-
-def whole_process(python, out, cwd):
-    """Wall time [s] of ``leafspring static --out OUT`` as one process of ``python``."""
-    t0 = time.perf_counter()
-    subprocess.run([python, "-c", CLI, "static", "--out", str(out)], check=True, cwd=cwd,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
 
 
 def alone(python, repeats, cwd):
@@ -109,15 +100,14 @@ def main():
     walls = {k: [] for k in sides}
     with tempfile.TemporaryDirectory() as d:
         for name, py in sides.items():  # numba's cache warm
-            whole_process(py, Path(d) / f"warm_{name}", d)
-        order = list(sides)
+            time_cli(py, ["static"], Path(d) / f"warm_{name}", d)
         for r in range(args.repeats):
             print(f"leafspring static, repeat {r + 1}/{args.repeats} ...", flush=True)
-            for name in (order if r % 2 == 0 else order[::-1]):
-                whole[name].append(whole_process(sides[name], Path(d) / f"{name}{r}", d))
+            for name in alternate(sides, r):
+                whole[name].append(time_cli(sides[name], ["static"], Path(d) / f"{name}{r}", d))
         summaries = {}
         for r in range(2):
-            for name in (order if r % 2 == 0 else order[::-1]):
+            for name in alternate(sides, r):
                 w, summaries[name] = alone(sides[name], max(args.repeats // 2, 1), d)
                 walls[name].append(w)
         imports = subprocess.run([sys.executable, "-c", "import time; t = time.perf_counter(); "
@@ -129,7 +119,6 @@ def main():
         ccx_wall, nel, ccx_summary = calculix_static(Path(d) / "ccx")
     med = {k: statistics.median(v) for k, v in whole.items()}
     med_alone = {k: statistics.median(v) for k, v in walls.items()}
-    ls = summaries["after"]
     keys = [("secant_stiffness_N_per_m", "secant stiffness [N/mm]", 1e-3), ("deflection_at_preload_m",
             "deflection at the preload [mm]", 1e3), ("hysteresis_width_N", "hysteresis width [N]", 1.0)]
     cols = list(sides)
@@ -143,7 +132,7 @@ def main():
     lines += [f"| measurement | {head} |", "|---|" + "---:|" * len(cols),
               f"| `leafspring static --out DIR`, whole process (median of {args.repeats}) [s] | "
               + " | ".join(f"{med[k]:.2f}" for k in cols) + " |",
-              f"| of it: the static test alone, in a warm process (`fem.rig.static_test`, median) [s] | "
+              "| of it: the static test alone, in a warm process (`fem.rig.static_test`, median) [s] | "
               + " | ".join(f"{med_alone[k]:.2f}" for k in cols) + " |",
               "| its dynamic-relaxation iterations | "
               + " | ".join(f"{summaries[k]['dr_iterations']}" for k in cols) + " |",

@@ -31,7 +31,6 @@ import datetime
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -39,13 +38,12 @@ import time
 from leafspring.fem.rig import cyclic_test
 from leafspring.fem.sweep_commands import HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY
 from leafspring.fem.spring import load_spring
-from _table import emit
+from _table import emit, time_cli
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("sweep_speed.md",)
 MAIN_JOB = ["sweep", "--amplitudes", "0.00005", "0.0004", "0.0012", "0.02", "--frequencies", "0.7", "6",
             "--force-channel", "supports"]
-LEAFSPRING = [sys.executable, "-c", "import sys; from leafspring.cli import main; sys.exit(main())"]
 
 
 # the previous stop's sweep, bit for bit
@@ -116,10 +114,7 @@ def difference_lines(rows, n_d, goal=""):
 def time_command(args, out=None):
     """Wall time of one whole ``leafspring`` command (2 workers) writing to ``out`` (None: a temporary folder)."""
     with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
-        subprocess.run(LEAFSPRING + args + ["--workers", "2", "--out", out or os.path.join(d, "s")], check=True,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        return time.perf_counter() - t0
+        return time_cli(sys.executable, args + ["--workers", "2"], out or os.path.join(d, "s"))
 
 
 def main():
