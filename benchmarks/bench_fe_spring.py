@@ -10,8 +10,9 @@ spring's FE (default mesh) is driven with it at its clamp in this process, one c
 (before, after, before, ...) so that a change of load hits both; median of ``--repeats``:
 
 * as the ride's FE spring runs today (``vehicle.fe.history.fe_history``: the element step bound, physical masses);
-* with the fast settings (the assembled step bound and the horizontal (ux) masses x 4 at every frequency:
-  ``horizontal_mass_scale``, ``step_bound``);
+* with the fast settings (``vehicle.fe.loop.FE_FAST`` at every frequency: the assembled step bound, the
+  horizontal (ux) masses x 8, the rotary inertias x 4 and the elements' relative transverse motion x (1 + 4):
+  ``horizontal_mass_scale``, ``rotary_mass_scale``, ``transverse_mass_scale``, ``step_bound``);
 * with the fast settings on a mesh of ``--coarse`` elements (default 30 mm; the rig tests' default is 20 mm),
   whose loops against CalculiX are in ``benchmarks/results/accuracy_loops_coarse.md``
   (``python benchmarks/accuracy_loops.py --sizes 0.03 0.04 --out benchmarks/results/accuracy_loops_coarse.md``).
@@ -77,8 +78,8 @@ def table(args, coarse, runs, loop, recs, q, load0) -> list[str]:
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh, one core", "",
              f"Drive: the shipped element's ride (class 4, seed 0, 20 m/s), axle-1 deflection, {args.duration:g} s "
              f"(ramped in over {RAMP:g} s); stroke range {1e3 * (q.max() - q.min()):.2f} mm. Before: the element "
-             "step bound, physical masses (the ride's FE spring today). After: the assembled step bound, horizontal "
-             f"masses x 4. {coarse}: the same on {args.coarse * 1e3:g} mm elements.", "",
+             "step bound, physical masses (the ride's FE spring by default). After: the fast settings "
+             f"(`FE_FAST`: {', '.join(f'{k} = {v}' for k, v in FAST.items())}). {coarse}: the same on {args.coarse * 1e3:g} mm elements.", "",
              f"| measurement | before | after | speed-up | {coarse} | speed-up (coarse) |", "|---|---:|---:|---:|---:|---:|"]
     for label, i in (("`fe_history`, wall [s]", 0), ("`fe_history`, CPU [s]", 1)):
         v = [med(x[i] for x in runs[k]) for k in ways]

@@ -39,8 +39,9 @@ SOURCE_DIGESTS = {
     1: "38fc1662ce038bd176c2f865cf3e1f5b594762bc0d93aaa535099afadc7dcc1c",
     # the quasi-static path's secant predictor and one converged state per relaxation: static results and
     # every preload move within the relaxation's residual; the beam element's chord angle from the chord vector
-    # and the velocity update by dt/m: results move in the last bits (issue 23)
-    2: "d91f72761fdbaf924fac77123dc4466141cf41e13d1e3a20577a211f6287e364",
+    # and the velocity update by dt/m: results move in the last bits (issue 23); recorded again for the transverse
+    # mass coupling (Model.mass_coupling, used only when asked for: every result without it bit for bit as before)
+    2: "64966c17869cceb5289a660af9ce35dd98a88cd269ac0368f16cbf068cf49da0",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

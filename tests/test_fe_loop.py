@@ -204,9 +204,9 @@ def test_cli_refuses_fe_options_without_fe_spring(tmp_path, capsys):
 
 
 def test_the_fast_settings_raise_the_step_and_keep_the_force():
-    """``FE_FAST`` (``ride --fe-spring --fe-fast``): the assembled step with the horizontal masses x 4 is more than
-    1.5 times the default one, and a 1 mm stroke at 5 Hz gives the same force within 0.5 % of its range (the
-    horizontal inertia it adds is what the fast settings neglect)."""
+    """``FE_FAST`` (``ride --fe-spring --fe-fast``): the assembled step with the scaled inertias (horizontal, rotary,
+    relative transverse) is more than 1.5 times the default one, and a 1 mm stroke at 5 Hz gives the same force
+    within 0.5 % of its range (the inertia it adds is what the fast settings neglect)."""
     from leafspring.vehicle.fe.loop import FE_FAST
 
     spec = load_spring()

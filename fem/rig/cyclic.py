@@ -301,6 +301,28 @@ def horizontally_scaled(model, scale: float):
     return dataclasses.replace(model, mass=mass), model.mass
 
 
+def selectively_scaled(model, horizontal: float = 1.0, rotary: float = 1.0, transverse: float = 0.0):
+    """(model, damping masses) with the inertias the explicit step is limited by raised, those of the spring's
+    motion at ride and rig frequencies left (the FE spring's fast settings): the ux masses times ``horizontal``
+    (:func:`horizontally_scaled`), the rotary inertias times ``rotary`` (>= 1), and the elements' relative
+    transverse motion scaled by ``transverse`` (>= 0; ``fem.solver.model.transverse_coupling``: the vertical
+    masses, the vertical momentum and rigid translations unchanged). The damping masses (None: the model's) keep
+    the mass-proportional damping on the physical masses. All at their neutral values: the model itself."""
+    import dataclasses
+
+    from leafspring.fem.solver.model import transverse_coupling
+
+    if not (math.isfinite(rotary) and rotary >= 1.0):
+        raise ValueError(f"rotary_mass_scale = {rotary!r}: give a scale >= 1 (1: off)")
+    coupling = transverse_coupling(model, transverse) if transverse > 0.0 else None
+    scaled, damping_mass = horizontally_scaled(model, horizontal)
+    if rotary == 1.0 and coupling is None:
+        return scaled, damping_mass
+    mass = scaled.mass.copy()
+    mass[2::3] *= rotary
+    return dataclasses.replace(scaled, mass=mass, mass_coupling=coupling), model.mass
+
+
 def _mass_scaled(model, contact_omega2, damping: dict, M: float):
     """The model with every mass scaled by ``M``, its contact frequency bound and the solver's damping keywords
     (mass-proportional alpha / M, so that the damping forces stay those of the real masses); M = 1: unchanged."""

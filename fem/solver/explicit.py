@@ -52,14 +52,40 @@ N_ENERGY = 9
 Steps = namedtuple("Steps", ("n_steps", "dt", "t0", "sample_every", "dr_tol", "kinetic_damping"))
 Beam = namedtuple("Beam", ("X0", "conn", "l0", "c0", "s0", "EA", "EI", "GAs"))  # mesh and sections
 # masses and damping; damp_mass: the masses the mass-proportional damping acts on (``mass`` itself unless a
-# selective mass scaling has raised some of them: the damping forces stay those of the physical masses)
-Inertia = namedtuple("Inertia", ("mass", "alpha", "beta", "beta_a", "damp_ref", "d_f", "damp_mass"))
+# selective mass scaling has raised some of them: the damping forces stay those of the physical masses);
+# mc_w, mc_cp, mc_inv: the transverse mass coupling (``Model.mass_coupling``) as the weights between the uy DOFs of
+# nodes k and k + 1 and the Thomas factors of the tridiagonal uy mass matrix (:func:`coupling_factors`); empty: none
+Inertia = namedtuple("Inertia", ("mass", "alpha", "beta", "beta_a", "damp_ref", "d_f", "damp_mass", "mc_w", "mc_cp",
+                                 "mc_inv"))
 Rig = namedtuple("Rig", ("fixed", "group", "group_mass", "mode", "drive", "f_ext", "load"))  # supports, clamp, loads
 Fields = namedtuple("Fields", ("q", "v", "energy", "f_int", "f_net", "eint", "f_c"))  # state and work arrays
 # per-sample outputs: time, clamp uy, actuator force, clamp acceleration, support reaction (all y)
 Samples = namedtuple("Samples", ("t", "u", "f", "a", "r"))
 # dynamic relaxation's incremental friction: the converged state it starts from (on=False: not used)
 QuasiStaticFriction = namedtuple("QuasiStaticFriction", ("on", "q_conv", "T_conv", "e_conv", "v_rel", "cn_zero"))
+
+
+def coupling_factors(model):
+    """The kernel's view of ``model.mass_coupling``: (w, cp, inv) with w[k] the weight between the uy DOFs of
+    nodes k and k + 1 and cp, inv the Thomas factors of the tridiagonal uy mass matrix T (T_kk = m_k + w[k-1] +
+    w[k], T_k,k+1 = -w[k]): T x = b is y_k = (b_k + w[k-1] y_k-1) inv[k], x_k = y_k - cp[k] x_k+1. Empty arrays
+    without a coupling. T is positive definite (a diagonal of positive masses plus positive semidefinite element
+    blocks), so no pivot vanishes."""
+    z = np.zeros(0)
+    if model.mass_coupling is None or not np.any(model.mass_coupling > 0.0):
+        return z, z, z
+    n = len(model.X0)
+    w = np.zeros(n - 1)
+    on = model.mass_coupling > 0.0
+    w[model.conn[on, 0]] = model.mass_coupling[on]
+    d = model.mass[1::3] + np.r_[0.0, w] + np.r_[w, 0.0]
+    cp = np.zeros(n)
+    inv = np.zeros(n)
+    for k in range(n):
+        den = d[k] + (w[k - 1] * cp[k - 1] if k > 0 else 0.0)
+        inv[k] = 1.0 / den
+        cp[k] = -w[k] * inv[k] if k < n - 1 else 0.0
+    return w, cp, inv
 
 
 class SimulationError(RuntimeError):
@@ -117,6 +143,9 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     mass, alpha, beta, beta_a, damp_ref, d_f = (inertia.mass, inertia.alpha, inertia.beta, inertia.beta_a,
                                                 inertia.damp_ref, inertia.d_f)
     damp_mass = inertia.damp_mass
+    mc_w, mc_cp, mc_inv = inertia.mc_w, inertia.mc_cp, inertia.mc_inv
+    coupled = mc_inv.shape[0] > 0
+    mc_x = np.zeros(mc_inv.shape[0])  # the coupled uy DOFs' velocity increments, per node
     fixed, group, group_mass, mode, drive, f_ext_pat, load = (rig.fixed, rig.group, rig.group_mass, rig.mode,
                                                               rig.drive, rig.f_ext, rig.load)
     q, v, energy, f_int, f_net, eint, f_c = (fields.q, fields.v, fields.energy, fields.f_int, fields.f_net,
@@ -237,10 +266,22 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         dW = 0.0
         dU = 0.0
         move = not kinetic_damping
+        if coupled:  # M_yy dv = dt f_net on the uy DOFs: tridiagonal, forward and back substitution
+            nn = mc_inv.shape[0]
+            y = 0.0
+            for kk in range(nn):
+                b = dt * f_net[3 * kk + 1] if is_free[3 * kk + 1] else 0.0
+                y = (b + (mc_w[kk - 1] * y if kk > 0 else 0.0)) * mc_inv[kk]
+                mc_x[kk] = y
+            for kk in range(nn - 2, -1, -1):
+                mc_x[kk] -= mc_cp[kk] * mc_x[kk + 1]
         for i in range(ndof):
             if is_free[i]:
                 vold = v[i]
-                v[i] = vold + f_net[i] * dt_m[i]
+                if coupled and i % 3 == 1:
+                    v[i] = vold + mc_x[i // 3]
+                else:
+                    v[i] = vold + f_net[i] * dt_m[i]
                 dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
             elif is_group[i]:
                 v[i] = vg
@@ -253,6 +294,11 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
             for g in range(ng):
                 dW += (f_ext_pat[group[g]] * lk) * 0.5 * (vg_old + vg) * dt
             dW += f_act * 0.5 * (vg_old + vg) * dt
+        if coupled:  # the coupling's kinetic energy, sum of w (v_k - v_k+1)^2 / 2 over the coupled node pairs
+            for kk in range(mc_w.shape[0]):
+                if mc_w[kk] > 0.0:
+                    dvk = v[3 * kk + 1] - v[3 * kk + 4]
+                    ke += 0.5 * mc_w[kk] * dvk * dvk
         if kinetic_damping:
             if ke < ke_old:
                 for i in range(ndof):
@@ -439,6 +485,8 @@ class ExplicitSolver:
         self._f_c = np.zeros(n)
         self._beam = Beam(model.X0, model.conn, model.l0, model.c0, model.s0, model.EA, model.EI, model.GAs)
         self._no_contact = no_contact() if model.contact is None else None
+        self._coupling = coupling_factors(model)
+        self._no_coupling = (np.zeros(0),) * 3
 
     @property
     def last_net_force(self) -> np.ndarray:
@@ -474,8 +522,9 @@ class ExplicitSolver:
         m = self.model
         dt = self.dt if dt is None else dt
         # the damping acts on the physical masses (the same array unless selectively scaled); a fictitious
-        # relaxation mass carries its own damping, as before
+        # relaxation mass carries its own damping, as before, and no mass coupling
         damp_mass = self.damping_mass if mass is None else mass
+        coupling = self._coupling if mass is None else self._no_coupling
         mass = m.mass if mass is None else mass
         f_pat = np.zeros(m.n_dof) if f_ext is None else np.asarray(f_ext, dtype=float)
         n_samples = n_steps // sample_every + 1
@@ -497,7 +546,7 @@ class ExplicitSolver:
             lv = np.asarray(load(t[:-1]), dtype=float) if load is not None else np.zeros(k)
             status, steps, ns = _run(Steps(k, dt, state.t, sample_every, dr_tol, kinetic_damping), self._beam,
                                      Inertia(mass, self.alpha, self.beta, self._beta_weight(dt),
-                                             self.damping_reference, self._d_f, damp_mass),
+                                             self.damping_reference, self._d_f, damp_mass, *coupling),
                                      Rig(m.fixed, m.group, m.group_mass, mode, dv, f_pat, lv), fields,
                                      Samples(*(o[n_out:] for o in out)), contact,
                                      qs_friction if qs_friction is not None

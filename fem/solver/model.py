@@ -25,6 +25,11 @@ class Model:
     fixed : int array of DOFs held at zero; group : int array of the clamp's vertical DOFs;
     group_mass : extra rigid mass moving with the clamp [kg] (the spring inside the clamp).
     contact : a ``leafspring.contact.model.ContactSet`` or None.
+    mass_coupling : (n_elem,) [kg] or None: a selective mass scaling of the elements' relative transverse
+        motion (:func:`transverse_coupling`): element e adds ``w_e [[1, -1], [-1, 1]]`` to the mass matrix on the
+        vertical (uy) DOFs of its two nodes, which raises the inertia of their relative motion but not of their
+        common one (rigid translations and the vertical momentum keep the lumped masses). Only on elements that
+        join consecutive nodes and touch no fixed or clamp DOF; None: the lumped (diagonal) masses alone.
     """
 
     X0: np.ndarray
@@ -38,6 +43,7 @@ class Model:
     group_mass: float = 0.0
     contact: object = None
     friction: FrictionLaw = FrictionLaw(0.0, 0.0, 0.0)
+    mass_coupling: np.ndarray = None
     l0: np.ndarray = field(init=False, repr=False)
     c0: np.ndarray = field(init=False, repr=False)
     s0: np.ndarray = field(init=False, repr=False)
@@ -47,6 +53,24 @@ class Model:
         object.__setattr__(self, "l0", l0)
         object.__setattr__(self, "c0", c0)
         object.__setattr__(self, "s0", s0)
+        if self.mass_coupling is not None:
+            w = np.ascontiguousarray(self.mass_coupling, dtype=float)
+            if w.shape != (self.conn.shape[0],) or not np.all(np.isfinite(w)) or np.any(w < 0.0):
+                raise ValueError(f"mass_coupling: give one finite weight >= 0 [kg] per element "
+                                 f"({self.conn.shape[0]}), got shape {w.shape}")
+            on = w > 0.0
+            if np.any(self.conn[on, 1] != self.conn[on, 0] + 1):
+                raise ValueError("mass_coupling: the coupled elements must join consecutive nodes (i, i + 1), "
+                                 "the tridiagonal mass matrix the explicit solver solves; set the other "
+                                 "elements' weights to 0")
+            held = np.zeros(len(self.X0), dtype=bool)
+            for d in (np.asarray(self.fixed, dtype=int), np.asarray(self.group, dtype=int)):
+                held[d[d % 3 == 1] // 3] = True
+            if np.any(on & (held[self.conn[:, 0]] | held[self.conn[:, 1]])):
+                raise ValueError("mass_coupling: an element at a fixed or clamp vertical DOF cannot be coupled "
+                                 "(the supports' and the actuator's forces would carry inertia); set its weight "
+                                 "to 0 (transverse_coupling does)")
+            object.__setattr__(self, "mass_coupling", w)
 
     @property
     def n_dof(self) -> int:
@@ -90,8 +114,20 @@ def element_max_frequency(model: Model) -> np.ndarray:
     """
     K = local_stiffness(model.l0, model.EA, model.EI, model.GAs)
     m_e = _element_masses(model)
-    d = 1.0 / np.sqrt(m_e)
-    A = K * d[:, :, None] * d[:, None, :]
+    if model.mass_coupling is None:
+        d = 1.0 / np.sqrt(m_e)
+        A = K * d[:, :, None] * d[:, None, :]
+    else:
+        # the element's share of the mass matrix: its lumped diagonal plus its coupling block on (v1, v2); the
+        # theorem holds for any such partition into positive definite element matrices
+        M = np.zeros(K.shape)
+        M[:, np.arange(6), np.arange(6)] = m_e
+        w = model.mass_coupling
+        for a, b, sign in ((1, 1, 1.0), (4, 4, 1.0), (1, 4, -1.0), (4, 1, -1.0)):
+            M[:, a, b] += sign * w
+        Li = np.linalg.inv(np.linalg.cholesky(M))
+        A = Li @ K @ np.swapaxes(Li, 1, 2)
+        A = 0.5 * (A + np.swapaxes(A, 1, 2))
     lam = np.linalg.eigvalsh(A)[:, -1]
     return np.sqrt(np.maximum(lam, 0.0))
 
@@ -207,8 +243,14 @@ def assembled_max_frequency(model: Model) -> float:
         cols.append(g)
         masses.append(np.array([model.group_mass + float(np.sum(model.mass[group]))]))
     T = np.hstack(cols)
-    d = 1.0 / np.sqrt(np.concatenate(masses))
-    A = (T.T @ K @ T) * d[:, None] * d[None, :]
+    if model.mass_coupling is None:
+        d = 1.0 / np.sqrt(np.concatenate(masses))
+        A = (T.T @ K @ T) * d[:, None] * d[None, :]
+    else:  # M^-1/2 K M^-1/2 through the Cholesky factor of the reduced mass matrix (no coupling at the clamp)
+        Mr = T.T @ mass_matrix(model) @ T
+        Mr[-1, -1] += model.group_mass if group.size else 0.0
+        Li = np.linalg.inv(np.linalg.cholesky(Mr))
+        A = Li @ (T.T @ K @ T) @ Li.T
     A = 0.5 * (A + A.T)
     if A.shape[0] <= DENSE_EIGEN_DOFS:
         lam = float(np.linalg.eigvalsh(A)[-1])
@@ -217,6 +259,41 @@ def assembled_max_frequency(model: Model) -> float:
 
         lam = float(eigsh(A, k=1, which="LA", return_eigenvectors=False)[0])
     return math.sqrt(max(lam, 0.0))
+
+
+def mass_matrix(model: Model) -> np.ndarray:
+    """The model's mass matrix, dense (3n, 3n): the lumped masses on the diagonal plus the transverse coupling
+    of :attr:`Model.mass_coupling` (the clamp's rigid ``group_mass`` is not in it)."""
+    M = np.diag(model.mass)
+    if model.mass_coupling is not None:
+        for e in np.nonzero(model.mass_coupling)[0]:
+            a, b = 3 * model.conn[e, 0] + 1, 3 * model.conn[e, 1] + 1
+            w = model.mass_coupling[e]
+            M[a, a] += w
+            M[b, b] += w
+            M[a, b] -= w
+            M[b, a] -= w
+    return M
+
+
+def transverse_coupling(model: Model, scale: float) -> np.ndarray:
+    """Per-element weights [kg] of :attr:`Model.mass_coupling` for a selective mass scaling of the elements'
+    relative transverse motion by ``scale`` (>= 0; 0: none): w_e = scale m_e / 4, m_e the element's share of
+    its nodes' vertical masses, so that the two nodes moving against each other carry (1 + scale) times their
+    lumped inertia while moving together they carry it unchanged (a rigid translation, the bending modes much
+    longer than an element: nearly unchanged). Its target is the elements' transverse shear mode, which sets the
+    explicit step once the axial and rotary inertias are scaled. Elements at a fixed or clamp vertical DOF,
+    and any element not joining consecutive nodes, get 0."""
+    if not (math.isfinite(scale) and scale >= 0.0):
+        raise ValueError(f"transverse mass scale = {scale!r}: give a scale >= 0 (0: off)")
+    m_e = _element_masses(model)
+    w = 0.25 * scale * (m_e[:, 1] + m_e[:, 4])
+    held = np.zeros(len(model.X0), dtype=bool)
+    for d in (np.asarray(model.fixed, dtype=int), np.asarray(model.group, dtype=int)):
+        held[d[d % 3 == 1] // 3] = True
+    c = model.conn
+    w[held[c[:, 0]] | held[c[:, 1]] | (c[:, 1] != c[:, 0] + 1)] = 0.0
+    return w
 
 
 def assembled_time_step(model: Model) -> float:

@@ -23,8 +23,9 @@ def add_fe_arguments(ride) -> None:
     g.add_argument("--fe-element-size", type=float, default=None, metavar="M",
                    help="FE element size [m], default 0.020 (the rig tests' default)")
     g.add_argument("--fe-fast", action="store_true", default=None,
-                   help="the FE springs with the assembled mesh's stable step and the leaves' horizontal masses x 4 "
-                        "(about 1.8x faster; the force within 0.1 %% RMS of the default on a class-4 ride, "
+                   help="the FE springs with the assembled mesh's stable step and the inertias that set it scaled "
+                        "(horizontal x 8, rotary x 4, the elements' relative transverse motion x 5; about 3x faster, "
+                        "the force within 0.2 %% RMS of the default on a class-4 ride, "
                         "benchmarks/results/fe_spring.md)")
     g.add_argument("--fe-force", choices=("supports", "actuator"), default=None,
                    help="force returned to the wagon: supports (default: the reaction at the spring's tips, the "

@@ -26,7 +26,8 @@ def low_pass(y, rate: float, cutoff: float = 100.0) -> np.ndarray:
 
 
 def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, settings=None, ramp: float = 0.0,
-               horizontal_mass_scale: float = 1.0, step_bound: str = "element"):
+               horizontal_mass_scale: float = 1.0, rotary_mass_scale: float = 1.0,
+               transverse_mass_scale: float = 0.0, step_bound: str = "element"):
     """The FE spring driven at its clamp by x(t) = x_pre + deflection(t) from the relaxed preload state.
 
     deflection : callable t [s] -> deflection about the preload [m] (vectorised; down = compression positive,
@@ -38,16 +39,19 @@ def fe_history(spec, deflection, duration: float, *, rate: float = 2000.0, setti
     spring's momentum, so without the spring's inertia, as the wagon model's k1 needs it); ``*_filtered``: the
     rig's 100 Hz channel (:func:`low_pass`), as :func:`leafspring.fem.rig.cyclic_test` measures them.
     ``horizontal_mass_scale`` and ``step_bound``: as in :func:`leafspring.fem.rig.cyclic.cyclic_test` (at every
-    frequency; defaults: off, the element bound).
+    frequency; defaults: off, the element bound); ``rotary_mass_scale``, ``transverse_mass_scale``: the rotary
+    inertias' scale and the elements' relative transverse motion's (:func:`leafspring.fem.rig.cyclic.selectively_scaled`;
+    defaults: off).
     """
-    from leafspring.fem.rig.cyclic import horizontally_scaled
+    from leafspring.fem.rig.cyclic import selectively_scaled
     from leafspring.fem.rig.damping import solver_damping
     from leafspring.fem.rig.dynamic_run import preloaded_start, run_in_pieces
     from leafspring.fem.solver.explicit import ExplicitSolver
 
     settings, P, asm, qs, d_pre, F_pre, st = preloaded_start(spec, None, settings)
     q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
-    model, damping_mass = horizontally_scaled(asm.model, horizontal_mass_scale)
+    model, damping_mass = selectively_scaled(asm.model, horizontal_mass_scale, rotary_mass_scale,
+                                             transverse_mass_scale)
     solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2, damping_mass=damping_mass,
                             step_bound=step_bound,
                             **solver_damping(spec, q_rig, asm.model.group, driven=True, beta=settings.beta))

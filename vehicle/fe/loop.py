@@ -76,7 +76,7 @@ import math
 import os
 import pickle
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -104,7 +104,7 @@ class FERideConfig:
     reversal stiffness, :func:`reversal_stiffness`); extrapolation: of the residual force over the wagon's step,
     ``linear`` (default) or ``hold``, extrapolation_base [s] the baseline of its slope; clamp_motion: ``hermite``
     (default) or ``linear`` (module docstring); fast: the FE springs with :data:`FE_FAST` (the assembled stable
-    step and the leaves' horizontal masses x 4: about 1.8 times faster, the force within 0.1 % RMS of the default
+    step and the inertias that set it scaled: about 3 times faster, the force within 0.2 % RMS of the default
     on a class-4 ride's drive, ``benchmarks/results/fe_spring.md``);
     params: the wagon.
     """
@@ -142,9 +142,13 @@ class FERideConfig:
 # one FE spring in the rig frame
 # ---------------------------------------------------------------------------------------------
 
-#: the FE spring's fast settings (:class:`FESpring` keywords): the stable step of the assembled mesh and the leaves'
-#: horizontal masses x 4 (their axial modes set the step), at every frequency
-FE_FAST = {"horizontal_mass_scale": 4.0, "step_bound": "assembled"}
+#: the FE spring's fast settings (:class:`FESpring` keywords), at every frequency: the stable step of the assembled
+#: mesh, the leaves' horizontal masses x 8 (their axial modes), the rotary inertias x 4 and the elements' relative
+#: transverse motion's x (1 + 4) (their shear modes; ``fem.rig.cyclic.selectively_scaled``), the modes that set the
+#: step once the others are scaled; the vertical masses and momentum stay physical. The inertia they add changes
+#: the spring's stuck stiffness at 30 Hz by < 0.1 % (tests/test_mass_coupling.py)
+FE_FAST = {"horizontal_mass_scale": 8.0, "rotary_mass_scale": 4.0, "transverse_mass_scale": 4.0,
+           "step_bound": "assembled"}
 
 REVERSAL_STROKE = 1.0e-4  # [m] the small unloading from the preload that measures the reversal stiffness
 
@@ -171,23 +175,27 @@ class FESpring:
     element_size : float [m]
     channel : "supports" or "actuator" (module docstring)
     horizontal_mass_scale, step_bound : as in :func:`leafspring.fem.rig.cyclic.cyclic_test` (defaults: off, the
-        element bound); the forces read back use the vertical masses, which the scale leaves physical
+        element bound); rotary_mass_scale, transverse_mass_scale: as in
+        :func:`leafspring.fem.rig.cyclic.selectively_scaled` (defaults: off); the forces read back use the
+        vertical masses and momentum, which the scales leave physical
 
     Attributes after construction: ``d_pre`` [m] preload displacement, ``F_pre`` [N] its force (full spring),
     ``k_reversal`` [N/m] (:func:`reversal_stiffness`), ``dt`` the FE step, ``factor`` (2: half model).
     """
 
     def __init__(self, spec, element_size: float = 0.020, channel: str = "supports", *,
-                 horizontal_mass_scale: float = 1.0, step_bound: str = "element"):
+                 horizontal_mass_scale: float = 1.0, rotary_mass_scale: float = 1.0,
+                 transverse_mass_scale: float = 0.0, step_bound: str = "element"):
         from leafspring.fem.assembly.assemble import SolverSettings
-        from leafspring.fem.rig.cyclic import horizontally_scaled
+        from leafspring.fem.rig.cyclic import selectively_scaled
         from leafspring.fem.rig.damping import solver_damping
         from leafspring.fem.rig.dynamic_run import preloaded_start
         from leafspring.fem.solver.explicit import ExplicitSolver
 
         settings, P, asm, qs, d_pre, F_pre, st = preloaded_start(spec, None, SolverSettings(element_size=element_size))
         q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
-        model, damping_mass = horizontally_scaled(asm.model, horizontal_mass_scale)
+        model, damping_mass = selectively_scaled(asm.model, horizontal_mass_scale, rotary_mass_scale,
+                                                 transverse_mass_scale)
         self.solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2, damping_mass=damping_mass,
                                      step_bound=step_bound,
                                      **solver_damping(spec, q_rig, asm.model.group, driven=True))
@@ -417,6 +425,8 @@ def _key(config: FERideConfig, track, duration) -> str:
     d.pop("workers")
     if not d["fast"]:
         d.pop("fast")  # the keys of rides made before the option stay valid
+    else:
+        d["fast"] = dict(FE_FAST)  # a fast ride's key names the settings it was made with
     d["track"] = describe_track(track)
     d["duration"] = duration
     from leafspring.fem.spring import load_spring
