@@ -66,6 +66,12 @@ def ccx_folder(spring=None):
     return CCX if spring is None else CCX / spring_tag(spring)
 
 
+def scaled_bound(summary) -> float:
+    """The stiffness share the point's selectively scaled inertia can add: all its scales' where it has more than the
+    horizontal one (``selective_inertia_bound_fraction``), else the horizontal one's (0 without)."""
+    return summary.get("selective_inertia_bound_fraction", summary.get("horizontal_inertia_bound_fraction", 0.0))
+
+
 def ccx_loops(spring=None):
     """{(mu, A): dict(S, E, D, kst, x, F)} of the stored CalculiX loops (last cycle)."""
     from leafspring.fem.metrics.loops import loop_metrics, stuck_stiffness
@@ -113,7 +119,7 @@ def leafspring_loop(mu, A, settings_kw, protocol="cyclic", frequency=FREQUENCY, 
                      dt=r.summary["time_step_s"], mass_scale=r.summary.get("mass_scale", 1.0),
                      inertia_bound=r.summary.get("inertia_bound_fraction", 0.0),
                      horizontal=r.summary.get("horizontal_mass_scale", 1.0),
-                     horizontal_bound=r.summary.get("horizontal_inertia_bound_fraction", 0.0))
+                     horizontal_bound=scaled_bound(r.summary))
     m = loop_metrics(x, F, frequency)
     return dict(S=m.stiffness, E=m.loop_energy, D=m.damping, kst=stuck_stiffness(x, F), wall=wall, x=x, F=F,
                 **extra)
@@ -143,7 +149,7 @@ def leafspring_chain(mu, A, settings_kw, frequencies, mass_scaling_frequency, op
                         energy_error=r.summary["energy_balance_error"], cycles=r.summary["cycles"],
                         mass_scale=r.summary["mass_scale"], inertia_bound=r.summary["inertia_bound_fraction"],
                         horizontal=r.summary["horizontal_mass_scale"],
-                        horizontal_bound=r.summary["horizontal_inertia_bound_fraction"]))
+                        horizontal_bound=scaled_bound(r.summary)))
     return out
 
 
@@ -296,9 +302,11 @@ BOUNDS = dict(S=0.02, E=0.10, kst=0.05)  # issue 23's accuracy goals against Cal
 def scaled(a):
     from leafspring.fem.rig.cyclic import mass_scale
     from leafspring.fem.sweep_commands import DEFAULT_MASS_SCALING_FREQUENCY as SCALING_FREQUENCY
-    from leafspring.fem.sweep_commands import HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY
+    from leafspring.fem.sweep_commands import (HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY, ROTARY_MASS_SCALE,
+                                               TRANSVERSE_MASS_SCALE)
 
-    sweep = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE,
+    sweep = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE, "rotary_mass_scale": ROTARY_MASS_SCALE,
+             "transverse_mass_scale": TRANSVERSE_MASS_SCALE,
              "horizontal_scaling_frequency": HORIZONTAL_SCALING_FREQUENCY, "step_bound": "assembled"}
 
     ref = ccx_loops()
@@ -330,13 +338,16 @@ def scaled(a):
              f"leafspring: `cyclic_test` at f, last cycle; \"2 Hz\": the rig command's defaults; \"sweep\": as "
              f"`leafspring sweep` runs the point by default: below {SCALING_FREQUENCY:g} Hz every mass x M = "
              f"min(({SCALING_FREQUENCY:g} Hz / f)^2, 4), up to {HORIZONTAL_SCALING_FREQUENCY:g} Hz the horizontal "
-             f"(ux) masses x {HORIZONTAL_MASS_SCALE:g} more (column H), the assembled step bound; \"continued\": "
+             f"(ux) masses x {HORIZONTAL_MASS_SCALE:g} more (column H), the rotary inertias x {ROTARY_MASS_SCALE:g} and "
+             f"each element's relative transverse motion x (1 + {TRANSVERSE_MASS_SCALE:g}), the assembled step bound; "
+             f"\"continued\": "
              f"started from the top of the stroke of the frequency before it, as the sweep runs an amplitude's "
              f"points one after another, from the highest frequency down, and with the masses of its slow points scaled "
              f"by up to {CONTINUED_MASS_SCALE_MAX:g} (it has no run-in to ring). CalculiX: "
              "quasi-static loop, last cycle (`benchmarks/calculix/`). kst = stuck stiffness after the top reversal "
              "(secant over its first 0.5 mm). Inertia bound: (M - 1) m_c (2 pi f)^2 / S, the stiffness the extra "
-             "clamp-side inertia can add at most (with H: plus (H - 1) M m_x (2 pi f)^2 / S of the horizontal inertia).",
+             "clamp-side inertia can add at most (with H: plus (H - 1) M m_x (2 pi f)^2 / S of the horizontal inertia; with "
+             "the rotary and transverse scales: plus phi.(M_scaled - M).phi (2 pi f)^2 / S of all three).",
              "", "| mu | A [mm] | code | M | H | S [kN/mm] | E [J] | kst [kN/mm] | inertia bound | energy error | "
              "cycles | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     worst = {}

@@ -79,7 +79,8 @@ def table(args, coarse, runs, loop, recs, q, load0) -> list[str]:
              f"Drive: the shipped element's ride (class 4, seed 0, 20 m/s), axle-1 deflection, {args.duration:g} s "
              f"(ramped in over {RAMP:g} s); stroke range {1e3 * (q.max() - q.min()):.2f} mm. Before: the element "
              "step bound, physical masses (the ride's FE spring by default). After: the fast settings "
-             f"(`FE_FAST`: {', '.join(f'{k} = {v}' for k, v in FAST.items())}). {coarse}: the same on {args.coarse * 1e3:g} mm elements.", "",
+             f"(`FE_FAST`: {', '.join(f'{k} = {v}' for k, v in FAST.items())}). {coarse}: the same on "
+             f"{args.coarse * 1e3:g} mm elements.", "",
              f"| measurement | before | after | speed-up | {coarse} | speed-up (coarse) |", "|---|---:|---:|---:|---:|---:|"]
     for label, i in (("`fe_history`, wall [s]", 0), ("`fe_history`, CPU [s]", 1)):
         v = [med(x[i] for x in runs[k]) for k in ways]

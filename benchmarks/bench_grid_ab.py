@@ -29,7 +29,7 @@ from _table import alternate, emit, time_cli
 from bench_sweep_speed import compare_surfaces, difference_lines
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
-RESULTS = ("grid_speed.md",)
+RESULTS = ("grid_speed.md", "grid_speed_selective.md")
 GRID = ["sweep", "--force-channel", "supports", "--workers", "2"]
 WARM = ["sweep", "--amplitudes", "0.0004", "--frequencies", "6", "--force-channel", "supports", "--workers", "2",
         "--no-plots"]

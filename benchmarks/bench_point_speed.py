@@ -9,9 +9,10 @@ Both are timed in one run, in rounds that alternate the two (before, after, afte
 of this shared machine's speed hits both alike; each round runs a fresh process of each install in a scratch
 folder (so each interpreter imports its own install), which warms numba's cache and then times, one core:
 
-* one cyclic point: the reference spring, default mesh, exactly 3 cycles at 5 Hz, A = 10 mm, with the sweep's
-  settings (the assembled step bound, the ux masses x 4; ``fem.rig.cyclic_test``), the preload reused: the issue's
-  "one cyclic point", median of ``--repeats``;
+* one cyclic point: the reference spring, default mesh, exactly 3 cycles at 5 Hz, A = 10 mm, with each install's
+  own sweep settings up to 5 Hz (the assembled step bound and the inertia scales of its ``fem.sweep_commands``, as
+  many as its ``fem.rig.cyclic_test`` takes; the table lists them), the preload reused: the issue's "one cyclic
+  point", median of ``--repeats``;
 * the FE spring driven with a ride's deflection (the drive of ``bench_fe_spring.py``, its first ``--duration``
   seconds) with the fast settings (``vehicle.fe.loop.FE_FAST``; ``vehicle.fe.history.fe_history``), on the
   default mesh and on 30 mm elements, median of ``--repeats``.
@@ -41,13 +42,11 @@ import numpy as np
 
 from _table import alternate, emit
 from bench_fe_spring import RAMP, ride_deflection
-from bench_sweep_speed import AFTER_POINT
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
-RESULTS = ("point_speed.md",)
+RESULTS = ("point_speed.md", "point_speed_selective.md")
 COARSE = 0.030  # [m] the coarse mesh of bench_fe_spring.py
-# run in each install: argv = repeats, drive file, duration, trace prefix, coarse element size, the point's
-# cyclic_test options (JSON); prints one JSON line
+# run in each install: argv = repeats, drive file, duration, trace prefix, coarse element size; prints one JSON line
 CHILD = """
 import json, statistics, sys, time
 import numpy as np
@@ -59,7 +58,15 @@ from leafspring.vehicle.fe.loop import FE_FAST
 
 repeats, drive_file, duration, prefix = int(sys.argv[1]), sys.argv[2], float(sys.argv[3]), sys.argv[4]
 spec = load_spring()
-point_kw = json.loads(sys.argv[6])
+# the point's settings: this install's sweep defaults up to 5 Hz (its sweep_commands constants, as many of the
+# scales as its cyclic_test takes), the assembled step bound
+import inspect
+from leafspring.fem import sweep_commands as sc
+takes = inspect.signature(cyclic_test).parameters
+point_kw = {"horizontal_scaling_frequency": sc.HORIZONTAL_SCALING_FREQUENCY, "step_bound": "assembled"}
+for name in ("horizontal_mass_scale", "rotary_mass_scale", "transverse_mass_scale"):
+    if name in takes and hasattr(sc, name.upper()):
+        point_kw[name] = getattr(sc, name.upper())
 d = np.load(drive_file)
 tq, q, ramp = d["t"], d["q"], float(d["ramp"])
 
@@ -78,7 +85,7 @@ def timed(fn):
 out = {}
 w, r = timed(lambda: cyclic_test(spec, 0.010, 5.0, min_cycles=3, max_cycles=3, **point_kw))
 out["point"] = {"wall": w, "S": r.summary["stiffness_N_per_m"], "D": r.summary["damping_D"],
-                "eb": r.summary["energy_balance_error"]}
+                "eb": r.summary["energy_balance_error"], "settings": point_kw}
 for name, settings in (("fe", None), ("fe_coarse", SolverSettings(element_size=float(sys.argv[5])))):
     kw = {} if settings is None else {"settings": settings}
     w, rec = timed(lambda: fe_history(spec, drive, duration, **FE_FAST, **kw))
@@ -89,8 +96,8 @@ print(json.dumps(out))
 
 
 def child(python, repeats, drive_file, duration, prefix, cwd):
-    res = subprocess.run([python, "-c", CHILD, str(repeats), str(drive_file), str(duration), str(prefix), str(COARSE),
-                          json.dumps(AFTER_POINT)], check=True, cwd=cwd, capture_output=True, text=True)
+    res = subprocess.run([python, "-c", CHILD, str(repeats), str(drive_file), str(duration), str(prefix), str(COARSE)],
+                         check=True, cwd=cwd, capture_output=True, text=True)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
@@ -130,7 +137,8 @@ def main():
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, one core", "",
              f"before: the code before the change (`--before`); after: this checkout. {args.rounds} rounds, the two "
              "alternating (before, after, after, before, ...); each figure the median over the rounds of a process's "
-             f"median of {args.repeats}.", "",
+             f"median of {args.repeats}. The point's settings: before {last['before']['point']['settings']}; after "
+             f"{last['after']['point']['settings']}.", "",
              "| measurement | before | after | speed-up | speed-up within a round: median (range) |",
              "|---|---:|---:|---:|---:|"]
     rows = (("one cyclic point: 3 cycles at 5 Hz, A = 10 mm, default mesh, sweep settings, wall [s]", "point"),

@@ -36,7 +36,8 @@ import tempfile
 import time
 
 from leafspring.fem.rig import cyclic_test
-from leafspring.fem.sweep_commands import HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY
+from leafspring.fem.sweep_commands import (HORIZONTAL_MASS_SCALE, HORIZONTAL_SCALING_FREQUENCY, ROTARY_MASS_SCALE,
+                                           TRANSVERSE_MASS_SCALE)
 from leafspring.fem.spring import load_spring
 from _table import emit, time_cli
 
@@ -47,8 +48,10 @@ MAIN_JOB = ["sweep", "--amplitudes", "0.00005", "0.0004", "0.0012", "0.02", "--f
 
 
 # the previous stop's sweep, bit for bit
-BEFORE = ["--horizontal-mass-scale", "1", "--step-bound", "element", "--no-continuation"]
-AFTER_POINT = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE,
+BEFORE = ["--horizontal-mass-scale", "1", "--rotary-mass-scale", "1", "--transverse-mass-scale", "0", "--step-bound",
+          "element", "--no-continuation"]
+AFTER_POINT = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE, "rotary_mass_scale": ROTARY_MASS_SCALE,
+               "transverse_mass_scale": TRANSVERSE_MASS_SCALE,
                "horizontal_scaling_frequency": HORIZONTAL_SCALING_FREQUENCY, "step_bound": "assembled"}
 
 

@@ -32,11 +32,16 @@ from leafspring.contact.kernels import contact_forces
 from leafspring.contact.model import no_contact
 from leafspring.fem.solver.beam import internal_forces_relative
 from leafspring.fem.rig.damping import solver_damping
+from leafspring.fem.rig.cyclic import selectively_scaled
 from leafspring.fem.rig.dynamic_run import preloaded_start
 from leafspring.fem.solver.explicit import SAFETY, ExplicitSolver
 from leafspring.fem.solver.model import assembled_time_step, critical_time_step, element_max_frequency
 from leafspring.fem.spring import load_spring
+from leafspring.fem.fast_inertia import HORIZONTAL_MASS_SCALE, ROTARY_MASS_SCALE, TRANSVERSE_MASS_SCALE
 from _table import emit
+
+# the sweep's scales up to 5 Hz, those of vehicle.fe.loop.FE_FAST
+FAST = {"horizontal": HORIZONTAL_MASS_SCALE, "rotary": ROTARY_MASS_SCALE, "transverse": TRANSVERSE_MASS_SCALE}
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("step_limits.md",)
@@ -78,8 +83,8 @@ def main():
              f"{SAFETY}) [us] | assembled bound: stable step [us] | step used [us] |",
              "|---|---:|---:|---:|---:|---:|---:|"]
 
-    def row(label, mass, contact_scale):
-        mm = dataclasses.replace(m, mass=mass)
+    def row(label, mass, contact_scale, model=None):
+        mm = dataclasses.replace(m, mass=mass) if model is None else model
         w = float(np.max(element_max_frequency(mm)))
         dt = critical_time_step(mm, asm.contact_omega2 / contact_scale)
         dta = assembled_time_step(mm)
@@ -87,20 +92,28 @@ def main():
                      f"{SAFETY * dt * 1e6:.3f} | {dta * 1e6:.3f} | {SAFETY * dta * 1e6:.3f} |")
 
     row(f"as they are (the fastest element: no. {e}, {m.l0[e] * 1e3:.1f} mm long)", m.mass, 1.0)
-    for label, dofs, cs in (("ux x 2", ((0, 2.0),), 1.0), ("ux x 4 (the sweep's, up to 5 Hz)", ((0, 4.0),), 1.0),
+    for label, dofs, cs in (("ux x 2", ((0, 2.0),), 1.0), ("ux x 4", ((0, 4.0),), 1.0),
                             ("ux x 8", ((0, 8.0),), 1.0), ("ux x 4, rotary x 4", ((0, 4.0), (2, 4.0)), 1.0),
+                            ("ux x 8, rotary x 4", ((0, 8.0), (2, 4.0)), 1.0),
                             ("ux x 4, rotary x 4, uy x 2", ((0, 4.0), (2, 4.0), (1, 2.0)), 2.0)):
         mass = m.mass.copy()
         for d, f in dofs:
             mass[d::3] *= f
-        row(label + ("" if "sweep" in label else " (what-if)"), mass, cs)
+        row(label + " (what-if)", mass, cs)
+    fast, _ = selectively_scaled(m, **FAST)
+    row(f"ux x {FAST['horizontal']:g}, rotary x {FAST['rotary']:g}, relative transverse x (1 + {FAST['transverse']:g}) "
+        "(the sweep's up to 5 Hz and the FE spring's fast settings)", fast.mass, 1.0, fast)
     lines += ["", "The contact bound is k (1/m_slave + 1/m_master) of the stiffest contact spring; it scales with the "
               "translational (uy) masses only in the last row. The element route combines the element bound and the "
               "contact bound, 2 / sqrt(w_el^2 + w_c^2), as if their fastest modes were one. The assembled bound "
               "(`fem.solver.model.assembled_time_step`, the sweep's `--step-bound assembled`) is the largest frequency of "
               "the assembled mesh with every contact point closed and stuck: the leaves' axial modes (ux) set it, "
               "the contact springs press on the transverse DOFs and hardly raise it, and beyond ux x 4 the "
-              "bending and the contact springs take over.", "",
+              "rotary and transverse shear modes of the elements take over; the relative transverse scaling "
+              "(`fem.rig.cyclic.selectively_scaled`: a mass coupling of each element's two vertical DOFs, the "
+              "vertical masses unchanged) slows the last, and with all three scaled the axial modes set the step "
+              "again (the element bound does not see the coupling's gain: its element-wise partition gives the "
+              "coupling to elements whose fastest mode has no relative vertical motion).", "",
               "## The cost of one step (one core)", "",
               "| part | time per step [us] (median) | min | max |", "|---|---:|---:|---:|"]
     q_rig = st.q if qs.bolted is None else st.q - qs.q_assembled
@@ -110,8 +123,8 @@ def main():
     def drive(t):
         return g0 - 0.010 * np.sin(2 * np.pi * 5.0 * t) * np.minimum(t / 0.2, 1.0)
 
-    def time_run(without_contact):
-        solver = ExplicitSolver(m, contact_omega2=asm.contact_omega2, **damping)
+    def time_run(without_contact, model=m):
+        solver = ExplicitSolver(model, contact_omega2=asm.contact_omega2, **damping)
         if without_contact:
             solver._contact = lambda state: no_contact()
         s = st.copy()
@@ -141,6 +154,8 @@ def main():
     cb = m.contact.kernel_bundle(m.friction, st.copy().contact)
     contact = time_loop(_contact_loop, m.X0, st.q, v, solver.dt, cb, np.zeros(m.n_dof))
     for label, ts in (("whole step (ExplicitSolver.run)", time_run(False)),
+                      ("whole step, the fast settings (the transverse coupling's solve included)",
+                       time_run(False, fast)),
                       ("step without contact (no energy check: the contact holds the spring)", time_run(True)),
                       ("beam kernel alone (structural damping on)", beam), ("contact kernel alone", contact)):
         lines.append(f"| {label} | {statistics.median(ts):.2f} | {min(ts):.2f} | {max(ts):.2f} |")

@@ -10,6 +10,8 @@ import argparse
 import math
 from pathlib import Path
 
+from .fast_inertia import HORIZONTAL_MASS_SCALE, ROTARY_MASS_SCALE, TRANSVERSE_MASS_SCALE
+
 # Default grid (issue 10): what the ride tracks and the rig tests. A class-4 ride at 10-40 m/s drives the
 # springs at 0.09-1.6 mm (1st-95th percentile of the tracked amplitude) and 0.6-7.4 Hz, where the loop is stick
 # and micro-slip; the rig runs 5-15 mm at 2-15 Hz (the paper). So A = 0.05 .. 20 mm, 12 values log-spaced,
@@ -19,14 +21,16 @@ DEFAULT_FREQUENCIES = ["0.5:1.5:0.5", "2:15:1"]  # [Hz]
 # [Hz] points below it run mass-scaled to its inertia (fem.rig.cyclic.cyclic_test): at 2 Hz the spring's inertia
 # changes S by about 0.3 % at gross slip (benchmarks/results/mass_scaling.md measures what it changes)
 DEFAULT_MASS_SCALING_FREQUENCY = 2.0
-# The horizontal (ux) masses of the points up to 5 Hz times 4 (fem.rig.cyclic.cyclic_test), with the assembled
-# step bound: the leaves' axial modes set the explicit step, and with their masses x 4 the assembled step is
-# 5.65 us against 3.75 us (the element bound: 3.17 us); beyond x 4 it saturates (the leaves' bending and the
-# contact springs then set it; benchmarks/results/step_limits.md). Above 5 Hz the scaled inertia moves the
-# stuck spring's D (a few 1e-3, viscous only) by more than 2 %, up to 5 Hz by less than 0.5 %
-# (benchmarks/results/sweep_speed.md compares the default grid point by point); the points up to 5 Hz are
-# three quarters of the default grid's cost.
-HORIZONTAL_MASS_SCALE = 4.0
+# The points up to 5 Hz run with the inertias that set the explicit step scaled (fem.rig.cyclic.cyclic_test,
+# fem.rig.cyclic.selectively_scaled), with the assembled step bound: the horizontal (ux) masses x 8 (the leaves'
+# axial modes), the rotary inertias x 4 and each element's relative transverse motion x (1 + 4) (their rotary and
+# shear modes, which set the step once the axial ones are slowed), the vertical masses and momentum physical; the
+# assembled step is 10.6 us against 5.65 us with the ux masses x 4 alone (the previous default) and 3.75 us
+# unscaled (benchmarks/results/step_limits.md). On the default grid the surfaces stay within 0.1 % in S and 0.6 % in
+# D of the ux x 4 default at every point (benchmarks/results/grid_speed_selective.md). Above 5 Hz the scaled inertia moves
+# the stuck spring's D (a few 1e-3, viscous only) by more than 2 %, up to 5 Hz by less than 0.5 %
+# (benchmarks/results/sweep_speed.md, for the ux scaling); the points up to 5 Hz are three quarters of the default
+# grid's cost.
 HORIZONTAL_SCALING_FREQUENCY = 5.0  # [Hz]
 # The largest mass scale of the slow points when they are continued (the default): 16, so 0.5 Hz runs with the
 # inertia of 2 Hz. The cap of 4 (fem.rig.cyclic.MASS_SCALE_MAX) is for points started from the preload, whose run-in
@@ -128,10 +132,18 @@ def register(sub) -> None:
                         "(the vertical masses, rotary inertias and damping forces stay physical); each point "
                         "records S and a bound on the stiffness it adds "
                         f"(default {HORIZONTAL_MASS_SCALE:g}; 1: off)")
+    p.add_argument("--rotary-mass-scale", type=float, metavar="S", default=ROTARY_MASS_SCALE,
+                   help="points up to --horizontal-scaling-frequency run with the rotary inertias times S "
+                        f"(default {ROTARY_MASS_SCALE:g}; 1: off)")
+    p.add_argument("--transverse-mass-scale", type=float, metavar="S", default=TRANSVERSE_MASS_SCALE,
+                   help="points up to --horizontal-scaling-frequency run with each element's relative transverse "
+                        "motion carrying 1 + S times its inertia, its nodes' common motion (the vertical masses "
+                        "and momentum) unchanged: a selective mass scaling of the elements' shear modes "
+                        f"(default {TRANSVERSE_MASS_SCALE:g}; 0: off)")
     p.add_argument("--horizontal-scaling-frequency", type=float, metavar="HZ",
                    default=HORIZONTAL_SCALING_FREQUENCY,
-                   help=f"the highest frequency the horizontal mass scale is used at (default "
-                        f"{HORIZONTAL_SCALING_FREQUENCY:g} Hz)")
+                   help=f"the highest frequency the horizontal, rotary and transverse mass scales are used at "
+                        f"(default {HORIZONTAL_SCALING_FREQUENCY:g} Hz)")
     p.add_argument("--step-bound", choices=["assembled", "element"], default="assembled",
                    help="the explicit step's stability estimate: assembled (default; the assembled mesh's largest "
                         "frequency with every contact closed) or element (the element-eigenvalue bound plus the "
@@ -171,6 +183,10 @@ def check(args) -> None:
                  example=DEFAULT_MASS_SCALING_FREQUENCY)
     check_number("--horizontal-mass-scale", getattr(args, "horizontal_mass_scale", 1.0), minimum=1.0,
                  example=HORIZONTAL_MASS_SCALE)
+    check_number("--rotary-mass-scale", getattr(args, "rotary_mass_scale", 1.0), minimum=1.0,
+                 example=ROTARY_MASS_SCALE)
+    check_number("--transverse-mass-scale", getattr(args, "transverse_mass_scale", 0.0), minimum=0.0,
+                 example=TRANSVERSE_MASS_SCALE)
     check_number("--horizontal-scaling-frequency", getattr(args, "horizontal_scaling_frequency", 0.0),
                  minimum=0.0, unit="Hz", example=HORIZONTAL_SCALING_FREQUENCY)
     if args.point_function is not None:
@@ -220,9 +236,16 @@ def run(args) -> int:
             if not getattr(args, "no_continuation", False):
                 point_kwargs["mass_scale_max"] = CONTINUED_MASS_SCALE_MAX
         hs = getattr(args, "horizontal_mass_scale", 1.0)
+        rs = getattr(args, "rotary_mass_scale", 1.0)
+        ts = getattr(args, "transverse_mass_scale", 0.0)
+        if hs != 1.0 or rs != 1.0 or ts != 0.0:
+            point_kwargs["horizontal_scaling_frequency"] = args.horizontal_scaling_frequency
         if hs != 1.0:
             point_kwargs["horizontal_mass_scale"] = hs
-            point_kwargs["horizontal_scaling_frequency"] = args.horizontal_scaling_frequency
+        if rs != 1.0:
+            point_kwargs["rotary_mass_scale"] = rs
+        if ts != 0.0:
+            point_kwargs["transverse_mass_scale"] = ts
         if getattr(args, "step_bound", "element") != "element":
             point_kwargs["step_bound"] = args.step_bound
 

@@ -40,8 +40,9 @@ SOURCE_DIGESTS = {
     # the quasi-static path's secant predictor and one converged state per relaxation: static results and
     # every preload move within the relaxation's residual; the beam element's chord angle from the chord vector
     # and the velocity update by dt/m: results move in the last bits (issue 23); recorded again for the transverse
-    # mass coupling (Model.mass_coupling, used only when asked for: every result without it bit for bit as before)
-    2: "64966c17869cceb5289a660af9ce35dd98a88cd269ac0368f16cbf068cf49da0",
+    # mass coupling and the rotary scale (Model.mass_coupling, fem.rig.cyclic.selectively_scaled: used only when asked
+    # for, every result without them bit for bit as before; the sweep points that use them have keys of their own)
+    2: "11b349516ab664c6fb402937ad542a4ecf1087160aa120f81da0a2bae7fce123",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

@@ -211,8 +211,9 @@ def test_a_continuation_refuses_another_amplitude():
 
 
 def test_the_sweep_command_continues_and_records_its_settings(tmp_path):
-    """`leafspring sweep` on the FE rig: continuation on, the assembled step, the horizontal scale up to 5 Hz and
-    the continued points' mass-scale cap in every point's key (surfaces.json's point_kwargs); the points of an
+    """`leafspring sweep` on the FE rig: continuation on, the assembled step, the horizontal, rotary and transverse
+    scales (8, 4, 4) up to 5 Hz and the continued points' mass-scale cap in every point's key (surfaces.json's
+    point_kwargs); the points of an
     amplitude hand their state on (each file holds it) and the later ones need no run-in."""
     import json
 
@@ -224,7 +225,8 @@ def test_the_sweep_command_continues_and_records_its_settings(tmp_path):
     meta = json.loads((out / "surfaces.json").read_text())
     assert meta["continuation"] is True
     kw = meta["point_kwargs"]
-    assert kw["step_bound"] == "assembled" and kw["horizontal_mass_scale"] == 4.0
+    assert kw["step_bound"] == "assembled" and kw["horizontal_mass_scale"] == 8.0
+    assert kw["rotary_mass_scale"] == 4.0 and kw["transverse_mass_scale"] == 4.0
     assert kw["horizontal_scaling_frequency"] == 5.0 and kw["mass_scale_max"] == 16.0
     pts = {p.name: json.loads(p.read_text()) for p in (out / "points").glob("*.json")}
     assert len(pts) == 2 and all(isinstance(p["end_state"], dict) for p in pts.values())

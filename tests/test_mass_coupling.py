@@ -19,11 +19,12 @@ from leafspring.fem.rig.cyclic import selectively_scaled
 from leafspring.fem.solver.explicit import ExplicitSolver, SimulationError, State
 from leafspring.fem.solver.model import (Model, assembled_max_frequency, assembled_stiffness, assembled_time_step,
                                          critical_time_step, mass_matrix, transverse_coupling)
+from leafspring.fem.fast_inertia import HORIZONTAL_MASS_SCALE, ROTARY_MASS_SCALE, TRANSVERSE_MASS_SCALE
 
 from naive_beam import assembled_linear_stiffness
 from test_fem_core import E, RHO, seed_energy_balance, sol_clamped_free_omega, uniform_cantilever
 
-FAST = {"horizontal": 8.0, "rotary": 4.0, "transverse": 4.0}  # the values of FE_FAST
+FAST = {"horizontal": HORIZONTAL_MASS_SCALE, "rotary": ROTARY_MASS_SCALE, "transverse": TRANSVERSE_MASS_SCALE}
 
 
 def coupled_cantilever(n=40, h=0.01, **kw):

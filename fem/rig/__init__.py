@@ -60,7 +60,8 @@ def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, e
     ``max_cycles`` None: the limit of ``fem.rig.damping.cycle_limit`` (enough cycles for the start transient to
     ring down at the spring's structural damping and this frequency); the run stops earlier once steady.
     The keywords of :data:`SWEEP_OPTIONS` (``mass_scaling_frequency``, ``mass_scale_max``,
-    ``horizontal_mass_scale``, ``horizontal_scaling_frequency``, ``step_bound``) go to
+    ``horizontal_mass_scale``, ``horizontal_scaling_frequency``, ``step_bound``, ``rotary_mass_scale``,
+    ``transverse_mass_scale``) go to
     :func:`~leafspring.fem.rig.cyclic.cyclic_test` (their defaults there: off, the default largest scale, the element
     bound); the others are :class:`~leafspring.fem.assembly.assemble.SolverSettings` fields.
     """
@@ -70,7 +71,7 @@ def cyclic_point(spring_toml_text: str, amplitude: float, frequency: float, *, e
 
 #: The sweep-point keywords that are options of ``cyclic_test``, not solver settings.
 SWEEP_OPTIONS = ("mass_scaling_frequency", "mass_scale_max", "horizontal_mass_scale", "horizontal_scaling_frequency",
-                 "step_bound")
+                 "step_bound", "rotary_mass_scale", "transverse_mass_scale")
 
 
 def cyclic_chain(spring_toml_text: str, amplitude: float, frequencies, *, start: dict | None = None,

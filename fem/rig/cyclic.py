@@ -83,7 +83,8 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
                 force_channel: str = "actuator", mass_scaling_frequency: float | None = None,
                 mass_scale_max: float | None = None, horizontal_mass_scale: float = 1.0,
                 horizontal_scaling_frequency: float | None = None, step_bound: str = "element",
-                start: "Continuation | None" = None, hand_over: bool = False) -> CyclicResult:
+                start: "Continuation | None" = None, hand_over: bool = False, rotary_mass_scale: float = 1.0,
+                transverse_mass_scale: float = 0.0) -> CyclicResult:
     """Preload quasi-statically, then x(t) = x_pre + A sin(2 pi f t) (paper eq. 1) until the loop is steady.
 
     The first period is a run-in: the amplitude rises smoothly from 0 (see ``drive``); it counts as a cycle.
@@ -108,11 +109,16 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     selective mass scaling of the leaves' axial inertia, whose modes (several kHz) set the explicit step, while
     the vertical masses and rotary inertias that carry the spring's bending stay physical (the damping forces
     stay those of the physical masses); with ``horizontal_scaling_frequency`` [Hz] only at frequencies up to it
-    (None: at every frequency). ``step_bound``: the stable-step estimate
+    (None: at every frequency); ``rotary_mass_scale`` (>= 1; 1: off) and ``transverse_mass_scale`` (>= 0; 0: off)
+    raise the rotary inertias and the elements' relative transverse motion's at the same frequencies
+    (:func:`selectively_scaled`, the FE spring's fast settings), the vertical masses and momentum left physical.
+    ``step_bound``: the stable-step estimate
     (:class:`~leafspring.fem.solver.explicit.ExplicitSolver`; ``"assembled"``: the assembled mesh's, tighter than the
     default ``"element"`` bound). The summary records both, and ``horizontal_inertia_bound_fraction``: the
     stiffness the scaled horizontal inertia would add were the spring moving in its preload deflection shape,
-    (s - 1) m_x (2 pi f)^2 / S, m_x = sum over the ux DOFs of m_i phi_i^2 (see :func:`clamp_side_mass`).
+    (s - 1) m_x (2 pi f)^2 / S, m_x = sum over the ux DOFs of m_i phi_i^2 (see :func:`clamp_side_mass`); with the
+    rotary or transverse scaling also ``selective_inertia_bound_fraction``, the same for all three scalings:
+    phi.(M_scaled - M).phi (2 pi f)^2 / S.
 
     Continuation (a sweep's points of one amplitude, one after another): ``hand_over`` ends the run at the top
     of the stroke (x_pre + A, where the clamp is at rest) and puts that state in ``result.continuation`` (a
@@ -134,6 +140,7 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     if int(max_cycles) < 1:
         raise ValueError(f"max_cycles = {max_cycles!r}: at least 1 cycle is needed")
     check_horizontal_mass_scale(horizontal_mass_scale)  # before the preload's work
+    check_selective_scales(rotary_mass_scale, transverse_mass_scale)
     settings, P, asm, qs, d_pre, _, st = preloaded_start(spec, preload, settings)
     # the rig's imposed motion is measured from the assembled free state, in the preload's deflection shape
     # (a continued point too: its damping reference and clamp-side mass are those of a point from the preload)
@@ -152,8 +159,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
                                           solver_damping(spec, q_rig, asm.model.group, driven=True,
                                                          beta=settings.beta), M)
     if horizontal_scaling_frequency is not None and frequency > horizontal_scaling_frequency:
-        horizontal_mass_scale = 1.0
-    model, damping_mass = horizontally_scaled(model, horizontal_mass_scale)
+        horizontal_mass_scale, rotary_mass_scale, transverse_mass_scale = 1.0, 1.0, 0.0
+    unscaled = model
+    model, damping_mass = selectively_scaled(model, horizontal_mass_scale, rotary_mass_scale, transverse_mass_scale)
     solver = ExplicitSolver(model, contact_omega2=omega2, damping_mass=damping_mass, step_bound=step_bound,
                             **damping)
     if start is not None:
@@ -164,6 +172,12 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
     inertia_bound = (M - 1.0) * m_clamp * (2.0 * math.pi * frequency) ** 2
     m_x = qs.factor * float(np.sum(asm.model.mass[0::3] * phi[0::3] ** 2))
     horizontal_bound = M * (horizontal_mass_scale - 1.0) * m_x * (2.0 * math.pi * frequency) ** 2
+    selective_bound = None
+    if rotary_mass_scale != 1.0 or transverse_mass_scale != 0.0:
+        from leafspring.fem.solver.model import mass_matrix
+
+        selective_bound = (qs.factor * float(phi @ (mass_matrix(model) - mass_matrix(unscaled)) @ phi)
+                           * (2.0 * math.pi * frequency) ** 2)
     dt = solver.dt
     period = 1.0 / frequency
     n_cycle = int(math.ceil(period / dt))
@@ -218,6 +232,9 @@ def cyclic_test(spec: SpringSpec, amplitude: float, frequency: float, *, preload
             "inertia_bound_fraction": inertia_bound / summary["stiffness_N_per_m"],
             "horizontal_mass_scale": float(horizontal_mass_scale), "step_bound": step_bound,
             "horizontal_inertia_bound_fraction": horizontal_bound / summary["stiffness_N_per_m"],
+            **({} if selective_bound is None else {
+                "rotary_mass_scale": float(rotary_mass_scale), "transverse_mass_scale": float(transverse_mass_scale),
+                "selective_inertia_bound_fraction": selective_bound / summary["stiffness_N_per_m"]}),
             "channels": {c: channel_summary(c) for c in FORCE_CHANNELS},
         })
         return CyclicResult(np.concatenate(ts), np.concatenate(xs), np.concatenate(forces[force_channel]),
@@ -289,6 +306,14 @@ def check_horizontal_mass_scale(scale: float) -> float:
     return scale
 
 
+def check_selective_scales(rotary: float, transverse: float) -> None:
+    """``ValueError`` saying what to give unless ``rotary`` >= 1 and ``transverse`` >= 0 (both finite)."""
+    if not (math.isfinite(rotary) and rotary >= 1.0):
+        raise ValueError(f"rotary_mass_scale = {rotary!r}: give a scale >= 1 (1: off)")
+    if not (math.isfinite(transverse) and transverse >= 0.0):
+        raise ValueError(f"transverse_mass_scale = {transverse!r}: give a scale >= 0 (0: off)")
+
+
 def horizontally_scaled(model, scale: float):
     """(model with the ux masses times ``scale``, the physical masses for the damping) or (model, None) at 1;
     ``scale`` checked by :func:`check_horizontal_mass_scale`."""
@@ -312,8 +337,7 @@ def selectively_scaled(model, horizontal: float = 1.0, rotary: float = 1.0, tran
 
     from leafspring.fem.solver.model import transverse_coupling
 
-    if not (math.isfinite(rotary) and rotary >= 1.0):
-        raise ValueError(f"rotary_mass_scale = {rotary!r}: give a scale >= 1 (1: off)")
+    check_selective_scales(rotary, transverse)
     coupling = transverse_coupling(model, transverse) if transverse > 0.0 else None
     scaled, damping_mass = horizontally_scaled(model, horizontal)
     if rotary == 1.0 and coupling is None:

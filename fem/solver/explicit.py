@@ -145,7 +145,6 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
     damp_mass = inertia.damp_mass
     mc_w, mc_cp, mc_inv = inertia.mc_w, inertia.mc_cp, inertia.mc_inv
     coupled = mc_inv.shape[0] > 0
-    mc_x = np.zeros(mc_inv.shape[0])  # the coupled uy DOFs' velocity increments, per node
     fixed, group, group_mass, mode, drive, f_ext_pat, load = (rig.fixed, rig.group, rig.group_mass, rig.mode,
                                                               rig.drive, rig.f_ext, rig.load)
     q, v, energy, f_int, f_net, eint, f_c = (fields.q, fields.v, fields.energy, fields.f_int, fields.f_net,
@@ -172,11 +171,17 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         is_free[group[k]] = False
         is_group[group[k]] = True
         mg += mass[group[k]]
+    # with the coupling, every free DOF's velocity increment (uy: solved, the others dt f / m) is made before the
+    # update loop, in mc_inc; the uy right-hand sides are scaled by dt at the free DOFs, by 0 at held ones
+    mc_inc = np.zeros(ndof if coupled else 0)
+    mc_b = np.zeros(mc_inv.shape[0])
     # dt / m of the free DOFs, once per call: the velocity update multiplies instead of dividing per DOF and step
     dt_m = np.zeros(ndof)
     for i in range(ndof):
         if is_free[i]:
             dt_m[i] = dt / mass[i]
+    for kk in range(mc_b.shape[0]):
+        mc_b[kk] = dt if is_free[3 * kk + 1] else 0.0
     acc_t = 0.0
     acc_u = 0.0
     acc_f = 0.0
@@ -267,21 +272,20 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
         dU = 0.0
         move = not kinetic_damping
         if coupled:  # M_yy dv = dt f_net on the uy DOFs: tridiagonal, forward and back substitution
+            for i in range(ndof):
+                mc_inc[i] = f_net[i] * dt_m[i]
             nn = mc_inv.shape[0]
-            y = 0.0
-            for kk in range(nn):
-                b = dt * f_net[3 * kk + 1] if is_free[3 * kk + 1] else 0.0
-                y = (b + (mc_w[kk - 1] * y if kk > 0 else 0.0)) * mc_inv[kk]
-                mc_x[kk] = y
+            y = f_net[1] * mc_b[0] * mc_inv[0]
+            mc_inc[1] = y
+            for kk in range(1, nn):
+                y = (f_net[3 * kk + 1] * mc_b[kk] + mc_w[kk - 1] * y) * mc_inv[kk]
+                mc_inc[3 * kk + 1] = y
             for kk in range(nn - 2, -1, -1):
-                mc_x[kk] -= mc_cp[kk] * mc_x[kk + 1]
+                mc_inc[3 * kk + 1] -= mc_cp[kk] * mc_inc[3 * kk + 4]
         for i in range(ndof):
             if is_free[i]:
                 vold = v[i]
-                if coupled and i % 3 == 1:
-                    v[i] = vold + mc_x[i // 3]
-                else:
-                    v[i] = vold + f_net[i] * dt_m[i]
+                v[i] = vold + (mc_inc[i] if coupled else f_net[i] * dt_m[i])
                 dW += f_ext_pat[i] * lk * 0.5 * (vold + v[i]) * dt
             elif is_group[i]:
                 v[i] = vg
@@ -294,11 +298,10 @@ def _run(steps, beam, inertia, rig, fields, out, contact, qsf):
             for g in range(ng):
                 dW += (f_ext_pat[group[g]] * lk) * 0.5 * (vg_old + vg) * dt
             dW += f_act * 0.5 * (vg_old + vg) * dt
-        if coupled:  # the coupling's kinetic energy, sum of w (v_k - v_k+1)^2 / 2 over the coupled node pairs
+        if coupled:  # the coupling's kinetic energy, sum of w (v_k - v_k+1)^2 / 2 over the node pairs (w = 0: none)
             for kk in range(mc_w.shape[0]):
-                if mc_w[kk] > 0.0:
-                    dvk = v[3 * kk + 1] - v[3 * kk + 4]
-                    ke += 0.5 * mc_w[kk] * dvk * dvk
+                dvk = v[3 * kk + 1] - v[3 * kk + 4]
+                ke += 0.5 * mc_w[kk] * dvk * dvk
         if kinetic_damping:
             if ke < ke_old:
                 for i in range(ndof):

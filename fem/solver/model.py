@@ -279,8 +279,8 @@ def mass_matrix(model: Model) -> np.ndarray:
 def transverse_coupling(model: Model, scale: float) -> np.ndarray:
     """Per-element weights [kg] of :attr:`Model.mass_coupling` for a selective mass scaling of the elements'
     relative transverse motion by ``scale`` (>= 0; 0: none): w_e = scale m_e / 4, m_e the element's share of
-    its nodes' vertical masses, so that the two nodes moving against each other carry (1 + scale) times their
-    lumped inertia while moving together they carry it unchanged (a rigid translation, the bending modes much
+    its nodes' vertical masses, so that in the element's relative motion (its two nodes against each other) its
+    share of inertia is (1 + scale) times the lumped one, while in their common motion it is unchanged (a rigid translation, the bending modes much
     longer than an element: nearly unchanged). Its target is the elements' transverse shear mode, which sets the
     explicit step once the axial and rotary inertias are scaled. Elements at a fixed or clamp vertical DOF,
     and any element not joining consecutive nodes, get 0."""

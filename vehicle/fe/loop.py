@@ -80,6 +80,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from leafspring.fem.fast_inertia import HORIZONTAL_MASS_SCALE, ROTARY_MASS_SCALE, TRANSVERSE_MASS_SCALE
 from leafspring.vehicle.model import N_AXLES, N_STATES, P_BODY_BOUNCE, P_BODY_PITCH, P_BOGIE_BOUNCE, Q_AXLE, WagonModel, WagonParams
 
 __all__ = ["FERideConfig", "FESpring", "SpringPool", "ride_fe", "write_fe_ride", "linear_ride_metrics",
@@ -142,13 +143,13 @@ class FERideConfig:
 # one FE spring in the rig frame
 # ---------------------------------------------------------------------------------------------
 
-#: the FE spring's fast settings (:class:`FESpring` keywords), at every frequency: the stable step of the assembled
+#: the FE spring's fast settings (:class:`FESpring` keywords; the sweep's scales, there up to 5 Hz), at every frequency: the stable step of the assembled
 #: mesh, the leaves' horizontal masses x 8 (their axial modes), the rotary inertias x 4 and the elements' relative
 #: transverse motion's x (1 + 4) (their shear modes; ``fem.rig.cyclic.selectively_scaled``), the modes that set the
 #: step once the others are scaled; the vertical masses and momentum stay physical. The inertia they add changes
 #: the spring's stuck stiffness at 30 Hz by < 0.1 % (tests/test_mass_coupling.py)
-FE_FAST = {"horizontal_mass_scale": 8.0, "rotary_mass_scale": 4.0, "transverse_mass_scale": 4.0,
-           "step_bound": "assembled"}
+FE_FAST = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE, "rotary_mass_scale": ROTARY_MASS_SCALE,
+           "transverse_mass_scale": TRANSVERSE_MASS_SCALE, "step_bound": "assembled"}
 
 REVERSAL_STROKE = 1.0e-4  # [m] the small unloading from the preload that measures the reversal stiffness
 
