@@ -10,7 +10,9 @@ included) once with each install, its own defaults, the order reversed every oth
 before, ...) so that a drift of this shared machine's speed hits both alike; each in a scratch folder, so each
 interpreter imports its own install, and after one warm-up run of each (numba's on-disk cache). The wall times are
 medians over the rounds. The surfaces of the two installs (supports channel) are compared point by point: the
-largest relative changes of S and D, by point.
+largest relative changes of S and D, by point; then those of the actuator channel (the sweep's default channel,
+which carries the spring's inertia), which each install writes from the same point files (``--force-channel
+actuator`` on the first round's folder reuses its FE runs; not timed).
 
 Goals (issue 23): the default grid < 60 s on 2 cores, with S within 0.5 % and D within 2 % of the code before.
 """
@@ -31,6 +33,7 @@ from bench_sweep_speed import compare_surfaces, difference_lines
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
 RESULTS = ("grid_speed.md", "grid_speed_selective.md")
 GRID = ["sweep", "--force-channel", "supports", "--workers", "2"]
+ACTUATOR = ["sweep", "--force-channel", "actuator", "--workers", "2"]  # run on a folder the grid filled: reuses its points
 WARM = ["sweep", "--amplitudes", "0.0004", "--frequencies", "6", "--force-channel", "supports", "--workers", "2",
         "--no-plots"]
 
@@ -53,8 +56,12 @@ def main():
                 print(f"round {r + 1}/{args.rounds}: the default grid, {k} ...", flush=True)
                 walls[k].append(time_cli(sides[k], GRID, Path(d) / f"{k}{r}", d))
         rows = compare_surfaces(str(Path(d) / "before0"), str(Path(d) / "after0"))
+        for k, py in sides.items():
+            time_cli(py, ACTUATOR, Path(d) / f"{k}0", d)
+        rows_act = compare_surfaces(str(Path(d) / "before0"), str(Path(d) / "after0"))
     med = {k: statistics.median(v) for k, v in walls.items()}
-    ok = max(abs(r["dS"]) for r in rows) <= 0.005 and max(abs(r["dD"]) for r in rows) <= 0.02
+    ok = all(max(abs(r["dS"]) for r in rr) <= 0.005 and max(abs(r["dD"]) for r in rr) <= 0.02
+             for rr in (rows, rows_act))
     lines = ["# The default grid, before and after in one run (issue 23)", "",
              f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh", "",
@@ -65,9 +72,11 @@ def main():
              f"(median of {args.rounds}) [s] | {med['before']:.1f} | {med['after']:.1f} | "
              f"{med['before'] / med['after']:.2f}x |", "",
              "## The surfaces after against before, point by point (supports channel)", "",
-             *difference_lines(rows, 8)]
+             *difference_lines(rows, 8), "",
+             "## The same, actuator channel (the sweep's default channel; the spring's inertia included)", "",
+             *difference_lines(rows_act, 4)]
     lines += ["", f"Goals: the default grid < 60 s on 2 cores ({'met' if med['after'] < 60 else 'not met'}: "
-              f"{med['after']:.1f} s); S within 0.5 % and D within 2 % of before at every point "
+              f"{med['after']:.1f} s); S within 0.5 % and D within 2 % of before at every point, both channels "
               f"({'met' if ok else 'not met'})."]
     emit(lines, args.out)
 

@@ -498,14 +498,18 @@ def test_assembled_step_is_sharp(factor, stable):
     solver = ExplicitSolver(model, step_bound="assembled")
     solver = ExplicitSolver(model, dt=factor * solver.dt_crit, allow_unstable=True, step_bound="assembled")
     st = _random_velocity_state(model)
-    e0 = st.energy[E_EXTERNAL]
+    assert energy_grew(solver, st, st.energy[E_EXTERNAL]) is not stable
+
+
+def energy_grew(solver, st, e0, n_steps=20000):
+    """Whether ``n_steps`` of ``solver`` from ``st`` leave kinetic plus strain energy outside 0.5-2 times ``e0``, or
+    blow up: what an unstable mode does (a stable run's half-step energy stays within a few % of it)."""
     try:
-        solver.run(st, 20000, sample_every=5000)
-        e = st.energies()
-        grew = not (0.5 < (e["kinetic_J"] + e["strain_J"]) / e0 < 2.0)
+        solver.run(st, n_steps, sample_every=5000)
     except SimulationError:
-        grew = True
-    assert grew is not stable
+        return True
+    e = st.energies()
+    return not (0.5 < (e["kinetic_J"] + e["strain_J"]) / e0 < 2.0)
 
 
 def test_assembled_stiffness_of_the_spring_with_contact():

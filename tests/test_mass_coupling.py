@@ -16,13 +16,13 @@ import pytest
 import scipy.linalg
 
 from leafspring.fem.rig.cyclic import selectively_scaled
-from leafspring.fem.solver.explicit import ExplicitSolver, SimulationError, State
+from leafspring.fem.solver.explicit import ExplicitSolver, State
 from leafspring.fem.solver.model import (Model, assembled_max_frequency, assembled_stiffness, assembled_time_step,
                                          critical_time_step, mass_matrix, transverse_coupling)
 from leafspring.fem.fast_inertia import HORIZONTAL_MASS_SCALE, ROTARY_MASS_SCALE, TRANSVERSE_MASS_SCALE
 
 from naive_beam import assembled_linear_stiffness
-from test_fem_core import E, RHO, seed_energy_balance, sol_clamped_free_omega, uniform_cantilever
+from test_fem_core import E, RHO, energy_grew, seed_energy_balance, sol_clamped_free_omega, uniform_cantilever
 
 FAST = {"horizontal": HORIZONTAL_MASS_SCALE, "rotary": ROTARY_MASS_SCALE, "transverse": TRANSVERSE_MASS_SCALE}
 
@@ -131,13 +131,7 @@ def test_the_coupled_step_bound_is_sharp(factor, stable):
     st.v[free] = np.random.default_rng(0).normal(0.0, 1e-3, free.size)
     e0 = 0.5 * st.v @ mass_matrix(model) @ st.v
     seed_energy_balance(st, e0)
-    try:
-        solver.run(st, 20000, sample_every=5000)
-        e = st.energies()
-        grew = not (0.5 < (e["kinetic_J"] + e["strain_J"]) / e0 < 2.0)
-    except SimulationError:
-        grew = True
-    assert grew is not stable
+    assert energy_grew(solver, st, e0) is not stable
 
 
 def test_coupled_free_vibration_keeps_the_energy():
@@ -210,3 +204,42 @@ def test_the_fast_settings_inertia_on_the_reference_spring_is_negligible_at_ride
     assert added > 0.0
     assert added * (2 * math.pi * 30.0) ** 2 / k_stuck < 1e-3
     assert assembled_time_step(fast) > 1.8 * critical_time_step(model)
+
+
+def test_bad_scales_are_refused_before_any_work(tmp_path, capsys):
+    """``cyclic_test`` refuses a rotary scale below 1 or a negative transverse scale before the preload's work, and
+    ``leafspring sweep`` the same flags, naming them, with no output written."""
+    from leafspring.cli import main
+    from leafspring.fem.rig import cyclic_test
+    from leafspring.fem.spring import load_spring
+
+    spec = load_spring()
+    with pytest.raises(ValueError, match="rotary_mass_scale = 0.5"):
+        cyclic_test(spec, 0.004, 5.0, rotary_mass_scale=0.5)
+    with pytest.raises(ValueError, match="transverse_mass_scale = -1"):
+        cyclic_test(spec, 0.004, 5.0, transverse_mass_scale=-1.0)
+    for flag, value in (("--rotary-mass-scale", "0.5"), ("--transverse-mass-scale", "-1")):
+        out = tmp_path / flag.strip("-")
+        assert main(["sweep", "--amplitudes", "0.004", "--frequencies", "5", flag, value, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert flag in err and len(err.strip().splitlines()) == 1
+        assert not out.exists()
+
+
+def test_a_scaled_point_records_its_scales_and_their_bound():
+    """A rig point with the fast scales (default mesh, 5 Hz, 4 mm) records them and the stiffness share their inertia
+    can add on the preload's deflection shape, phi.(M_scaled - M).phi (2 pi f)^2 / S: positive and < 1e-4 (measured
+    6.6e-5; on 40 mm elements 1.5e-4, as the coupling's share grows with the element length), above the horizontal
+    scaling's share alone; above the scaling frequency no scale is used and none is recorded."""
+    from leafspring.fem.rig import cyclic_test
+    from leafspring.fem.spring import load_spring
+
+    kw = {"horizontal_mass_scale": HORIZONTAL_MASS_SCALE, "rotary_mass_scale": ROTARY_MASS_SCALE,
+          "transverse_mass_scale": TRANSVERSE_MASS_SCALE, "horizontal_scaling_frequency": 5.0,
+          "step_bound": "assembled", "min_cycles": 1, "max_cycles": 1}
+    s = cyclic_test(load_spring(), 0.004, 5.0, **kw).summary
+    assert s["rotary_mass_scale"] == ROTARY_MASS_SCALE and s["transverse_mass_scale"] == TRANSVERSE_MASS_SCALE
+    assert 0.0 < s["selective_inertia_bound_fraction"] < 1e-4
+    assert s["selective_inertia_bound_fraction"] > s["horizontal_inertia_bound_fraction"]  # all three, not ux alone
+    above = cyclic_test(load_spring(), 0.004, 6.0, **kw).summary
+    assert above["horizontal_mass_scale"] == 1.0 and "rotary_mass_scale" not in above
