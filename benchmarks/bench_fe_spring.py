@@ -3,9 +3,12 @@
 Run from the repository root (not a test)::
 
     python benchmarks/bench_fe_spring.py [--duration 6] [--repeats 3]
+    python benchmarks/bench_fe_spring.py --track-class 6 --seed 3 --speed 30 --repeats 1 \
+        --out benchmarks/results/fe_spring_other_drive.md
 
-The drive is a ride's own spring deflection: the shipped element's ride (``leafspring/data/reference-element.toml``,
-class 4 rail, seed 0, 20 m/s), axle 1, its first ``--duration`` seconds, ramped in over 0.5 s. The reference
+The drive is a ride's own spring deflection: the shipped element's ride (``leafspring/data/reference-element.toml``;
+class 4 rail, seed 0, 20 m/s unless ``--track-class``, ``--seed``, ``--speed`` say otherwise; the second command's
+drive is one the fast settings were not chosen on), axle 1, its first ``--duration`` seconds, ramped in over 0.5 s. The reference
 spring's FE (default mesh) is driven with it at its clamp in this process, one core, two ways, alternating
 (before, after, before, ...) so that a change of load hits both; median of ``--repeats``:
 
@@ -38,20 +41,21 @@ import numpy as np
 from _table import emit
 
 #: what this script keeps under benchmarks/results/ (the user guide's benchmark list is written from this)
-RESULTS = ("fe_spring.md",)
+RESULTS = ("fe_spring.md", "fe_spring_other_drive.md")
 from leafspring.vehicle.fe.loop import FE_FAST as FAST  # the fast settings of ride --fe-spring --fe-fast
 RAMP = 0.5  # [s]
 
 
-def ride_deflection(duration):
-    """(t, q): the element ride's axle-1 deflection (compression positive), 1 ms steps."""
+def ride_deflection(duration, track_class=4, seed=0, speed=20.0):
+    """(t, q): the element ride's axle-1 deflection (compression positive), 1 ms steps, over a random rail of
+    ``track_class`` and ``seed`` at ``speed`` [m/s]."""
     from leafspring.vehicle.element import read_element
     from leafspring.vehicle.element.ride import ElementRideConfig, simulate_element
     from leafspring.vehicle.track import random_track
 
     el = read_element(os.path.join(os.path.dirname(__file__), "..", "leafspring", "data", "reference-element.toml"))
-    r = simulate_element(random_track(4, 400.0, 0), ElementRideConfig(speed=20.0, output_rate=None), el,
-                         duration=duration)
+    r = simulate_element(random_track(track_class, max(400.0, 2.0 * speed * duration), seed),
+                         ElementRideConfig(speed=speed, output_rate=None), el, duration=duration)
     q = -np.asarray(r.outputs["deflection_axle1"])
     return np.arange(q.size) * 1e-3, q
 
@@ -76,7 +80,8 @@ def table(args, coarse, runs, loop, recs, q, load0) -> list[str]:
     lines = ["# The FE spring on a ride-like drive (issue 23)", "",
              f"{datetime.datetime.now():%Y-%m-%d %H:%M}, {platform.machine()}, {os.cpu_count()} cores, load average "
              f"{load0:.1f} at start, {os.getloadavg()[0]:.1f} at the end; reference spring, default mesh, one core", "",
-             f"Drive: the shipped element's ride (class 4, seed 0, 20 m/s), axle-1 deflection, {args.duration:g} s "
+             f"Drive: the shipped element's ride (class {args.track_class}, seed {args.seed}, {args.speed:g} m/s), axle-1 "
+             f"deflection, {args.duration:g} s "
              f"(ramped in over {RAMP:g} s); stroke range {1e3 * (q.max() - q.min()):.2f} mm. Before: the element "
              "step bound, physical masses (the ride's FE spring by default). After: the fast settings "
              f"(`FE_FAST`: {', '.join(f'{k} = {v}' for k, v in FAST.items())}). {coarse}: the same on "
@@ -111,6 +116,9 @@ def main():
     ap.add_argument("--duration", type=float, default=6.0, help="seconds of ride drive (default 6)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--coarse", type=float, default=0.030, help="element size [m] of the coarse mesh (default 0.030)")
+    ap.add_argument("--track-class", type=int, default=4, help="the drive's rail class (default 4)")
+    ap.add_argument("--seed", type=int, default=0, help="the drive's rail seed (default 0)")
+    ap.add_argument("--speed", type=float, default=20.0, help="the drive's speed [m/s] (default 20)")
     ap.add_argument("--out", default="benchmarks/results/fe_spring.md")
     args = ap.parse_args()
     from leafspring.fem.assembly.settings import SolverSettings
@@ -120,7 +128,7 @@ def main():
 
     load0 = os.getloadavg()[0]
     spec = load_spring()
-    tq, q = ride_deflection(args.duration)
+    tq, q = ride_deflection(args.duration, args.track_class, args.seed, args.speed)
 
     def drive(t):
         return np.clip(t / RAMP, 0.0, 1.0) ** 2 * np.interp(t, tq, q)
