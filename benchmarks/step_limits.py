@@ -83,15 +83,14 @@ def main():
              f"{SAFETY}) [us] | assembled bound: stable step [us] | step used [us] |",
              "|---|---:|---:|---:|---:|---:|---:|"]
 
-    def row(label, mass, contact_scale, model=None):
-        mm = dataclasses.replace(m, mass=mass) if model is None else model
+    def row(label, mm, contact_scale):
         w = float(np.max(element_max_frequency(mm)))
         dt = critical_time_step(mm, asm.contact_omega2 / contact_scale)
         dta = assembled_time_step(mm)
         lines.append(f"| {label} | {w:.4g} | {w_c / np.sqrt(contact_scale):.4g} | {dt * 1e6:.3f} | "
                      f"{SAFETY * dt * 1e6:.3f} | {dta * 1e6:.3f} | {SAFETY * dta * 1e6:.3f} |")
 
-    row(f"as they are (the fastest element: no. {e}, {m.l0[e] * 1e3:.1f} mm long)", m.mass, 1.0)
+    row(f"as they are (the fastest element: no. {e}, {m.l0[e] * 1e3:.1f} mm long)", m, 1.0)
     for label, dofs, cs in (("ux x 2", ((0, 2.0),), 1.0), ("ux x 4", ((0, 4.0),), 1.0),
                             ("ux x 8", ((0, 8.0),), 1.0), ("ux x 4, rotary x 4", ((0, 4.0), (2, 4.0)), 1.0),
                             ("ux x 8, rotary x 4", ((0, 8.0), (2, 4.0)), 1.0),
@@ -99,10 +98,10 @@ def main():
         mass = m.mass.copy()
         for d, f in dofs:
             mass[d::3] *= f
-        row(label + " (what-if)", mass, cs)
+        row(label + " (what-if)", dataclasses.replace(m, mass=mass), cs)
     fast, _ = selectively_scaled(m, **FAST)
     row(f"ux x {FAST['horizontal']:g}, rotary x {FAST['rotary']:g}, relative transverse x (1 + {FAST['transverse']:g}) "
-        "(the sweep's up to 5 Hz and the FE spring's fast settings)", fast.mass, 1.0, fast)
+        "(the sweep's up to 5 Hz and the FE spring's fast settings)", fast, 1.0)
     lines += ["", "The contact bound is k (1/m_slave + 1/m_master) of the stiffest contact spring; it scales with the "
               "translational (uy) masses only in the last row. The element route combines the element bound and the "
               "contact bound, 2 / sqrt(w_el^2 + w_c^2), as if their fastest modes were one. The assembled bound "

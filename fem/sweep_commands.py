@@ -26,8 +26,9 @@ DEFAULT_MASS_SCALING_FREQUENCY = 2.0
 # axial modes), the rotary inertias x 4 and each element's relative transverse motion x (1 + 4) (their rotary and
 # shear modes, which set the step once the axial ones are slowed), the vertical masses and momentum physical; the
 # assembled step is 10.6 us against 5.65 us with the ux masses x 4 alone (the previous default) and 3.75 us
-# unscaled (benchmarks/results/step_limits.md). On the default grid the surfaces stay within 0.1 % in S and 0.6 % in
-# D of the ux x 4 default at every point (benchmarks/results/grid_speed_selective.md). Above 5 Hz the scaled inertia moves
+# unscaled (benchmarks/results/step_limits.md). On the default grid the surfaces stay within 0.09 % in S and 0.6 % in
+# D of the ux x 4 default at every point (supports channel; actuator: 0.21 %, 0.57 %;
+# benchmarks/results/grid_speed_selective.md). Above 5 Hz the scaled inertia moves
 # the stuck spring's D (a few 1e-3, viscous only) by more than 2 %, up to 5 Hz by less than 0.5 %
 # (benchmarks/results/sweep_speed.md, for the ux scaling); the points up to 5 Hz are three quarters of the default
 # grid's cost.

@@ -42,7 +42,7 @@ SOURCE_DIGESTS = {
     # and the velocity update by dt/m: results move in the last bits (issue 23); recorded again for the transverse
     # mass coupling and the rotary scale (Model.mass_coupling, fem.rig.cyclic.selectively_scaled: used only when asked
     # for, every result without them bit for bit as before; the sweep points that use them have keys of their own)
-    2: "11b349516ab664c6fb402937ad542a4ecf1087160aa120f81da0a2bae7fce123",
+    2: "3d1a1e80c1037573f1738b6c74dbfa598e2974cacbe2048b242023a510c19643",
 }
 
 #: Files of the model packages that cannot change a stored result: plotting and the command-line

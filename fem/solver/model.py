@@ -63,10 +63,7 @@ class Model:
                 raise ValueError("mass_coupling: the coupled elements must join consecutive nodes (i, i + 1), "
                                  "the tridiagonal mass matrix the explicit solver solves; set the other "
                                  "elements' weights to 0")
-            held = np.zeros(len(self.X0), dtype=bool)
-            for d in (np.asarray(self.fixed, dtype=int), np.asarray(self.group, dtype=int)):
-                held[d[d % 3 == 1] // 3] = True
-            if np.any(on & (held[self.conn[:, 0]] | held[self.conn[:, 1]])):
+            if np.any(on & _at_held_vertical_dof(self)):
                 raise ValueError("mass_coupling: an element at a fixed or clamp vertical DOF cannot be coupled "
                                  "(the supports' and the actuator's forces would carry inertia); set its weight "
                                  "to 0 (transverse_coupling does)")
@@ -248,7 +245,8 @@ def assembled_max_frequency(model: Model) -> float:
         A = (T.T @ K @ T) * d[:, None] * d[None, :]
     else:  # M^-1/2 K M^-1/2 through the Cholesky factor of the reduced mass matrix (no coupling at the clamp)
         Mr = T.T @ mass_matrix(model) @ T
-        Mr[-1, -1] += model.group_mass if group.size else 0.0
+        if group.size:  # the clamp's rigid mass, the last column's
+            Mr[-1, -1] += model.group_mass
         Li = np.linalg.inv(np.linalg.cholesky(Mr))
         A = Li @ (T.T @ K @ T) @ Li.T
     A = 0.5 * (A + A.T)
@@ -259,6 +257,14 @@ def assembled_max_frequency(model: Model) -> float:
 
         lam = float(eigsh(A, k=1, which="LA", return_eigenvectors=False)[0])
     return math.sqrt(max(lam, 0.0))
+
+
+def _at_held_vertical_dof(model) -> np.ndarray:
+    """(n_elem,) bool: the elements with a node whose vertical DOF is fixed or in the clamp group."""
+    held = np.zeros(len(model.X0), dtype=bool)
+    for d in (np.asarray(model.fixed, dtype=int), np.asarray(model.group, dtype=int)):
+        held[d[d % 3 == 1] // 3] = True
+    return held[model.conn[:, 0]] | held[model.conn[:, 1]]
 
 
 def mass_matrix(model: Model) -> np.ndarray:
@@ -288,11 +294,8 @@ def transverse_coupling(model: Model, scale: float) -> np.ndarray:
         raise ValueError(f"transverse mass scale = {scale!r}: give a scale >= 0 (0: off)")
     m_e = _element_masses(model)
     w = 0.25 * scale * (m_e[:, 1] + m_e[:, 4])
-    held = np.zeros(len(model.X0), dtype=bool)
-    for d in (np.asarray(model.fixed, dtype=int), np.asarray(model.group, dtype=int)):
-        held[d[d % 3 == 1] // 3] = True
     c = model.conn
-    w[held[c[:, 0]] | held[c[:, 1]] | (c[:, 1] != c[:, 0] + 1)] = 0.0
+    w[_at_held_vertical_dof(model) | (c[:, 1] != c[:, 0] + 1)] = 0.0
     return w
 
 

@@ -143,8 +143,8 @@ class FERideConfig:
 # one FE spring in the rig frame
 # ---------------------------------------------------------------------------------------------
 
-#: the FE spring's fast settings (:class:`FESpring` keywords; the sweep's scales, there up to 5 Hz), at every frequency: the stable step of the assembled
-#: mesh, the leaves' horizontal masses x 8 (their axial modes), the rotary inertias x 4 and the elements' relative
+#: the FE spring's fast settings (:class:`FESpring` keywords; the sweep's scales, there up to 5 Hz), at every
+#: frequency: the stable step of the assembled mesh, the leaves' horizontal masses x 8 (their axial modes), the rotary inertias x 4 and the elements' relative
 #: transverse motion's x (1 + 4) (their shear modes; ``fem.rig.cyclic.selectively_scaled``), the modes that set the
 #: step once the others are scaled; the vertical masses and momentum stay physical. The inertia they add changes
 #: the spring's stuck stiffness at 30 Hz by < 0.1 % (tests/test_mass_coupling.py)
